@@ -1,0 +1,470 @@
+"""The typed `Scenario`: everything that exists in one run of the lab, loaded from YAML.
+
+One scenario builds both the simulation diagram and the planner's own plant
+(`drake_bridge.station`). Load with `load_scenario(path)` or `load_scenario_text(text)`;
+both check the input and raise `ScenarioError` naming the field and the allowed range.
+
+YAML layout (every field optional; defaults are the lab's):
+
+    robot: {base: {translation: [-0.15, 0.15, 0.01]}, joint6_window_deg: [-170, 170]}
+    camera: {pose: {translation: [0.29, 0.105, 0.92], rpy_deg: [180, 0, 90]}, width: 640}
+    sticks: !Explicit {poses: [{x: 0.1, y: -0.1, yaw_deg: 30}]}
+    # or:  sticks: !Random {seed: 3, count: 11, region: [0.03, 0.36, -0.22, 0.48]}
+    physics: {time_step: 0.002, contact: corner_spheres}
+    suction: {capture_distance: 0.01}
+"""
+
+
+import dataclasses
+import math
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+from pydrake.common.yaml import yaml_load_typed
+
+from drake_bridge import lab
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be built; the message names the field."""
+
+
+@dataclass
+class Pose:
+    """A pose in the world: translation (m) and roll-pitch-yaw (deg, extrinsic x-y-z)."""
+
+    translation: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    rpy_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+@dataclass
+class Robot:
+    """The UR3 and its servo. `base` is the DH / controller base frame in the world."""
+
+    base: Pose = field(default_factory=lambda: Pose(translation=[-0.15, 0.15, 0.01]))
+    # The lab's "out of the camera's view" pose, where every run starts.
+    home_q_deg: list[float] = field(default_factory=lambda: [270.0, -90.0, 90.0, -90.0, -90.0, 130.0])
+    joint6_window_deg: list[float] = field(default_factory=lambda: [-170.0, 170.0])
+    elbow_limit_deg: float = 180.0
+    # Joint servo gains (N m / rad, N m s / rad), per joint.
+    kp: list[float] = field(default_factory=lambda: [800.0, 800.0, 400.0, 150.0, 150.0, 150.0])
+    kd: list[float] = field(default_factory=lambda: [60.0, 60.0, 30.0, 8.0, 8.0, 8.0])
+
+
+@dataclass
+class Camera:
+    """The overhead camera (default: the course simulator's, looking straight down)."""
+
+    pose: Pose = field(default_factory=lambda: Pose(translation=[0.29, 0.105, 0.92],
+                                                    rpy_deg=[180.0, 0.0, 90.0]))
+    width: int = 640
+    height: int = 480
+    horizontal_fov_rad: float = 0.8833
+    near: float = 0.05
+    far: float = 3.0
+    rate_hz: float = 30.0
+
+
+@dataclass
+class StickPose:
+    """A stick lying flat on the table: centre (m) and yaw of the yellow-to-green axis (deg)."""
+
+    x: float = 0.0
+    y: float = 0.0
+    yaw_deg: float = 0.0
+
+
+@dataclass
+class Explicit:
+    """Sticks at the listed poses."""
+
+    poses: list[StickPose] = field(default_factory=list)
+
+
+@dataclass
+class Random:
+    """`count` sticks at seeded random poses in `region`, at least `min_gap` apart."""
+
+    seed: int = 0
+    count: int = 11
+    region: list[float] = field(default_factory=lambda: [0.03, 0.36, -0.22, 0.48])
+    min_gap: float = 0.005
+    # Boxes [x_min, x_max, y_min, y_max] kept clear (default: the bridge site).
+    keep_out: list[list[float]] = field(default_factory=lambda: [[0.21, 0.36, 0.03, 0.49]])
+
+
+def _default_layout() -> Explicit:
+    poses = [(0.06, -0.18, 10), (0.12, -0.11, 75), (0.20, -0.18, -30), (0.28, -0.10, 120),
+             (0.34, -0.02, 45), (0.06, -0.04, -60), (0.14, 0.00, 160), (0.22, -0.02, 5),
+             (0.05, 0.42, 95), (0.13, 0.46, -20), (0.19, 0.38, 60)]
+    return Explicit(poses=[StickPose(x, y, yaw) for x, y, yaw in poses])
+
+
+@dataclass
+class Physics:
+    """Time step (s) and the contact setting.
+
+    contact: `corner_spheres` (point contact on box + corner spheres; fast) or
+    `hydroelastic` (compliant hydroelastic sticks; slower, any stacking pattern stands).
+    """
+
+    time_step: float = 0.002
+    contact: str = "corner_spheres"
+    discrete_contact_approximation: str = "lagged"
+
+
+@dataclass
+class Suction:
+    """The suction cup: capture range and the stiffness of the hold.
+
+    The hold is a spring-damper between the cup and the stick at the relative pose captured
+    when suction switches on; it lets go when the force it needs exceeds `max_force`.
+    """
+
+    capture_distance: float = 0.010
+    stiffness: float = 2000.0
+    damping_ratio: float = 1.0
+    max_force: float = 5.0
+
+
+@dataclass
+class Scenario:
+    robot: Robot = field(default_factory=Robot)
+    camera: Camera = field(default_factory=Camera)
+    sticks: typing.Union[Explicit, Random] = field(default_factory=_default_layout)
+    physics: Physics = field(default_factory=Physics)
+    suction: Suction = field(default_factory=Suction)
+
+    def stick_poses(self) -> list[StickPose]:
+        """The resolved stick layout (random layouts sampled with their seed)."""
+        if isinstance(self.sticks, Explicit):
+            return list(self.sticks.poses)
+        return _sample_random_layout(self.sticks, self)
+
+
+CONTACT_SETTINGS = ("corner_spheres", "hydroelastic")
+DISCRETE_APPROXIMATIONS = ("lagged", "sap", "similar")
+
+
+# ---- Loading: schema walk first, so that an error names the field. ----
+
+class _Tagged:
+    def __init__(self, tag: str, value):
+        self.tag, self.value = tag, value
+
+
+class _TagKeepingLoader(yaml.SafeLoader):
+    pass
+
+
+def _construct_tagged(loader, tag_suffix, node):
+    if isinstance(node, yaml.MappingNode):
+        value = loader.construct_mapping(node, deep=True)
+    elif isinstance(node, yaml.SequenceNode):
+        value = loader.construct_sequence(node, deep=True)
+    else:
+        value = loader.construct_scalar(node)
+    return _Tagged(tag_suffix, value)
+
+
+_TagKeepingLoader.add_multi_constructor("!", _construct_tagged)
+
+
+def _type_name(tp) -> str:
+    return getattr(tp, "__name__", str(tp))
+
+
+def _check(tp, value, path: str) -> None:
+    """Raise ScenarioError if `value` (plain YAML data) does not fit type `tp`."""
+    origin = typing.get_origin(tp)
+    if origin is typing.Union:
+        options = [a for a in typing.get_args(tp) if a is not type(None)]
+        if value is None and len(options) < len(typing.get_args(tp)):
+            return
+        if all(dataclasses.is_dataclass(a) for a in options):
+            names = {a.__name__: a for a in options}
+            if not isinstance(value, _Tagged) or value.tag not in names:
+                raise ScenarioError(f"scenario field '{path}' must be tagged with one of "
+                                    + ", ".join(f"!{n}" for n in names))
+            _check(names[value.tag], value.value, path)
+            return
+        raise ScenarioError(f"scenario field '{path}': unsupported union")
+    if isinstance(value, _Tagged):
+        raise ScenarioError(f"scenario field '{path}' takes no tag (got !{value.tag})")
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise ScenarioError(f"scenario field '{path or '<top>'}' must be a mapping "
+                                f"of {_type_name(tp)} fields")
+        hints = typing.get_type_hints(tp)
+        for key, item in value.items():
+            sub = f"{path}.{key}" if path else str(key)
+            if key not in hints:
+                raise ScenarioError(f"scenario field '{sub}' is unknown; {_type_name(tp)} "
+                                    f"has: {', '.join(hints)}")
+            _check(hints[key], item, sub)
+        return
+    if origin is list:
+        if not isinstance(value, list):
+            raise ScenarioError(f"scenario field '{path}' must be a list")
+        (item_type,) = typing.get_args(tp)
+        for i, item in enumerate(value):
+            _check(item_type, item, f"{path}[{i}]")
+        return
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ScenarioError(f"scenario field '{path}' must be a number, got {value!r}")
+        return
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ScenarioError(f"scenario field '{path}' must be an integer, got {value!r}")
+        return
+    if tp is str:
+        if not isinstance(value, str):
+            raise ScenarioError(f"scenario field '{path}' must be a string, got {value!r}")
+        return
+    raise ScenarioError(f"scenario field '{path}': unsupported type {tp}")
+
+
+def load_scenario_text(text: str) -> Scenario:
+    """Parse and check a scenario from YAML text."""
+    try:
+        data = yaml.load(text, Loader=_TagKeepingLoader)
+    except yaml.YAMLError as e:
+        raise ScenarioError(f"scenario is not valid YAML: {e}") from None
+    if data is None:
+        data = {}
+    _check(Scenario, data, "")
+    scenario = yaml_load_typed(schema=Scenario, data=text, defaults=Scenario()) if data \
+        else Scenario()
+    validate(scenario)
+    return scenario
+
+
+def load_scenario(path: str | Path | None = None) -> Scenario:
+    """Load a scenario file (default: the shipped models/scenarios/default.yaml)."""
+    from drake_bridge.paths import default_scenario_file
+    path = Path(path) if path is not None else Path(default_scenario_file())
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise ScenarioError(f"cannot read scenario file {path}: {e.strerror}") from None
+    return load_scenario_text(text)
+
+
+# ---- Meaning checks: ranges, sticks on the table and apart, a camera that sees it. ----
+
+def _require(ok: bool, message: str) -> None:
+    if not ok:
+        raise ScenarioError(message)
+
+
+def _check_vector(values, n: int, path: str) -> None:
+    _require(len(values) == n, f"scenario field '{path}' needs {n} numbers, got {len(values)}")
+    _require(all(math.isfinite(v) for v in values), f"scenario field '{path}' must be finite")
+
+
+def _in_range(value: float, lo: float, hi: float, path: str, unit: str = "") -> None:
+    _require(lo <= value <= hi and math.isfinite(value),
+             f"scenario field '{path}' = {value:g}{unit} is out of range [{lo:g}, {hi:g}]{unit}")
+
+
+def stick_corners(x: float, y: float, yaw: float) -> np.ndarray:
+    """The four footprint corners (4 x 2) of a flat stick at (x, y, yaw rad)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    hx, hy = lab.STICK_LENGTH / 2, lab.STICK_WIDTH / 2
+    local = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
+    return local @ np.array([[c, s], [-s, c]]) + [x, y]
+
+
+def footprint_gap(a: StickPose, b: StickPose) -> float:
+    """Separation (m) of two flat sticks' footprints along the best separating axis.
+
+    Positive: the largest gap over the four edge normals (a lower bound on the true distance,
+    exact for parallel sticks); <= 0: they overlap.
+    """
+    ca = stick_corners(a.x, a.y, math.radians(a.yaw_deg))
+    cb = stick_corners(b.x, b.y, math.radians(b.yaw_deg))
+    best = -math.inf
+    for corners in (ca, cb):
+        for k in range(2):
+            edge = corners[k + 1] - corners[k]
+            n = np.array([-edge[1], edge[0]]) / np.linalg.norm(edge)
+            pa, pb = ca @ n, cb @ n
+            best = max(best, pb.min() - pa.max(), pa.min() - pb.max())
+    return best
+
+
+def _inside_box(corners: np.ndarray, box) -> bool:
+    x0, x1, y0, y1 = box
+    return bool((corners[:, 0] >= x0).all() and (corners[:, 0] <= x1).all()
+                and (corners[:, 1] >= y0).all() and (corners[:, 1] <= y1).all())
+
+
+def _overlaps_box(corners: np.ndarray, box) -> bool:
+    x0, x1, y0, y1 = box
+    return bool(corners[:, 0].max() > x0 and corners[:, 0].min() < x1
+                and corners[:, 1].max() > y0 and corners[:, 1].min() < y1)
+
+
+def _check_sticks_on_table(poses: list[StickPose], path: str, min_gap: float = 0.0) -> None:
+    x0, x1, y0, y1 = lab.TABLE_BOUNDS
+    for i, p in enumerate(poses):
+        corners = stick_corners(p.x, p.y, math.radians(p.yaw_deg))
+        _require(_inside_box(corners, lab.TABLE_BOUNDS),
+                 f"scenario field '{path}[{i}]': stick at ({p.x:g}, {p.y:g}) is off the table "
+                 f"(its footprint must lie within x in [{x0:g}, {x1:g}], y in [{y0:g}, {y1:g}] m)")
+        _require(not _overlaps_box(corners, lab.BASE_PLATE_BOUNDS),
+                 f"scenario field '{path}[{i}]': stick at ({p.x:g}, {p.y:g}) lies on the robot's "
+                 f"base plate (x in [-0.3, 0], y in [0, 0.3] m)")
+        for j in range(i):
+            gap = footprint_gap(poses[j], p)
+            _require(gap >= min_gap - 1e-12,
+                     f"scenario field '{path}[{i}]': stick at ({p.x:g}, {p.y:g}) overlaps stick "
+                     f"[{j}] at ({poses[j].x:g}, {poses[j].y:g})"
+                     + (f" (gap {gap * 1000:.1f} mm, minimum {min_gap * 1000:.1f} mm)"
+                        if gap > 0 else ""))
+
+
+def rotation_from_rpy_deg(rpy_deg) -> np.ndarray:
+    r, p, y = (math.radians(v) for v in rpy_deg)
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), \
+        math.cos(y), math.sin(y)
+    Rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    Ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    Rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    return Rz @ Ry @ Rx
+
+
+def camera_fx(camera: Camera) -> float:
+    """Focal length (px) from the horizontal field of view."""
+    return camera.width / 2 / math.tan(camera.horizontal_fov_rad / 2)
+
+
+def camera_fov_y(camera: Camera) -> float:
+    return 2 * math.atan(camera.height / 2 / camera_fx(camera))
+
+
+def camera_table_fraction(camera: Camera, n: int = 17) -> float:
+    """Fraction of an n x n grid of image rays that hit the table top."""
+    R_WC = rotation_from_rpy_deg(camera.pose.rpy_deg)
+    p_WC = np.array(camera.pose.translation, dtype=float)
+    fx = camera_fx(camera)
+    us = np.linspace(0, camera.width, n)
+    vs = np.linspace(0, camera.height, n)
+    u, v = np.meshgrid(us, vs)
+    rays_C = np.stack([(u - camera.width / 2) / fx, (v - camera.height / 2) / fx,
+                       np.ones_like(u)], axis=-1).reshape(-1, 3)
+    rays_W = rays_C @ R_WC.T
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = -p_WC[2] / rays_W[:, 2]
+    hits = p_WC + t[:, None] * rays_W
+    ok = (t > 0) & (t * np.linalg.norm(rays_W, axis=1) <= camera.far) & np.isfinite(t)
+    x0, x1, y0, y1 = lab.TABLE_BOUNDS
+    ok &= (hits[:, 0] >= x0) & (hits[:, 0] <= x1) & (hits[:, 1] >= y0) & (hits[:, 1] <= y1)
+    return float(ok.mean())
+
+
+def validate(s: Scenario) -> None:
+    """Check ranges and the meaning of a scenario; raise ScenarioError naming the field."""
+    r = s.robot
+    _check_vector(r.base.translation, 3, "robot.base.translation")
+    _check_vector(r.base.rpy_deg, 3, "robot.base.rpy_deg")
+    _check_vector(r.home_q_deg, 6, "robot.home_q_deg")
+    _check_vector(r.joint6_window_deg, 2, "robot.joint6_window_deg")
+    lo, hi = r.joint6_window_deg
+    _in_range(lo, -360, 360, "robot.joint6_window_deg[0]", " deg")
+    _in_range(hi, lo + 1e-9, 360, "robot.joint6_window_deg[1]", " deg")
+    _in_range(r.elbow_limit_deg, 1, 180, "robot.elbow_limit_deg", " deg")
+    for name in ("kp", "kd"):
+        values = getattr(r, name)
+        _check_vector(values, 6, f"robot.{name}")
+        for i, v in enumerate(values):
+            _in_range(v, 0, 1e5, f"robot.{name}[{i}]")
+    for i, q in enumerate(r.home_q_deg):
+        limit = r.elbow_limit_deg if i == 2 else 360
+        if i == 5:
+            _in_range(q, lo, hi, f"robot.home_q_deg[{i}]", " deg")
+        else:
+            _in_range(q, -limit, limit, f"robot.home_q_deg[{i}]", " deg")
+
+    c = s.camera
+    _check_vector(c.pose.translation, 3, "camera.pose.translation")
+    _check_vector(c.pose.rpy_deg, 3, "camera.pose.rpy_deg")
+    _in_range(c.width, 16, 4096, "camera.width", " px")
+    _in_range(c.height, 16, 4096, "camera.height", " px")
+    _in_range(c.horizontal_fov_rad, 0.05, 2.8, "camera.horizontal_fov_rad", " rad")
+    _in_range(c.near, 1e-3, 1.0, "camera.near", " m")
+    _in_range(c.far, c.near + 1e-3, 100.0, "camera.far", " m")
+    _in_range(c.rate_hz, 0.1, 1000.0, "camera.rate_hz", " Hz")
+    _require(camera_table_fraction(c) > 0.0,
+             "scenario field 'camera.pose': the camera sees nothing of the table (no image ray "
+             "hits the table top within camera.far)")
+
+    p = s.physics
+    _in_range(p.time_step, 1e-4, 0.01, "physics.time_step", " s")
+    _require(p.contact in CONTACT_SETTINGS,
+             f"scenario field 'physics.contact' = {p.contact!r}; allowed: "
+             + ", ".join(CONTACT_SETTINGS))
+    _require(p.discrete_contact_approximation in DISCRETE_APPROXIMATIONS,
+             f"scenario field 'physics.discrete_contact_approximation' = "
+             f"{p.discrete_contact_approximation!r}; allowed: " + ", ".join(DISCRETE_APPROXIMATIONS))
+
+    u = s.suction
+    _in_range(u.capture_distance, 0.0005, 0.05, "suction.capture_distance", " m")
+    _in_range(u.stiffness, 10.0, 1e5, "suction.stiffness", " N/m")
+    _in_range(u.damping_ratio, 0.05, 5.0, "suction.damping_ratio")
+    _in_range(u.max_force, 0.05, 1000.0, "suction.max_force", " N")
+
+    if isinstance(s.sticks, Explicit):
+        for i, pose in enumerate(s.sticks.poses):
+            for name in ("x", "y", "yaw_deg"):
+                _require(math.isfinite(getattr(pose, name)),
+                         f"scenario field 'sticks.poses[{i}].{name}' must be finite")
+        _check_sticks_on_table(s.sticks.poses, "sticks.poses")
+    else:
+        rnd = s.sticks
+        _in_range(rnd.count, 0, 40, "sticks.count")
+        _in_range(rnd.min_gap, 0.0, 0.2, "sticks.min_gap", " m")
+        _check_vector(rnd.region, 4, "sticks.region")
+        x0, x1, y0, y1 = rnd.region
+        _require(x0 < x1 and y0 < y1, "scenario field 'sticks.region' must be "
+                 "[x_min, x_max, y_min, y_max] with min < max")
+        _require(_inside_box(np.array([[x0, y0], [x1, y1]]), lab.TABLE_BOUNDS),
+                 f"scenario field 'sticks.region' must lie on the table {list(lab.TABLE_BOUNDS)}")
+        for i, box in enumerate(rnd.keep_out):
+            _check_vector(box, 4, f"sticks.keep_out[{i}]")
+        _check_sticks_on_table(_sample_random_layout(rnd, s), "sticks (random)", rnd.min_gap)
+
+
+def _sample_random_layout(rnd: Random, s: Scenario, max_tries: int = 20000) -> list[StickPose]:
+    """Rejection-sample `count` sticks: inside the region, clear of keep-outs and the base
+    plate, `min_gap` apart, and reachable top-down by the arm at some yaw."""
+    from drake_bridge.kinematics import UR3Kinematics, top_down_pose
+    from drake_bridge.station.world import robot_kinematics
+    kin: UR3Kinematics = robot_kinematics(s)
+    rng = np.random.default_rng(rnd.seed)
+    x0, x1, y0, y1 = rnd.region
+    yaws = np.radians(np.arange(-180.0, 180.0, 30.0))
+    poses: list[StickPose] = []
+    for _ in range(max_tries):
+        if len(poses) == rnd.count:
+            return poses
+        cand = StickPose(float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1)),
+                         float(rng.uniform(-180.0, 180.0)))
+        corners = stick_corners(cand.x, cand.y, math.radians(cand.yaw_deg))
+        if not _inside_box(corners, rnd.region) or _overlaps_box(corners, lab.BASE_PLATE_BOUNDS):
+            continue
+        if any(_overlaps_box(corners, box) for box in rnd.keep_out):
+            continue
+        if any(footprint_gap(p, cand) < rnd.min_gap for p in poses):
+            continue
+        X = np.array([top_down_pose(cand.x, cand.y, lab.STICK_HEIGHT, a) for a in yaws])
+        if not kin.ik_batch(X)[1].any():
+            continue
+        poses.append(cand)
+    raise ScenarioError(f"scenario field 'sticks.count': could not place {rnd.count} sticks "
+                        f"{rnd.min_gap * 1000:.0f} mm apart in region {rnd.region} "
+                        f"(placed {len(poses)}); enlarge the region or lower the count")

@@ -1,0 +1,132 @@
+"""The station: plant, scene graph, overhead camera, arm controller and suction cup.
+
+`add_station(builder, scenario)` adds everything to a caller's DiagramBuilder (so a task
+planner and perception can sit in the same diagram); `build_station(scenario)` makes a
+stand-alone diagram with the ports exported under the names below.
+
+Exported ports of `build_station`:
+  inputs:  trajectory (abstract: a pydrake Trajectory of the 6 joint angles), suction_on (1)
+  outputs: rgb_image, depth_image, arm_state (12), holding (1), lost_grips (1),
+           body_poses, plant_state
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
+from pydrake.multibody.plant import (
+    AddMultibodyPlant,
+    AddMultibodyPlantSceneGraph,
+    MultibodyPlant,
+    MultibodyPlantConfig,
+)
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.sensors import RgbdSensor
+
+from drake_bridge.gripper.suction import SuctionCup
+from drake_bridge.kinematics import JOINT_NAMES
+from drake_bridge.scenario import Scenario
+from drake_bridge.station.arm_controller import JointTrajectoryController
+from drake_bridge.station.camera import add_camera
+from drake_bridge.station.world import LabModels, add_lab, pose_to_transform
+
+
+def plant_config(scenario: Scenario) -> MultibodyPlantConfig:
+    p = scenario.physics
+    return MultibodyPlantConfig(
+        time_step=p.time_step,
+        contact_model="point" if p.contact == "corner_spheres" else "hydroelastic_with_fallback",
+        discrete_contact_approximation=p.discrete_contact_approximation,
+    )
+
+
+@dataclass
+class Station:
+    """Handles to the station's systems inside a diagram."""
+
+    plant: MultibodyPlant
+    scene_graph: SceneGraph
+    models: LabModels
+    camera: RgbdSensor
+    controller: JointTrajectoryController
+    suction: SuctionCup
+    meshcat_visualizer: MeshcatVisualizer | None = None
+
+
+def make_planning_plant(scenario: Scenario) -> tuple[Diagram, MultibodyPlant, SceneGraph, LabModels]:
+    """The planner's plant: the arm, its cup and the static world, no free sticks.
+
+    Built from the same scenario and model files as the simulation, continuous-time, with a
+    SceneGraph for distance queries. Returns (diagram, plant, scene_graph, models).
+    """
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
+    models = add_lab(plant, scenario, with_sticks=False, with_servo=False)
+    plant.Finalize()
+    diagram = builder.Build()
+    return diagram, plant, scene_graph, models
+
+
+def _control_plant(scenario: Scenario) -> MultibodyPlant:
+    """Arm + cup only, for the controller's gravity feed-forward."""
+    plant = MultibodyPlant(0.0)
+    add_lab(plant, scenario, with_sticks=False, with_servo=False)
+    plant.Finalize()
+    return plant
+
+
+def add_station(builder: DiagramBuilder, scenario: Scenario,
+                meshcat: Meshcat | None = None) -> Station:
+    plant, scene_graph = AddMultibodyPlant(plant_config(scenario), builder)
+    models = add_lab(plant, scenario)
+    plant.Finalize()
+
+    camera = add_camera(builder, scene_graph, scenario.camera,
+                        pose_to_transform(scenario.camera.pose))
+
+    velocity_limits = [plant.GetJointByName(n, models.arm).velocity_upper_limits()[0]
+                       for n in JOINT_NAMES]
+    controller = builder.AddSystem(JointTrajectoryController(_control_plant(scenario),
+                                                             velocity_limits))
+    controller.set_name("arm_controller")
+    builder.Connect(plant.get_state_output_port(models.arm), controller.GetInputPort("arm_state"))
+    builder.Connect(controller.GetOutputPort("desired_state"),
+                    plant.get_desired_state_input_port(models.arm))
+    builder.Connect(controller.GetOutputPort("feedforward_torque"),
+                    plant.get_actuation_input_port(models.arm))
+
+    stick_bodies = [plant.GetBodyByName("stick", inst).index() for inst in models.sticks]
+    X_CT = plant.GetFrameByName("cup_tip", models.cup).GetFixedPoseInBodyFrame()
+    suction = builder.AddSystem(SuctionCup(plant, "suction_cup", X_CT, stick_bodies,
+                                           scenario.suction, scenario.physics.time_step))
+    suction.set_name("suction_cup")
+    builder.Connect(plant.get_body_poses_output_port(), suction.GetInputPort("body_poses"))
+    builder.Connect(plant.get_body_spatial_velocities_output_port(),
+                    suction.GetInputPort("body_spatial_velocities"))
+    builder.Connect(suction.GetOutputPort("spatial_forces"),
+                    plant.get_applied_spatial_force_input_port())
+
+    visualizer = None
+    if meshcat is not None:
+        visualizer = MeshcatVisualizer.AddToBuilder(
+            builder, scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration))
+    return Station(plant, scene_graph, models, camera, controller, suction, visualizer)
+
+
+def build_station(scenario: Scenario, meshcat: Meshcat | None = None) -> tuple[Diagram, Station]:
+    """A stand-alone station diagram with its ports exported (see the module docstring)."""
+    builder = DiagramBuilder()
+    station = add_station(builder, scenario, meshcat)
+    builder.ExportInput(station.controller.GetInputPort("trajectory"), "trajectory")
+    builder.ExportInput(station.suction.GetInputPort("suction_on"), "suction_on")
+    builder.ExportOutput(station.camera.color_image_output_port(), "rgb_image")
+    builder.ExportOutput(station.camera.depth_image_32F_output_port(), "depth_image")
+    builder.ExportOutput(station.plant.get_state_output_port(station.models.arm), "arm_state")
+    builder.ExportOutput(station.suction.GetOutputPort("holding"), "holding")
+    builder.ExportOutput(station.suction.GetOutputPort("lost_grips"), "lost_grips")
+    builder.ExportOutput(station.plant.get_body_poses_output_port(), "body_poses")
+    builder.ExportOutput(station.plant.get_state_output_port(), "plant_state")
+    diagram = builder.Build()
+    diagram.set_name("drake_bridge_station")
+    return diagram, station
