@@ -10,7 +10,7 @@ YAML layout (every field optional; defaults are the lab's):
     camera: {pose: {translation: [0.29, 0.105, 0.92], rpy_deg: [180, 0, 90]}, width: 640}
     sticks: !Explicit {poses: [{x: 0.1, y: -0.1, yaw_deg: 30}]}
     # or:  sticks: !Random {seed: 3, count: 11, region: [0.03, 0.36, -0.22, 0.48]}
-    physics: {time_step: 0.002, contact: corner_spheres}
+    physics: {time_step: 0.003, contact: corner_spheres}
     suction: {capture_distance: 0.01}
 """
 
@@ -111,7 +111,7 @@ class Physics:
     `hydroelastic` (compliant hydroelastic sticks; slower, any stacking pattern stands).
     """
 
-    time_step: float = 0.002
+    time_step: float = 0.003
     contact: str = "corner_spheres"
     discrete_contact_approximation: str = "lagged"
 
@@ -417,6 +417,14 @@ def validate(s: Scenario) -> None:
     _in_range(u.stiffness, 10.0, 1e5, "suction.stiffness", " N/m")
     _in_range(u.damping_ratio, 0.05, 5.0, "suction.damping_ratio")
     _in_range(u.max_force, 0.05, 1000.0, "suction.max_force", " N")
+    # The hold spring is applied explicitly once per step: keep it well inside the stable
+    # range (omega * dt < 2 and 2 zeta omega dt < 2) for the lightest body it holds.
+    omega = math.sqrt(u.stiffness / lab.STICK_MASS)
+    limit = 1.6 / (omega * max(1.0, 2.0 * u.damping_ratio))
+    _require(p.time_step <= limit,
+             f"scenario fields 'suction.stiffness' = {u.stiffness:g} N/m and 'physics.time_step' "
+             f"= {p.time_step:g} s: the suction hold is unstable at this step; with this "
+             f"stiffness and damping ratio the time step must be <= {limit:.4f} s")
 
     if isinstance(s.sticks, Explicit):
         for i, pose in enumerate(s.sticks.poses):

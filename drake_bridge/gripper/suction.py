@@ -130,18 +130,23 @@ class SuctionCup(LeafSystem):
         return force, torque
 
     # --- events and outputs ---
-    def _held(self, context):
-        x = context.get_discrete_state(self._state).get_value()
-        k = int(round(x[_HELD]))
-        X_CS = RigidTransform(Quaternion(x[_QUAT] / np.linalg.norm(x[_QUAT])), x[_POS])
-        return k, X_CS, x
+    def _state_vector(self, context) -> np.ndarray:
+        return context.get_discrete_state(self._state).get_value()
+
+    @staticmethod
+    def _grasp(x: np.ndarray) -> RigidTransform:
+        """The captured X_CS stored in the state vector."""
+        return RigidTransform(Quaternion(x[_QUAT] / np.linalg.norm(x[_QUAT])), x[_POS])
 
     def _update(self, context, discrete_state):
+        x = self._state_vector(context)
+        k = int(x[_HELD])
         on = self.get_input_port(0).Eval(context)[0] > 0.5
-        k, X_CS, x = self._held(context)
+        if k == NOT_HOLDING and not on:
+            return  # the common case: nothing to do, the state stays as it is
         x = x.copy()
         poses = self.get_input_port(1).Eval(context)
-        if k == NOT_HOLDING and on:
+        if k == NOT_HOLDING:
             k_new = self._find_stick(poses)
             if k_new != NOT_HOLDING:
                 X_CS_new = poses[int(self._cup)].inverse().multiply(poses[int(self._sticks[k_new])])
@@ -150,22 +155,23 @@ class SuctionCup(LeafSystem):
                 x[_POS] = X_CS_new.translation()
         elif k != NOT_HOLDING and not on:
             x[_HELD] = NOT_HOLDING
-        elif k != NOT_HOLDING:
+        else:
             velocities = self.get_input_port(2).Eval(context)
-            force, _ = self._hold_wrench(k, X_CS, poses, velocities)
+            force, _ = self._hold_wrench(k, self._grasp(x), poses, velocities)
             if np.linalg.norm(force) > self._config.max_force:
                 x[_HELD] = NOT_HOLDING  # the seal breaks: the stick drops
                 x[_DROPS] += 1
         discrete_state.set_value(self._state, x)
 
     def _calc_forces(self, context, output):
-        k, X_CS, _ = self._held(context)
+        x = self._state_vector(context)
+        k = int(x[_HELD])
         if k == NOT_HOLDING:
             output.set_value([])
             return
         poses = self.get_input_port(1).Eval(context)
         velocities = self.get_input_port(2).Eval(context)
-        force, torque = self._hold_wrench(k, X_CS, poses, velocities)
+        force, torque = self._hold_wrench(k, self._grasp(x), poses, velocities)
         on_stick = ExternallyAppliedSpatialForce()
         on_stick.body_index = self._sticks[k]
         on_stick.p_BoBq_B = np.zeros(3)
@@ -179,7 +185,7 @@ class SuctionCup(LeafSystem):
         output.set_value([on_stick, on_cup])
 
     def _calc_holding(self, context, output: BasicVector):
-        output.SetFromVector([self._held(context)[0]])
+        output.SetFromVector([self._state_vector(context)[_HELD]])
 
     def _calc_drops(self, context, output: BasicVector):
-        output.SetFromVector([context.get_discrete_state(self._state).get_value()[_DROPS]])
+        output.SetFromVector([self._state_vector(context)[_DROPS]])

@@ -27,7 +27,7 @@ from pydrake.systems.sensors import RgbdSensor
 from drake_bridge.gripper.suction import SuctionCup
 from drake_bridge.kinematics import JOINT_NAMES
 from drake_bridge.scenario import Scenario
-from drake_bridge.station.arm_controller import JointTrajectoryController
+from drake_bridge.station.arm_controller import ArmController
 from drake_bridge.station.camera import add_camera
 from drake_bridge.station.world import LabModels, add_lab, pose_to_transform
 
@@ -49,7 +49,7 @@ class Station:
     scene_graph: SceneGraph
     models: LabModels
     camera: RgbdSensor
-    controller: JointTrajectoryController
+    controller: ArmController
     suction: SuctionCup
     meshcat_visualizer: MeshcatVisualizer | None = None
 
@@ -87,9 +87,8 @@ def add_station(builder: DiagramBuilder, scenario: Scenario,
 
     velocity_limits = [plant.GetJointByName(n, models.arm).velocity_upper_limits()[0]
                        for n in JOINT_NAMES]
-    controller = builder.AddSystem(JointTrajectoryController(_control_plant(scenario),
-                                                             velocity_limits))
-    controller.set_name("arm_controller")
+    controller = builder.AddNamedSystem(
+        "arm_controller", ArmController(_control_plant(scenario), velocity_limits))
     builder.Connect(plant.get_state_output_port(models.arm), controller.GetInputPort("arm_state"))
     builder.Connect(controller.GetOutputPort("desired_state"),
                     plant.get_desired_state_input_port(models.arm))
@@ -98,9 +97,8 @@ def add_station(builder: DiagramBuilder, scenario: Scenario,
 
     stick_bodies = [plant.GetBodyByName("stick", inst).index() for inst in models.sticks]
     X_CT = plant.GetFrameByName("cup_tip", models.cup).GetFixedPoseInBodyFrame()
-    suction = builder.AddSystem(SuctionCup(plant, "suction_cup", X_CT, stick_bodies,
-                                           scenario.suction, scenario.physics.time_step))
-    suction.set_name("suction_cup")
+    suction = builder.AddNamedSystem("suction_cup", SuctionCup(
+        plant, "suction_cup", X_CT, stick_bodies, scenario.suction, scenario.physics.time_step))
     builder.Connect(plant.get_body_poses_output_port(), suction.GetInputPort("body_poses"))
     builder.Connect(plant.get_body_spatial_velocities_output_port(),
                     suction.GetInputPort("body_spatial_velocities"))

@@ -27,7 +27,8 @@ sticks: !Explicit
     - {x: 0.13, y: 0.46, yaw_deg: -20}
     - {x: 0.19, y: 0.38, yaw_deg: 60}
 physics:
-  time_step: 0.002
+  # 3 ms: stacks stand (corner-sphere contact, lagged) and the scene runs ~2.5x real time.
+  time_step: 0.003
   contact: corner_spheres
   discrete_contact_approximation: lagged
 suction:

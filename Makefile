@@ -1,0 +1,35 @@
+# drake_bridge: two commands do everything on a fresh machine with Python 3.11.
+#   make demo   - set up .venv if missing, install, run the main job on the default scenario
+#   make test   - set up .venv if missing, install, run the whole test suite
+PYTHON ?= python3
+VENV ?= .venv
+PY := $(VENV)/bin/python
+INSTALLED := $(VENV)/.installed
+OUT ?= out
+
+.PHONY: demo test test-slow bench setup clean
+
+setup: $(INSTALLED)
+
+# Re-install when the project's dependencies change.
+$(INSTALLED): pyproject.toml
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[test]'
+	@touch $@
+
+demo: $(INSTALLED)
+	$(VENV)/bin/drake-bridge snapshot --out $(OUT)/demo --html
+
+test: $(INSTALLED)
+	$(PY) -m pytest -q
+
+# Long end-to-end runs (@pytest.mark.slow); exit 5 ("no tests collected") is not a failure.
+test-slow: $(INSTALLED)
+	$(PY) -m pytest -q -m slow || test $$? -eq 5
+
+bench: $(INSTALLED)
+	$(PY) benchmarks/kinematics.py
+	$(PY) benchmarks/simulation.py
+
+clean:
+	rm -rf $(VENV) $(OUT) .pytest_cache

@@ -1,0 +1,46 @@
+"""The snapshot job: build a scenario's station, let the sticks settle, save the camera view.
+
+`drake-bridge snapshot --out DIR [--html]` writes DIR/camera.png and, with --html,
+DIR/replay.html (a Meshcat recording of the settling).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from pydrake.systems.analysis import Simulator
+
+from drake_bridge.scenario import Scenario
+from drake_bridge.station import build_station
+from drake_bridge.station.arm_controller import hold_trajectory
+from drake_bridge.station.world import home_q
+from drake_bridge.visualization import rgb_array, start_meshcat, write_html_replay, write_png
+
+
+@dataclass
+class SnapshotResult:
+    camera_png: Path
+    replay_html: Path | None
+    sim_time_s: float
+
+
+def run_snapshot(scenario: Scenario, out_dir: str | Path, html: bool = False,
+                 settle_s: float = 0.5) -> SnapshotResult:
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    meshcat = start_meshcat() if html else None
+    diagram, station = build_station(scenario, meshcat)
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    diagram.GetInputPort("trajectory").FixValue(context, hold_trajectory(home_q(scenario)))
+    diagram.GetInputPort("suction_on").FixValue(context, [0.0])
+    if station.meshcat_visualizer is not None:
+        station.meshcat_visualizer.StartRecording(set_transforms_while_recording=False)
+    simulator.AdvanceTo(settle_s)
+    rgb = rgb_array(diagram.GetOutputPort("rgb_image").Eval(context))
+    camera_png = write_png(out_dir / "camera.png", rgb)
+    replay = None
+    if station.meshcat_visualizer is not None:
+        replay = write_html_replay(station.meshcat_visualizer, meshcat, out_dir / "replay.html")
+    return SnapshotResult(camera_png, replay, context.get_time())

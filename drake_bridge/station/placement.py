@@ -1,0 +1,36 @@
+"""Putting sticks where a test or a design wants them, and reading where they are."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+
+from drake_bridge.station.world import LabModels
+
+
+def stick_bodies(plant, models: LabModels):
+    return [plant.GetBodyByName("stick", inst) for inst in models.sticks]
+
+
+def place_sticks(plant, plant_context, models: LabModels, targets) -> None:
+    """Set the first len(targets) sticks to (x, y, z, yaw rad) poses, at rest."""
+    bodies = stick_bodies(plant, models)
+    if len(targets) > len(bodies):
+        raise ValueError(f"{len(targets)} targets for {len(bodies)} sticks")
+    for body, (x, y, z, yaw) in zip(bodies, targets):
+        plant.SetFreeBodyPose(plant_context, body,
+                              RigidTransform(RotationMatrix.MakeZRotation(yaw), [x, y, z]))
+        plant.SetFreeBodySpatialVelocity(plant_context, body, _zero_velocity())
+
+
+def stick_poses(plant, plant_context, models: LabModels) -> list[RigidTransform]:
+    return [plant.EvalBodyPoseInWorld(plant_context, b) for b in stick_bodies(plant, models)]
+
+
+def stick_positions(plant, plant_context, models: LabModels) -> np.ndarray:
+    return np.array([X.translation() for X in stick_poses(plant, plant_context, models)])
+
+
+def _zero_velocity():
+    from pydrake.multibody.math import SpatialVelocity
+    return SpatialVelocity(np.zeros(3), np.zeros(3))

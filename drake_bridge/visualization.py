@@ -1,0 +1,39 @@
+"""Meshcat on localhost, and self-contained HTML replays of a simulation."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import Meshcat, MeshcatParams, MeshcatVisualizer
+from pydrake.systems.sensors import ImageRgba8U
+
+
+def start_meshcat() -> Meshcat:
+    """A Meshcat server bound to localhost only (the default binds every interface)."""
+    return Meshcat(MeshcatParams(host="localhost"))
+
+
+def write_html_replay(visualizer: MeshcatVisualizer, meshcat: Meshcat, path: str | Path) -> Path:
+    """Publish the visualizer's recording and write it as one HTML file (no external links)."""
+    visualizer.StopRecording()
+    visualizer.PublishRecording()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(meshcat.StaticHtml())
+    return path
+
+
+def rgb_array(image: ImageRgba8U) -> np.ndarray:
+    """H x W x 3 uint8 RGB copy of a Drake colour image."""
+    return np.array(image.data[:, :, :3], dtype=np.uint8, copy=True)
+
+
+def write_png(path: str | Path, rgb: np.ndarray) -> Path:
+    import cv2
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if not cv2.imwrite(str(path), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)):
+        raise OSError(f"could not write {path}")
+    return path

@@ -1,0 +1,60 @@
+import os
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+
+from drake_bridge.cli import main
+
+
+def run_cli(*args, env_extra=None):
+    env = dict(os.environ, **(env_extra or {}))
+    return subprocess.run([sys.executable, "-m", "drake_bridge.cli", *args],
+                          capture_output=True, text=True, env=env, timeout=300)
+
+
+def test_snapshot_writes_the_camera_view(tmp_path, capsys):
+    assert main(["snapshot", "--out", str(tmp_path)]) == 0
+    image = cv2.imread(str(tmp_path / "camera.png"))
+    assert image.shape == (480, 640, 3)
+    hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
+    # The sticks' three colours are all there (OpenCV hue, 0-180).
+    purple = ((hsv[..., 0] > 125) & (hsv[..., 0] < 150) & (hsv[..., 1] > 100)).sum()
+    yellow = ((hsv[..., 0] > 20) & (hsv[..., 0] < 35) & (hsv[..., 1] > 100)).sum()
+    green = ((hsv[..., 0] > 55) & (hsv[..., 0] < 80) & (hsv[..., 1] > 100)).sum()
+    # Eleven sticks: each block top is ~18 x 18 px at this camera.
+    for count in (purple, yellow, green):
+        assert 11 * 200 < count < 11 * 600
+    assert "wrote" in capsys.readouterr().out
+
+
+def test_snapshot_html_replay_is_self_contained(tmp_path, allow_meshcat):
+    assert main(["snapshot", "--out", str(tmp_path), "--html"]) == 0
+    html = (tmp_path / "replay.html").read_text()
+    assert html.startswith("<!DOCTYPE html>") or "<html" in html[:200]
+    assert "animation" in html.lower() or "recording" in html.lower()
+    assert 'src="http' not in html  # nothing loads from the network
+    assert len(html) > 500_000
+
+
+def test_bad_scenario_exits_nonzero_without_a_traceback(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("camera:\n  widht: 640\n")
+    result = run_cli("snapshot", "--scenario", str(bad), "--out", str(tmp_path / "out"))
+    assert result.returncode == 2
+    assert "scenario field 'camera.widht' is unknown" in result.stderr
+    assert "Traceback" not in result.stderr + result.stdout
+
+
+def test_missing_scenario_file_exits_nonzero(tmp_path):
+    result = run_cli("snapshot", "--scenario", str(tmp_path / "none.yaml"), "--out", str(tmp_path))
+    assert result.returncode == 2
+    assert "cannot read scenario file" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_usage_error():
+    result = run_cli("snapshot")
+    assert result.returncode == 2
+    assert "--out" in result.stderr

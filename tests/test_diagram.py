@@ -1,0 +1,154 @@
+"""The station diagram: ports, camera image, the planner's plant, and stacks that stand."""
+
+import copy
+import math
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+
+from drake_bridge import lab
+from drake_bridge.design.report_offsets import COMPROMISE_OFFSETS_MM, bridge_targets
+from drake_bridge.scenario import Explicit, StickPose, camera_fx
+from drake_bridge.station import build_station, make_planning_plant
+from drake_bridge.station.arm_controller import hold_trajectory
+from drake_bridge.station.placement import place_sticks, stick_poses, stick_positions
+from drake_bridge.station.world import home_q, pose_to_transform
+
+
+def make_context(scenario):
+    diagram, station = build_station(scenario)
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    diagram.GetInputPort("trajectory").FixValue(context, hold_trajectory(home_q(scenario)))
+    diagram.GetInputPort("suction_on").FixValue(context, [0.0])
+    return diagram, station, simulator, context
+
+
+def test_station_ports(default_scenario):
+    diagram, station = build_station(default_scenario)
+    inputs = {diagram.get_input_port(i).get_name() for i in range(diagram.num_input_ports())}
+    outputs = {diagram.get_output_port(i).get_name() for i in range(diagram.num_output_ports())}
+    assert inputs == {"trajectory", "suction_on"}
+    assert {"rgb_image", "depth_image", "arm_state", "holding", "lost_grips", "body_poses",
+            "plant_state"} <= outputs
+    assert len(station.models.sticks) == 11
+    assert station.plant.time_step() == default_scenario.physics.time_step
+
+
+def project(scenario, p_W):
+    """Pixel (u, v) of a world point with the simulator's true pinhole camera."""
+    X_WC = pose_to_transform(scenario.camera.pose)
+    p_C = X_WC.inverse().multiply(np.asarray(p_W, dtype=float))
+    f = camera_fx(scenario.camera)
+    u = f * p_C[0] / p_C[2] + scenario.camera.width / 2
+    v = f * p_C[1] / p_C[2] + scenario.camera.height / 2
+    return u, v
+
+
+def hue(rgb) -> float:
+    import colorsys
+    return 360 * colorsys.rgb_to_hsv(*(np.asarray(rgb[:3]) / 255.0))[0]
+
+
+def test_camera_sees_every_stick_in_its_colours(default_scenario):
+    diagram, _, _, context = make_context(default_scenario)
+    image = diagram.GetOutputPort("rgb_image").Eval(context).data
+    assert image.shape == (480, 640, 4)
+    for pose in default_scenario.stick_poses():
+        yaw = math.radians(pose.yaw_deg)
+        axis = np.array([math.cos(yaw), math.sin(yaw), 0.0])
+        centre = np.array([pose.x, pose.y, lab.STICK_HEIGHT])
+        for offset, (lo, hi) in ((-lab.BLOCK, (40, 70)),     # yellow
+                                 (0.0, (260, 300)),           # purple
+                                 (lab.BLOCK, (120, 160))):    # green
+            u, v = project(default_scenario, centre + offset * axis)
+            assert 0 <= u < 640 and 0 <= v < 480
+            assert lo <= hue(image[int(v), int(u)]) <= hi
+
+
+def test_depth_image_sees_the_table_and_the_stick_tops(default_scenario):
+    diagram, _, _, context = make_context(default_scenario)
+    depth = diagram.GetOutputPort("depth_image").Eval(context).data[:, :, 0]
+    pose = default_scenario.stick_poses()[0]
+    u, v = project(default_scenario, [pose.x, pose.y, lab.STICK_HEIGHT])
+    camera_z = default_scenario.camera.pose.translation[2]
+    assert depth[int(v), int(u)] == pytest.approx(camera_z - lab.STICK_HEIGHT, abs=0.002)
+    assert depth[470, 630] == pytest.approx(camera_z, abs=0.002)
+
+
+def test_planning_plant_is_the_arm_and_the_static_world(default_scenario):
+    _, plant, scene_graph, models = make_planning_plant(default_scenario)
+    assert plant.num_positions() == 6
+    assert plant.time_step() == 0.0
+    assert not models.sticks
+    assert plant.GetFrameByName("cup_tip", models.cup) is not None
+    # The same arm as the simulation plant: equal tip poses at the home configuration.
+    _, station = build_station(default_scenario)
+    sim_context = station.plant.CreateDefaultContext()
+    plan_context = plant.CreateDefaultContext()
+    X_sim = station.plant.CalcRelativeTransform(
+        sim_context, station.plant.world_frame(), station.plant.GetFrameByName("cup_tip"))
+    X_plan = plant.CalcRelativeTransform(
+        plan_context, plant.world_frame(), plant.GetFrameByName("cup_tip"))
+    assert X_sim.IsExactlyEqualTo(X_plan)
+
+
+def settle(scenario, targets, settle=0.5, window=3.0):
+    """Place sticks at `targets` (x, y, z, yaw), settle, then simulate `window` seconds.
+
+    Returns (drift, settled, tilt): each stick's largest motion (m) over the window, the
+    largest offset from the targets after settling (m), and each stick's final tilt (deg).
+    """
+    diagram, station, simulator, context = make_context(scenario)
+    plant, models = station.plant, station.models
+    pc = plant.GetMyContextFromRoot(context)
+    place_sticks(plant, pc, models, targets)
+    simulator.AdvanceTo(settle)
+    p0 = stick_positions(plant, pc, models)
+    simulator.AdvanceTo(settle + window)
+    X1 = stick_poses(plant, pc, models)
+    p1 = np.array([X.translation() for X in X1])
+    tilt = np.degrees([math.acos(min(1.0, X.rotation().matrix()[2, 2])) for X in X1])
+    settled = np.abs(p0 - np.array([t[:3] for t in targets])).max()
+    return np.linalg.norm(p1 - p0, axis=1).max(), settled, tilt
+
+
+def scenario_with_sticks(scenario, n):
+    s = copy.deepcopy(scenario)
+    s.sticks = Explicit(poses=[StickPose(0.05 + 0.03 * i, -0.2, 0.0) for i in range(n)])
+    return s
+
+
+@pytest.mark.parametrize("contact", ["corner_spheres", "hydroelastic"])
+def test_six_level_lab_bridge_stands_still(default_scenario, contact):
+    """Both towers at the report's compromise offsets plus the top stick: six levels."""
+    scenario = scenario_with_sticks(default_scenario, 11)
+    scenario.physics.contact = contact
+    drift, settled, _ = settle(scenario, bridge_targets(COMPROMISE_OFFSETS_MM))
+    assert drift < 0.0005
+    assert settled < 0.001
+
+
+def test_one_leaning_tower_stands_still(default_scenario):
+    """One tower of the compromise offsets (five sticks, leaning inward) stands alone."""
+    scenario = scenario_with_sticks(default_scenario, 6)
+    targets = bridge_targets(COMPROMISE_OFFSETS_MM)[0:10:2]  # the +Y tower, bottom-up
+    targets.append((0.05, -0.2, 0.0125, 0.0))  # the sixth stick lies on the table
+    drift, _, _ = settle(scenario, targets)
+    assert drift < 0.0005
+
+
+@pytest.mark.parametrize("offset_mm, falls", [(35.0, False), (45.0, True)])
+def test_a_stick_stands_inside_its_balance_point_and_falls_past_it(default_scenario,
+                                                                   offset_mm, falls):
+    """The physics is a real judge: one stick on another tips once its centre of mass is
+    past the lower stick's end (37.5 mm from its centre)."""
+    scenario = scenario_with_sticks(default_scenario, 2)
+    hx, hy = lab.HOME_XY
+    targets = [(hx, hy, 0.0125, math.pi / 2), (hx, hy + offset_mm / 1000, 0.0375, math.pi / 2)]
+    _, _, tilt = settle(scenario, targets, settle=0.0, window=1.5)
+    if falls:
+        assert tilt[1] > 10.0
+    else:
+        assert tilt[1] < 0.1

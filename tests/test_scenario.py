@@ -1,0 +1,130 @@
+import math
+
+import pytest
+
+from drake_bridge import lab
+from drake_bridge.scenario import (
+    Explicit,
+    Random,
+    Scenario,
+    ScenarioError,
+    camera_fx,
+    camera_table_fraction,
+    footprint_gap,
+    load_scenario,
+    load_scenario_text,
+    StickPose,
+)
+
+
+def test_default_scenario_is_the_lab(default_scenario):
+    s = default_scenario
+    assert s.robot.base.translation == [-0.15, 0.15, 0.01]
+    assert s.robot.joint6_window_deg == [-170.0, 170.0]
+    assert s.camera.pose.translation == [0.29, 0.105, 0.92]
+    assert camera_fx(s.camera) == pytest.approx(677, abs=1)
+    assert isinstance(s.sticks, Explicit) and len(s.sticks.poses) == 11
+    assert camera_table_fraction(s.camera) == 1.0
+
+
+def test_empty_text_gives_the_built_in_defaults():
+    s = load_scenario_text("")
+    assert s == Scenario()
+
+
+def test_partial_scenario_keeps_defaults():
+    s = load_scenario_text("physics: {time_step: 0.002}\n")
+    assert s.physics.time_step == 0.002
+    assert s.physics.contact == "corner_spheres"
+    assert s.camera.width == 640
+
+
+@pytest.mark.parametrize("text, message", [
+    ("camera:\n  widht: 3\n", "'camera.widht' is unknown"),
+    ("colour: red\n", "'colour' is unknown"),
+    ("camera: {width: wide}\n", "'camera.width' must be an integer"),
+    ("physics: {time_step: fast}\n", "'physics.time_step' must be a number"),
+    ("robot: {joint6_window_deg: 170}\n", "'robot.joint6_window_deg' must be a list"),
+    ("sticks: {poses: []}\n", "'sticks' must be tagged with one of !Explicit, !Random"),
+    ("sticks: !Explicit {poses: [{x: 0.1, y: a}]}\n", "'sticks.poses[0].y' must be a number"),
+    ("camera: {width: 8}\n", "'camera.width' = 8 px is out of range [16, 4096] px"),
+    ("physics: {time_step: 0.5}\n", "'physics.time_step' = 0.5 s is out of range"),
+    ("physics: {contact: soft}\n", "'physics.contact' = 'soft'; allowed: corner_spheres, hydroelastic"),
+    ("robot: {joint6_window_deg: [100, 50]}\n", "'robot.joint6_window_deg[1]'"),
+    ("robot: {home_q_deg: [0, 0, 0]}\n", "'robot.home_q_deg' needs 6 numbers, got 3"),
+    ("suction: {stiffness: 50000}\n", "the suction hold is unstable"),
+    ("camera: [1, 2]\n", "'camera' must be a mapping"),
+    ("physics: {time_step: 0.003\n", "not valid YAML"),
+])
+def test_bad_scenarios_name_the_field(text, message):
+    with pytest.raises(ScenarioError) as info:
+        load_scenario_text(text)
+    assert message in str(info.value)
+
+
+def test_stick_off_the_table():
+    with pytest.raises(ScenarioError, match=r"'sticks.poses\[1\]'.*off the table"):
+        load_scenario_text("sticks: !Explicit {poses: [{x: 0.1, y: 0.0}, {x: 0.79, y: 0.0}]}\n")
+
+
+def test_stick_on_the_base_plate():
+    with pytest.raises(ScenarioError, match=r"'sticks.poses\[0\]'.*base plate"):
+        load_scenario_text("sticks: !Explicit {poses: [{x: -0.1, y: 0.1}]}\n")
+
+
+def test_overlapping_sticks():
+    text = ("sticks: !Explicit {poses: [{x: 0.1, y: 0.0, yaw_deg: 0},"
+            " {x: 0.12, y: 0.01, yaw_deg: 90}]}\n")
+    with pytest.raises(ScenarioError, match=r"'sticks.poses\[1\]'.*overlaps stick \[0\]"):
+        load_scenario_text(text)
+
+
+def test_touching_but_not_overlapping_sticks_are_fine():
+    # Side by side, 25 mm centre to centre: faces touch, no overlap.
+    s = load_scenario_text("sticks: !Explicit {poses: [{x: 0.1, y: 0.0}, {x: 0.1, y: 0.0251}]}\n")
+    assert len(s.stick_poses()) == 2
+
+
+def test_camera_that_sees_nothing_of_the_table():
+    with pytest.raises(ScenarioError, match="'camera.pose': the camera sees nothing of the table"):
+        load_scenario_text("camera: {pose: {translation: [0.29, 0.1, 0.9], rpy_deg: [0, 0, 0]}}\n")
+    with pytest.raises(ScenarioError, match="sees nothing"):
+        load_scenario_text("camera: {pose: {translation: [5.0, 5.0, 0.9], rpy_deg: [180, 0, 0]}}\n")
+
+
+def test_footprint_gap():
+    a = StickPose(0.0, 0.0, 0.0)
+    assert footprint_gap(a, StickPose(0.0, 0.035, 0.0)) == pytest.approx(0.010)
+    assert footprint_gap(a, StickPose(0.085, 0.0, 0.0)) == pytest.approx(0.010)
+    assert footprint_gap(a, StickPose(0.0, 0.0, 90.0)) < 0
+
+
+def test_random_layout_is_seeded_spaced_and_clear_of_the_bridge_site():
+    text = "sticks: !Random {seed: 7, count: 11, min_gap: 0.005}\n"
+    a = load_scenario_text(text).stick_poses()
+    b = load_scenario_text(text).stick_poses()
+    c = load_scenario_text(text.replace("seed: 7", "seed: 8")).stick_poses()
+    assert a == b and a != c
+    assert len(a) == 11
+    rnd = Random()
+    for i, p in enumerate(a):
+        for q in a[:i]:
+            assert footprint_gap(p, q) >= 0.005 - 1e-12
+        x0, x1, y0, y1 = rnd.keep_out[0]
+        assert not (x0 < p.x < x1 and y0 < p.y < y1)
+
+
+def test_random_layout_that_cannot_fit():
+    text = "sticks: !Random {seed: 1, count: 30, region: [0.05, 0.15, 0.0, 0.1]}\n"
+    with pytest.raises(ScenarioError, match="'sticks.count': could not place 30 sticks"):
+        load_scenario_text(text)
+
+
+def test_missing_file_is_a_scenario_error(tmp_path):
+    with pytest.raises(ScenarioError, match="cannot read scenario file"):
+        load_scenario(tmp_path / "nope.yaml")
+
+
+def test_lab_numbers():
+    assert lab.STICK_LENGTH == pytest.approx(0.075)
+    assert math.isclose(lab.HOME_XY[0], 0.27) and math.isclose(lab.HOME_XY[1], 0.26)
