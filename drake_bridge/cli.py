@@ -24,6 +24,32 @@ def _snapshot(args) -> int:
     return 0
 
 
+def _design(args) -> int:
+    import json
+
+    from drake_bridge.design.report import design_report, format_report
+
+    try:
+        report = design_report(args.design, args.sticks, args.friction, args.error_mm,
+                               args.samples)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    analysis = report.pop("_analysis")
+    if args.plot:
+        from drake_bridge.design.plot import plot_side_view
+        plot_side_view(analysis.final, args.plot,
+                       f"{report['design']}: span {report['span_mm']:.1f} mm, margin "
+                       f"{report['margin_mm']:.2f} mm (binding contacts in red)")
+    print(json.dumps(report, indent=2) if args.json else format_report(report))
+    if args.plot and not args.json:
+        print(f"plot    {args.plot}")
+    return 0
+
+
+class UsageError(ValueError):
+    """A bad option value: reported like a bad scenario (one line, exit 2)."""
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="drake-bridge", description=__doc__.splitlines()[0])
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
@@ -36,6 +62,17 @@ def make_parser() -> argparse.ArgumentParser:
     snap.add_argument("--html", action="store_true",
                       help="also write a self-contained Meshcat replay (replay.html)")
     snap.set_defaults(run=_snapshot)
+
+    des = sub.add_parser("design", help="a bridge design: stages, span, margin, robustness")
+    des.add_argument("--design", default="lab", help="harmonic | lab | optimal (default lab)")
+    des.add_argument("--sticks", type=int, default=11, help="number of sticks (odd, >= 3)")
+    des.add_argument("--friction", type=float, default=0.0, help="Coulomb friction coefficient")
+    des.add_argument("--error-mm", type=float, default=2.0,
+                     help="placement error bound for the robustness estimate (mm)")
+    des.add_argument("--samples", type=int, default=200, help="Monte Carlo samples")
+    des.add_argument("--json", action="store_true", help="print JSON")
+    des.add_argument("--plot", default=None, help="write a side view with contact forces (PNG)")
+    des.set_defaults(run=_design)
     return parser
 
 
@@ -44,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.run(args)
-    except ScenarioError as e:
+    except (ScenarioError, UsageError) as e:
         print(f"drake-bridge: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

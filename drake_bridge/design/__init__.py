@@ -1,1 +1,30 @@
-"""What to build: bridge designs (the report's offsets; the analysis and optimizer come later)."""
+"""What to build: bridge designs, their static-stability analysis, robustness, the optimizer.
+
+    from drake_bridge.design import get_design, analyze_build
+    design = get_design("harmonic")            # or "lab", "optimal"
+    analysis = analyze_build(design)           # every stage of the build order
+"""
+
+from drake_bridge.design.bridge import (  # noqa: F401
+    BridgeDesign,
+    Placement,
+    harmonic_design,
+    lab_design,
+    two_tower_design,
+)
+from drake_bridge.design.stability import analyze, analyze_build, build_margin  # noqa: F401
+
+DESIGNS = ("harmonic", "lab", "optimal")
+
+
+def get_design(name: str, n_sticks: int = 11, friction: float = 0.0,
+               error_mm: float = 2.0) -> BridgeDesign:
+    """A built-in design by name (`optimal` is searched for the given friction and error)."""
+    if name == "harmonic":
+        return harmonic_design(n_sticks)
+    if name == "lab":
+        return lab_design(n_sticks)
+    if name == "optimal":
+        from drake_bridge.design.optimizer import optimal_design_cached
+        return optimal_design_cached(n_sticks, friction, error_mm).design
+    raise ValueError(f"design must be one of {', '.join(DESIGNS)}, got {name!r}")

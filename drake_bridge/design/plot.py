@@ -1,0 +1,58 @@
+"""Side view of a bridge (the bridge's vertical plane) with the balancing contact forces."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from drake_bridge.design.bridge import LEVEL_MM, STICK_MM
+from drake_bridge.design.stability import StabilityResult
+
+BLOCK_COLOURS = ("#f2d11a", "#80268f", "#1aad40")  # yellow, purple, green
+
+
+def plot_side_view(result: StabilityResult, path: str | Path, title: str = "") -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
+
+    fig, ax = plt.subplots(figsize=(10, 4.2))
+    ys = [s.y_mm for s in result.sticks]
+    left, right = min(ys) - STICK_MM, max(ys) + STICK_MM
+    ax.axhspan(-8, 0, color="#ccc7bd", zorder=0)
+    for i, s in enumerate(result.sticks):
+        z0 = (s.level - 1) * LEVEL_MM
+        for b, colour in enumerate(BLOCK_COLOURS):
+            y0 = s.y_mm - STICK_MM / 2 + b * STICK_MM / 3
+            ax.add_patch(Rectangle((y0, z0), STICK_MM / 3, LEVEL_MM, facecolor=colour,
+                                   edgecolor="black", lw=0.6, alpha=0.85, zorder=1))
+        ax.text(s.y_mm, z0 + LEVEL_MM / 2, str(i), ha="center", va="center", fontsize=8,
+                color="white", zorder=3)
+    if result.forces is not None:
+        scale = 12.0  # mm of arrow per stick weight
+        for contact, f in zip(result.contacts, result.forces):
+            binding = contact in result.binding
+            for p, (py, pz) in enumerate(contact.points(0.0)):
+                n, t = f[2 * p], f[2 * p + 1]
+                if abs(n) + abs(t) < 1e-6:
+                    continue
+                fy, fz = (n, t) if contact.kind == "end" else (t, n)
+                ax.annotate("", xy=(py, pz), xytext=(py - scale * fy, pz - scale * fz),
+                            arrowprops=dict(arrowstyle="->", lw=1.4,
+                                            color="red" if binding else "black"), zorder=4)
+    ax.set_xlim(left, right)
+    ax.set_ylim(-10, max(s.level for s in result.sticks) * LEVEL_MM + 20)
+    ax.set_aspect("equal")
+    ax.set_xlabel("offset from the bridge centre along the bridge (mm)")
+    ax.set_ylabel("height (mm)")
+    ax.set_title(title or f"margin {result.margin_mm:.2f} mm"
+                 + (" (binding contacts in red)" if result.binding else ""))
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
