@@ -30,6 +30,7 @@ test-slow: $(INSTALLED)
 bench: $(INSTALLED)
 	$(PY) benchmarks/kinematics.py
 	$(PY) benchmarks/simulation.py
+	$(PY) benchmarks/design.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache

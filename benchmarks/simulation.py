@@ -19,7 +19,7 @@ import time
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
-from drake_bridge.design.report_offsets import COMPROMISE_OFFSETS_MM, bridge_targets
+from drake_bridge.design.bridge import lab_design
 from drake_bridge.scenario import Explicit, load_scenario
 from drake_bridge.station import build_station
 from drake_bridge.station.arm_controller import hold_trajectory
@@ -46,7 +46,7 @@ def run(scenario, seconds: float, stacked: bool) -> tuple[float, float]:
     plant, models = station.plant, station.models
     pc = plant.GetMyContextFromRoot(context)
     if stacked:
-        place_sticks(plant, pc, models, bridge_targets(COMPROMISE_OFFSETS_MM))
+        place_sticks(plant, pc, models, lab_design().world_targets())
     simulator.AdvanceTo(0.3)
     p0 = stick_positions(plant, pc, models) if models.sticks else np.zeros((0, 3))
     start = time.perf_counter()

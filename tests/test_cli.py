@@ -58,3 +58,36 @@ def test_usage_error():
     result = run_cli("snapshot")
     assert result.returncode == 2
     assert "--out" in result.stderr
+
+
+def test_design_json(capsys):
+    import json
+    assert main(["design", "--design", "harmonic", "--json", "--samples", "50"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert {"design", "span_mm", "margin_mm", "e95_mm", "placements"} <= set(report)
+    assert report["design"] == "harmonic"
+    assert report["span_mm"] == 246.25
+    assert abs(report["margin_mm"] - 8.5625) < 1e-3
+    assert len(report["placements"]) == 11
+    assert report["placements"][0] == {"stick": 0, "level": 1, "y_mm": 85.625, "yaw_deg": 90.0,
+                                       "stage_margin_mm": report["placements"][0]["stage_margin_mm"]}
+
+
+def test_design_table_and_plot(tmp_path, capsys):
+    plot = tmp_path / "side.png"
+    assert main(["design", "--design", "lab", "--samples", "50", "--plot", str(plot)]) == 0
+    out = capsys.readouterr().out
+    assert "span    241.00 mm" in out and "margin  9.250 mm" in out and "e95" in out
+    image = cv2.imread(str(plot))
+    assert image is not None and image.shape[1] > 600
+
+
+def test_design_bad_input_exits_2_with_its_message():
+    for args, message in ((["--sticks", "2"], "--sticks must be an odd number >= 3"),
+                          (["--friction", "-1"], "--friction must be >= 0"),
+                          (["--error-mm", "-0.5"], "--error-mm must be >= 0"),
+                          (["--design", "arch"], "--design must be one of harmonic, lab, optimal")):
+        result = run_cli("design", *args)
+        assert result.returncode == 2, args
+        assert message in result.stderr
+        assert "Traceback" not in result.stderr

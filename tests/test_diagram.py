@@ -8,7 +8,7 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from drake_bridge import lab
-from drake_bridge.design.report_offsets import COMPROMISE_OFFSETS_MM, bridge_targets
+from drake_bridge.design.bridge import lab_design
 from drake_bridge.scenario import Explicit, StickPose, camera_fx
 from drake_bridge.station import build_station, make_planning_plant
 from drake_bridge.station.arm_controller import hold_trajectory
@@ -125,7 +125,7 @@ def test_six_level_lab_bridge_stands_still(default_scenario, contact):
     """Both towers at the report's compromise offsets plus the top stick: six levels."""
     scenario = scenario_with_sticks(default_scenario, 11)
     scenario.physics.contact = contact
-    drift, settled, _ = settle(scenario, bridge_targets(COMPROMISE_OFFSETS_MM))
+    drift, settled, _ = settle(scenario, lab_design().world_targets())
     assert drift < 0.0005
     assert settled < 0.001
 
@@ -133,7 +133,7 @@ def test_six_level_lab_bridge_stands_still(default_scenario, contact):
 def test_one_leaning_tower_stands_still(default_scenario):
     """One tower of the compromise offsets (five sticks, leaning inward) stands alone."""
     scenario = scenario_with_sticks(default_scenario, 6)
-    targets = bridge_targets(COMPROMISE_OFFSETS_MM)[0:10:2]  # the +Y tower, bottom-up
+    targets = lab_design().world_targets()[0:10:2]  # the +Y tower, bottom-up
     targets.append((0.05, -0.2, 0.0125, 0.0))  # the sixth stick lies on the table
     drift, _, _ = settle(scenario, targets)
     assert drift < 0.0005
