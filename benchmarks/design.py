@@ -62,7 +62,7 @@ def main() -> None:
           f"({t_build / t_solve:.0f}x a solve)")
 
     rng = np.random.default_rng(args.seed)
-    agree = {"rigid": 0, "inset": 0}
+    agree = {"rigid": 0, "inset": 0, "frictionless": 0}
     rows = {"stands/stands": 0, "falls/falls": 0, "stands/falls": 0, "falls/stands": 0}
     start = time.perf_counter()
     for i in range(args.designs):
@@ -74,6 +74,10 @@ def main() -> None:
         physics = simulate_placed(design, placed, seconds=args.seconds).stands
         agree["rigid"] += predicted == physics
         agree["inset"] += (margin >= SIM_INSET_MM) == physics
+        # The simulation's friction is regularized (a loaded contact creeps slowly), so a
+        # stack that needs friction to stand may not stand for ever: frictionless analysis.
+        margin_0 = analyze(placed, friction=0.0, binding=False).margin_mm
+        agree["frictionless"] += (margin_0 >= SIM_INSET_MM) == physics
         rows[f"{'stands' if predicted else 'falls'}/{'stands' if physics else 'falls'}"] += 1
         if (i + 1) % 10 == 0:
             print(f"  {i + 1:3d}/{args.designs} designs simulated, agreement so far "
@@ -84,6 +88,8 @@ def main() -> None:
     print(f"agreement, rigid sticks          : {agree['rigid']}/{n} = {agree['rigid'] / n:.1%}")
     print(f"agreement, simulated sticks' inset: {agree['inset']}/{n} = {agree['inset'] / n:.1%}"
           "  (target >= 95 %)")
+    print(f"agreement, inset, no friction     : {agree['frictionless']}/{n} = "
+          f"{agree['frictionless'] / n:.1%}")
 
 
 if __name__ == "__main__":

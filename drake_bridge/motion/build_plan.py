@@ -1,0 +1,102 @@
+"""The plan of a whole build: which stick goes where, and every move that puts it there.
+
+Open loop, from the scenario's true stick poses (the closed-loop task re-plans from what the
+camera sees). Each design placement, in build order, takes the nearest reachable stick not
+yet used whose rotation split fits the joint limits; the penultimate placement (the stick
+that closes the gap between the towers) slides in diagonally.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from drake_bridge import lab
+from drake_bridge.design.bridge import BridgeDesign
+from drake_bridge.motion.primitives import (
+    MotionLimits,
+    PlannedMove,
+    PlanningError,
+    rotate_and_move,
+)
+from drake_bridge.motion.reachability import Reach, stick_reach
+from drake_bridge.motion.rotation import REPORT_BIAS_DEG, RotationError, plan_rotation
+from drake_bridge.scenario import Scenario
+from drake_bridge.station import make_planning_plant
+from drake_bridge.station.world import home_q, robot_kinematics
+
+
+@dataclass
+class Assignment:
+    placement: int
+    stick: int
+    turn_deg: float
+
+
+@dataclass
+class BuildPlan:
+    moves: list[PlannedMove]
+    assignments: list[Assignment]
+    unreachable: list[Reach]
+    events: list[str] = field(default_factory=list)
+
+    @property
+    def duration(self) -> float:
+        return self.moves[-1].end_time if self.moves else 0.0
+
+
+def plan_build(scenario: Scenario, design: BridgeDesign, symmetric: bool = True,
+               bias_deg: float = REPORT_BIAS_DEG, limits: MotionLimits = MotionLimits(),
+               slide_in: bool = True) -> BuildPlan:
+    kin = robot_kinematics(scenario)
+    _, plant, _, _ = make_planning_plant(scenario)
+    sticks = scenario.stick_poses()
+    reach = stick_reach(kin, scenario)
+    unreachable = [r for r in reach if not r.reachable]
+    events = [f"unreachable: {r.describe()}" for r in unreachable]
+    free = [k for k, r in enumerate(reach) if r.reachable]
+    q = home_q(scenario)
+    t = 0.0
+    moves, assignments = [], []
+    targets = design.world_targets()
+    penultimate = len(targets) - 2
+    for i, (x, y, z, yaw) in enumerate(targets):
+        top_z = z + lab.STICK_HEIGHT / 2
+        order = sorted(free, key=lambda k: math.hypot(sticks[k].x - x, sticks[k].y - y))
+        planned = None
+        for k in order:
+            stick = sticks[k]
+            try:
+                split = plan_rotation(kin, (stick.x, stick.y, lab.STICK_HEIGHT),
+                                      (x, y, top_z), stick.yaw_deg, math.degrees(yaw),
+                                      bias_deg, symmetric)
+                move = None
+                if slide_in and i == penultimate:
+                    from drake_bridge.motion.slide_in import slide_in_move
+                    move, note = slide_in_move(scenario, kin, plant, q, stick, split,
+                                               design, i, t, limits)
+                    events.append(note)
+                if move is None:
+                    move = rotate_and_move(kin, plant, q, (stick.x, stick.y), lab.STICK_HEIGHT,
+                                           (x, y), top_z, split, t, limits,
+                                           name=f"stick_{k}->placement_{i}")
+                planned = (k, split, move)
+                break
+            except (RotationError, PlanningError) as e:
+                events.append(f"placement {i}: stick_{k} skipped: {e}")
+        if planned is None:
+            events.append(f"placement {i}: no stick can be planned to it; the plan stops")
+            break
+        k, split, move = planned
+        free.remove(k)
+        moves.append(move)
+        assignments.append(Assignment(i, k, split.turn_deg))
+        q = move.waypoints[-1].q
+        t = move.end_time
+    return BuildPlan(moves, assignments, unreachable, events)
+
+
+def tip_positions_at_waypoints(kin, move: PlannedMove) -> np.ndarray:
+    return np.array([kin.fk(w.q)[:3, 3] for w in move.waypoints])

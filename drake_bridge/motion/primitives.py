@@ -1,0 +1,246 @@
+"""Motion primitives: joint-space trajectories through closed-form IK waypoints, timed by
+TOPPRA within the UR3's velocity and acceleration limits.
+
+Rotate-and-move, as in the report: from the pick pose rise to a waypoint 5 cm above, move
+and turn at once to 5 cm above the target, descend top-down, release, rise. Every
+Cartesian segment is sampled densely and solved with the IK branch nearest the previous
+sample, so the arm stays on one branch and never flips its wrist; each segment starts and
+ends at rest.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.multibody.optimization import CalcGridPointsOptions, Toppra
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.trajectories import PiecewisePolynomial
+
+from drake_bridge.kinematics import UR3Kinematics, top_down_pose
+from drake_bridge.motion.rotation import RotationSplit
+
+APPROACH_HEIGHT = 0.05   # the report's waypoints, 5 cm above pick and place
+HOVER = 0.001            # cup lip above the stick's top face when the suction switches
+SUCTION_DWELL = 0.3      # s at rest while the vacuum builds or releases
+
+
+class PlanningError(RuntimeError):
+    """A move cannot be planned (unreachable pose, branch change, failed timing)."""
+
+
+@dataclass(frozen=True)
+class MotionLimits:
+    """Joint speed and acceleration limits for planning (rad/s, rad/s^2).
+
+    Defaults: half the UR3's rated joint speeds (180/360 deg/s), as the lab ran its robot,
+    and accelerations a UR3 reaches comfortably with a light payload.
+    """
+
+    velocity: tuple[float, ...] = tuple(0.5 * math.radians(v) for v in (180, 180, 180, 360, 360, 360))
+    acceleration: tuple[float, ...] = (3.0, 3.0, 3.0, 6.0, 6.0, 6.0)
+
+
+@dataclass
+class Waypoint:
+    label: str
+    time: float
+    q: np.ndarray
+    X_WT: np.ndarray
+
+
+@dataclass
+class PlannedMove:
+    """One pick-and-place: the joint trajectory, its waypoints and the suction switching."""
+
+    name: str
+    kind: str                                  # "top_down" or "slide_in"
+    trajectory: PiecewisePolynomial
+    waypoints: list[Waypoint]
+    suction: list[tuple[float, bool]] = field(default_factory=list)  # (time, on)
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def start_time(self) -> float:
+        return self.trajectory.start_time()
+
+    @property
+    def end_time(self) -> float:
+        return self.trajectory.end_time()
+
+
+def tip_pose(x, y, z, yaw_deg) -> np.ndarray:
+    return top_down_pose(x, y, z, math.radians(yaw_deg))
+
+
+def _interpolate_poses(X_a: np.ndarray, X_b: np.ndarray, n: int) -> list[np.ndarray]:
+    """Straight-line positions and linearly interpolated yaw between two top-down poses."""
+    yaw_a = math.atan2(X_a[1, 0], X_a[0, 0])
+    yaw_b = math.atan2(X_b[1, 0], X_b[0, 0])
+    dyaw = (yaw_b - yaw_a + math.pi) % (2 * math.pi) - math.pi
+    out = []
+    for s in np.linspace(0.0, 1.0, n):
+        p = (1 - s) * X_a[:3, 3] + s * X_b[:3, 3]
+        out.append(top_down_pose(*p, yaw_a + s * dyaw))
+    return out
+
+
+def cartesian_segment(kin: UR3Kinematics, X_a: np.ndarray, X_b: np.ndarray, q_start,
+                      step: float = 0.005, max_joint_step: float = 0.15) -> np.ndarray:
+    """Joint samples (N x 6) along the straight top-down segment X_a -> X_b, staying on the
+    IK branch of q_start. Raises PlanningError where no IK solution or a branch jump."""
+    yaw_a = math.atan2(X_a[1, 0], X_a[0, 0])
+    yaw_b = math.atan2(X_b[1, 0], X_b[0, 0])
+    turn = abs((yaw_b - yaw_a + math.pi) % (2 * math.pi) - math.pi)
+    length = np.linalg.norm(X_b[:3, 3] - X_a[:3, 3]) + 0.05 * turn
+    n = max(2, int(math.ceil(length / step)) + 1)
+    q_prev = np.asarray(q_start, dtype=float)
+    samples = []
+    for X in _interpolate_poses(X_a, X_b, n):
+        solutions = kin.ik(X, q_prev)
+        if not solutions:
+            p = X[:3, 3]
+            raise PlanningError(f"no IK solution at ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) m "
+                                f"within the joint limits")
+        q = solutions[0]
+        if np.abs(q - q_prev).max() > max_joint_step and samples:
+            raise PlanningError("the IK branch changes along a straight segment "
+                                f"(joint step {np.abs(q - q_prev).max():.2f} rad)")
+        samples.append(q)
+        q_prev = q
+    return np.array(samples)
+
+
+def _toppra(path, plant, v, a):
+    grid = Toppra.CalcGridPoints(path, CalcGridPointsOptions())
+    toppra = Toppra(path, plant, grid)
+    toppra.AddJointVelocityLimit(-v, v)
+    toppra.AddJointAccelerationLimit(-a, a)
+    s_of_t = toppra.SolvePathParameterization()
+    if s_of_t is None:
+        raise PlanningError("TOPPRA found no timing within the joint limits")
+    return s_of_t
+
+
+def _sample(path, s_of_t, t0, dt) -> PiecewisePolynomial:
+    T = s_of_t.end_time()
+    times = np.linspace(0.0, T, max(2, int(math.ceil(T / dt)) + 1))
+    s = np.array([s_of_t.value(t)[0, 0] for t in times])
+    sdot = np.array([s_of_t.EvalDerivative(t, 1)[0, 0] for t in times])
+    q = np.array([path.value(si).ravel() for si in s])
+    qdot = np.array([path.EvalDerivative(si, 1).ravel() for si in s]) * sdot[:, None]
+    qdot[0] = qdot[-1] = 0.0
+    return PiecewisePolynomial.CubicHermite(times + t0, q.T, qdot.T)
+
+
+def limit_ratios(trajectory, limits: MotionLimits, samples_per_s: int = 500):
+    """Largest |velocity| and |acceleration| over the limits, on a dense check."""
+    t0, t1 = trajectory.start_time(), trajectory.end_time()
+    ts = np.linspace(t0, t1, max(50, int((t1 - t0) * samples_per_s)))
+    v = np.array([trajectory.EvalDerivative(t, 1).ravel() for t in ts])
+    a = np.array([trajectory.EvalDerivative(t, 2).ravel() for t in ts])
+    return (float((np.abs(v) / np.asarray(limits.velocity)).max()),
+            float((np.abs(a) / np.asarray(limits.acceleration)).max()))
+
+
+def time_parameterize(plant: MultibodyPlant, Q: np.ndarray, limits: MotionLimits,
+                      t0: float = 0.0, dt: float = 0.02) -> PiecewisePolynomial:
+    """Time-optimal timing of a joint path (rows of Q) by TOPPRA, at rest at both ends.
+
+    Returned as a cubic Hermite spline sampled every dt (what is executed is what is stored
+    and compared). TOPPRA's acceleration is bang-bang, which the spline rounds off with
+    some overshoot: the spline is checked densely against the real limits and, where it
+    overshoots, TOPPRA is re-run with the acceleration limit lowered by the overshoot."""
+    if len(Q) < 2 or np.ptp(Q, axis=0).max() < 1e-9:
+        return hold(Q[0], t0, dt)
+    # Path parameter: cumulative joint-space arc length, so TOPPRA's grid is even.
+    seg = np.linalg.norm(np.diff(Q, axis=0), axis=1)
+    Q = Q[np.concatenate([[True], seg > 1e-9])]
+    s = np.concatenate([[0.0], np.cumsum(seg[seg > 1e-9])])
+    path = PiecewisePolynomial.CubicShapePreserving(s, Q.T, zero_end_point_derivatives=True)
+    v = np.asarray(limits.velocity, dtype=float)
+    a = np.asarray(limits.acceleration, dtype=float)
+    scale_v = scale_a = 1.0
+    for _ in range(4):
+        trajectory = _sample(path, _toppra(path, plant, v * scale_v, a * scale_a), t0, dt)
+        ratio_v, ratio_a = limit_ratios(trajectory, limits, samples_per_s=2000)
+        if ratio_v <= 0.99 and ratio_a <= 0.99:
+            return trajectory
+        scale_v /= max(1.0, ratio_v / 0.98)
+        scale_a /= max(1.0, ratio_a / 0.98)
+    raise PlanningError("could not time the path within the joint limits")
+
+
+def concatenate(pieces: list[PiecewisePolynomial]) -> PiecewisePolynomial:
+    """One trajectory from pieces that follow each other in time."""
+    result = copy.deepcopy(pieces[0])
+    for piece in pieces[1:]:
+        if abs(piece.start_time() - result.end_time()) > 1e-9:
+            raise ValueError("trajectory pieces must follow each other")
+        result.ConcatenateInTime(piece)
+    return result
+
+
+def hold(q, t0: float, duration: float) -> PiecewisePolynomial:
+    q = np.asarray(q, dtype=float)
+    return PiecewisePolynomial.CubicHermite([t0, t0 + duration], np.stack([q, q], 1),
+                                            np.zeros((6, 2)))
+
+
+def rotate_and_move(kin: UR3Kinematics, plant: MultibodyPlant, q_start, pick_xy,
+                    pick_top_z: float, place_xy, place_top_z: float, split: RotationSplit,
+                    t0: float = 0.0, limits: MotionLimits = MotionLimits(),
+                    name: str = "move") -> PlannedMove:
+    """The report's rotate-and-move, from q_start (the arm at rest) back to rest above the
+    placed stick. Suction switches on at the pick and off at the place."""
+    X = {
+        "above_pick": tip_pose(*pick_xy, pick_top_z + HOVER + APPROACH_HEIGHT, split.pick_yaw_deg),
+        "pick": tip_pose(*pick_xy, pick_top_z + HOVER, split.pick_yaw_deg),
+        "above_place": tip_pose(*place_xy, place_top_z + HOVER + APPROACH_HEIGHT,
+                                split.place_yaw_deg),
+        "place": tip_pose(*place_xy, place_top_z + HOVER, split.place_yaw_deg),
+    }
+    q_start = np.asarray(q_start, dtype=float)
+    solutions = kin.ik(X["above_pick"], q_start)
+    if not solutions:
+        raise PlanningError(f"the pick at ({pick_xy[0]:.3f}, {pick_xy[1]:.3f}) m is out of reach")
+    q_above_pick = solutions[0]
+    # Transit from wherever the arm rests: in joint space, high above the table.
+    transit = np.linspace(q_start, q_above_pick, 20)
+    # Carry at the height of the higher approach waypoint, so the held stick passes 5 cm
+    # above everything built so far (towers grow toward the target's level).
+    carry_z = max(X["above_pick"][2, 3], X["above_place"][2, 3])
+    X["carry_start"] = tip_pose(*pick_xy, carry_z, split.pick_yaw_deg)
+    X["carry_end"] = tip_pose(*place_xy, carry_z, split.place_yaw_deg)
+    descend = cartesian_segment(kin, X["above_pick"], X["pick"], q_above_pick)
+    rise = cartesian_segment(kin, X["pick"], X["carry_start"], descend[-1])
+    carry = cartesian_segment(kin, X["carry_start"], X["carry_end"], rise[-1])
+    lower = cartesian_segment(kin, X["carry_end"], X["place"], carry[-1])
+    leave = cartesian_segment(kin, X["place"], X["above_place"], lower[-1])
+
+    pieces, waypoints, suction = [], [], []
+    t = t0
+
+    def add(Q, label_end, pose):
+        nonlocal t
+        piece = time_parameterize(plant, Q, limits, t)
+        pieces.append(piece)
+        t = piece.end_time()
+        waypoints.append(Waypoint(label_end, t, Q[-1], pose))
+
+    waypoints.append(Waypoint("start", t0, q_start, kin.fk(q_start)))
+    add(transit, "above_pick", X["above_pick"])
+    add(descend, "pick", X["pick"])
+    pieces.append(hold(descend[-1], t, SUCTION_DWELL))
+    suction.append((t, True))
+    t += SUCTION_DWELL
+    add(rise, "lifted", X["carry_start"])
+    add(carry, "above_place", X["carry_end"])
+    add(lower, "place", X["place"])
+    pieces.append(hold(lower[-1], t, SUCTION_DWELL))
+    suction.append((t, False))
+    t += SUCTION_DWELL
+    add(leave, "above_placed", X["above_place"])
+    return PlannedMove(name, "top_down", concatenate(pieces), waypoints, suction)

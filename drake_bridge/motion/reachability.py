@@ -1,0 +1,51 @@
+"""Whether the arm can pick a stick (or place one) top-down, before it tries."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from drake_bridge import lab
+from drake_bridge.kinematics import UR3Kinematics, top_down_pose
+from drake_bridge.motion.primitives import APPROACH_HEIGHT, HOVER
+
+
+@dataclass(frozen=True)
+class Reach:
+    """Reachability of one top-down pose: which cup yaws (deg) the arm can take there."""
+
+    name: str
+    x: float
+    y: float
+    z: float
+    yaws_deg: tuple[float, ...]
+
+    @property
+    def reachable(self) -> bool:
+        return bool(self.yaws_deg)
+
+    def describe(self) -> str:
+        where = f"{self.name} at ({self.x:.3f}, {self.y:.3f}) m"
+        if self.reachable:
+            return f"{where}: reachable at {len(self.yaws_deg)} of 24 cup yaws"
+        return (f"{where} is out of reach: no top-down pose there (nor 5 cm above it) fits the "
+                f"joint limits at any cup yaw")
+
+
+def top_down_reach(kin: UR3Kinematics, name: str, x: float, y: float, top_z: float) -> Reach:
+    """The cup yaws (every 15 deg) at which both the pose at the stick top and the pose
+    5 cm above it have IK solutions within the joint limits (joint-6 window included)."""
+    yaws = np.arange(-180.0, 180.0, 15.0)
+    X_at = np.array([top_down_pose(x, y, top_z + HOVER, math.radians(a)) for a in yaws])
+    X_up = np.array([top_down_pose(x, y, top_z + HOVER + APPROACH_HEIGHT, math.radians(a))
+                     for a in yaws])
+    ok = kin.ik_batch(X_at)[1].any(axis=1) & kin.ik_batch(X_up)[1].any(axis=1)
+    return Reach(name, x, y, top_z, tuple(float(a) for a in yaws[ok]))
+
+
+def stick_reach(kin: UR3Kinematics, scenario) -> list[Reach]:
+    """Reachability of every stick of a scenario's layout, named stick_k."""
+    return [top_down_reach(kin, f"stick_{k}", p.x, p.y, lab.STICK_HEIGHT)
+            for k, p in enumerate(scenario.stick_poses())]

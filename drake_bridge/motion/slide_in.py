@@ -1,0 +1,269 @@
+"""The diagonal slide-in, planned by Drake's KinematicTrajectoryOptimization.
+
+The report: "for the penultimate block, which needs to touch the block from the other
+location, inaccuracies in block pick up cause the blocks to touch each other on its way
+down ... we therefore modify the motion such that the penultimate block slides in
+diagonally." Here the held stick comes in from outside and above, along a straight
+diagonal (configurable angle) through a narrow corridor, and a trajectory optimization on
+the planning plant (the held stick welded to the cup, the sticks already placed welded to
+the world) keeps every body at least `clearance` from everything until the last few
+millimetres of the approach, within the joint position, velocity and acceleration limits,
+trading duration against path energy. It is solved first without the distance constraints
+and then with them, warm-started; the clearance is re-checked densely along the result
+(the constraints hold only at their samples) and the solve is refined where it is not met.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.inverse_kinematics import (
+    MinimumDistanceLowerBoundConstraint,
+    OrientationConstraint,
+    PositionConstraint,
+)
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.planning import KinematicTrajectoryOptimization
+from pydrake.solvers import SnoptSolver
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.trajectories import BsplineTrajectory, PiecewisePolynomial
+
+from drake_bridge import lab
+from drake_bridge.kinematics import top_down_pose
+from drake_bridge.motion.primitives import (
+    APPROACH_HEIGHT,
+    HOVER,
+    SUCTION_DWELL,
+    MotionLimits,
+    PlannedMove,
+    PlanningError,
+    Waypoint,
+    cartesian_segment,
+    concatenate,
+    hold,
+    limit_ratios,
+    time_parameterize,
+    tip_pose,
+)
+from drake_bridge.motion.rotation import RotationSplit
+from drake_bridge.paths import model_file
+from drake_bridge.station.world import add_lab
+
+
+@dataclass(frozen=True)
+class SlideInConfig:
+    angle_deg: float = 45.0          # of the diagonal, above the horizontal
+    distance: float = 0.03           # length of the diagonal (m)
+    clearance: float = 0.003         # kept until the final contact approach (m)
+    contact_approach: float = 0.004  # the last part of the diagonal where contact may happen
+    corridor: float = 0.002          # half-width of the corridor around the diagonal (m)
+    control_points: int = 10
+    samples: int = 25                # distance-constraint samples
+    dense_check: int = 200
+
+
+def slide_in_plant(scenario, built_targets, X_TS: RigidTransform):
+    """The planning plant with the held stick welded at X_TS under the cup tip and the
+    sticks placed so far welded to the world. Returns (diagram, plant, scene_graph)."""
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
+    add_lab(plant, scenario, with_sticks=False, with_servo=False)
+    stick_file = model_file("stick.sdf")
+    (held,) = Parser(plant, "held").AddModels(stick_file)
+    plant.WeldFrames(plant.GetFrameByName("cup_tip"), plant.GetFrameByName("stick", held), X_TS)
+    for k, (x, y, z, yaw) in enumerate(built_targets):
+        (inst,) = Parser(plant, f"built_{k}").AddModels(stick_file)
+        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("stick", inst),
+                         RigidTransform(RotationMatrix.MakeZRotation(yaw), [x, y, z]))
+    plant.Finalize()
+    return builder.Build(), plant, scene_graph
+
+
+def min_distance(diagram, plant, scene_graph, q, context=None) -> float:
+    """Smallest signed distance between any two collision geometries that may collide."""
+    context = context or diagram.CreateDefaultContext()
+    plant.SetPositions(plant.GetMyMutableContextFromRoot(context), q)
+    query = scene_graph.get_query_output_port().Eval(scene_graph.GetMyContextFromRoot(context))
+    pairs = query.ComputeSignedDistancePairwiseClosestPoints(0.05)
+    return min((p.distance for p in pairs), default=0.05)
+
+
+def _diagonal_poses(place_xy, place_top_z, outward, yaw_deg, cfg: SlideInConfig):
+    a = math.radians(cfg.angle_deg)
+    end = np.array([place_xy[0], place_xy[1], place_top_z + HOVER])
+    direction = np.array([0.0, outward * math.cos(a), math.sin(a)])
+    start = end + cfg.distance * direction
+    return start, end
+
+
+def solve_slide_in(diagram, plant, scene_graph, q_start, q_end, start, end, yaw_deg,
+                   limits: MotionLimits, cfg: SlideInConfig):
+    """The optimized slide-in from q_start (at `start`) to q_end (at `end`): a
+    BsplineTrajectory, its dense-check clearance and a note of what happened."""
+    context = diagram.CreateDefaultContext()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    tip = plant.GetFrameByName("cup_tip")
+    R_WT = RotationMatrix(top_down_pose(0, 0, 0, math.radians(yaw_deg))[:3, :3])
+    n = plant.num_positions()
+    trajopt = KinematicTrajectoryOptimization(n, cfg.control_points, 4)
+    prog = trajopt.get_mutable_prog()
+    trajopt.AddDurationCost(1.0)
+    trajopt.AddPathEnergyCost(1.0)
+    trajopt.AddPositionBounds(plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits())
+    v = np.asarray(limits.velocity)
+    trajopt.AddVelocityBounds(-v, v)
+    a = np.asarray(limits.acceleration)
+    trajopt.AddAccelerationBounds(-a, a)
+    trajopt.AddDurationConstraint(0.2, 5.0)
+    trajopt.AddPathPositionConstraint(q_start, q_start, 0)
+    trajopt.AddPathPositionConstraint(q_end, q_end, 1)
+    trajopt.AddPathVelocityConstraint(np.zeros(n), np.zeros(n), 0)
+    trajopt.AddPathVelocityConstraint(np.zeros(n), np.zeros(n), 1)
+    # The corridor: the cup tip on the diagonal, pointing down at the place yaw.
+    for s in np.linspace(0.1, 0.9, 9):
+        p = (1 - s) * start + s * end
+        trajopt.AddPathPositionConstraint(
+            PositionConstraint(plant, plant.world_frame(), p - cfg.corridor, p + cfg.corridor,
+                               tip, np.zeros(3), plant_context), s)
+        trajopt.AddPathPositionConstraint(
+            OrientationConstraint(plant, plant.world_frame(), R_WT, tip, RotationMatrix(),
+                                  math.radians(2.0), plant_context), s)
+    # Warm start: a straight line in joint space, then the solve without distances.
+    guess = np.linspace(q_start, q_end, cfg.control_points).T
+    trajopt.SetInitialGuess(BsplineTrajectory(trajopt.basis(),
+                                              [guess[:, [i]] for i in range(guess.shape[1])]))
+    solver = SnoptSolver()
+    result = solver.Solve(prog)
+    if not result.is_success():
+        raise PlanningError("the slide-in has no solution even without distance constraints")
+    free_solution = trajopt.ReconstructTrajectory(result)
+    s_contact = 1.0 - cfg.contact_approach / cfg.distance
+    samples = np.linspace(0.0, s_contact, cfg.samples)
+    note = "slide-in solved"
+    for attempt in range(3):
+        for s in samples:
+            trajopt.AddPathPositionConstraint(
+                MinimumDistanceLowerBoundConstraint(plant, cfg.clearance, plant_context,
+                                                    None, 0.01), s)
+        trajopt.SetInitialGuess(free_solution)
+        result = solver.Solve(prog)
+        if not result.is_success():
+            raise PlanningError(f"the slide-in with {cfg.clearance * 1000:.0f} mm clearance "
+                                f"failed to solve ({result.get_solution_result()})")
+        trajectory = trajopt.ReconstructTrajectory(result)
+        dense = np.linspace(0.0, s_contact, cfg.dense_check)
+        T = trajectory.end_time() - trajectory.start_time()
+        clear = [min_distance(diagram, plant, scene_graph,
+                              trajectory.value(trajectory.start_time() + s * T).ravel(), context)
+                 for s in dense]
+        worst = min(clear)
+        if worst >= cfg.clearance - 1e-4:
+            return trajectory, worst, note + (f" (refined {attempt}x)" if attempt else "")
+        # Refine: constrain where the dense check found the path too close.
+        samples = dense[np.array(clear) < cfg.clearance]
+        note = "slide-in solved"
+    raise PlanningError(f"the slide-in keeps only {worst * 1000:.2f} mm clearance after "
+                        "refinement")
+
+
+def slide_in_move(scenario, kin, plant_unused, q_start, stick, split: RotationSplit, design,
+                  index: int, t0: float, limits: MotionLimits = MotionLimits(),
+                  cfg: SlideInConfig = SlideInConfig()):
+    """The penultimate move with a diagonal slide-in; (None, note) if it cannot be planned
+    (the caller then falls back to the top-down primitive and reports the note)."""
+    from drake_bridge.station import make_planning_plant
+
+    targets = design.world_targets()
+    x, y, z, yaw = targets[index]
+    top_z = z + lab.STICK_HEIGHT / 2
+    hy = design.home_xy[1]
+    outward = 1.0 if y >= hy else -1.0
+    start, end = _diagonal_poses((x, y), top_z, outward, split.place_yaw_deg, cfg)
+    _, arm_plant, _, _ = make_planning_plant(scenario)
+    try:
+        X_pick = tip_pose(stick.x, stick.y, lab.STICK_HEIGHT + HOVER, split.pick_yaw_deg)
+        X_WS = RigidTransform(RotationMatrix.MakeZRotation(math.radians(stick.yaw_deg)),
+                              [stick.x, stick.y, lab.STICK_HEIGHT / 2]).GetAsMatrix4()
+        X_TS = RigidTransform(np.linalg.inv(X_pick) @ X_WS)
+        diagram, plant, scene_graph = slide_in_plant(scenario, targets[:index], X_TS)
+        X = {
+            "above_pick": tip_pose(stick.x, stick.y, lab.STICK_HEIGHT + HOVER + APPROACH_HEIGHT,
+                                   split.pick_yaw_deg),
+            "pick": X_pick,
+            "diagonal_start": top_down_pose(*start, math.radians(split.place_yaw_deg)),
+            "place": top_down_pose(*end, math.radians(split.place_yaw_deg)),
+        }
+        carry_z = max(X["above_pick"][2, 3], start[2] + APPROACH_HEIGHT)
+        X["carry_start"] = tip_pose(stick.x, stick.y, carry_z, split.pick_yaw_deg)
+        X["carry_end"] = top_down_pose(start[0], start[1], carry_z,
+                                       math.radians(split.place_yaw_deg))
+        q_above = kin.ik(X["above_pick"], q_start)
+        if not q_above:
+            raise PlanningError("the pick is out of reach")
+        transit = np.linspace(q_start, q_above[0], 20)
+        descend = cartesian_segment(kin, X["above_pick"], X["pick"], q_above[0])
+        rise = cartesian_segment(kin, X["pick"], X["carry_start"], descend[-1])
+        carry = cartesian_segment(kin, X["carry_start"], X["carry_end"], rise[-1])
+        lower = cartesian_segment(kin, X["carry_end"], X["diagonal_start"], carry[-1])
+        q_end = kin.ik(X["place"], lower[-1])
+        if not q_end:
+            raise PlanningError("the placement is out of reach")
+        bspline, clearance, note = solve_slide_in(diagram, plant, scene_graph, lower[-1],
+                                                  q_end[0], start, end, split.place_yaw_deg,
+                                                  limits, cfg)
+        leave = cartesian_segment(kin, X["place"], tip_pose(x, y, top_z + HOVER +
+                                                            APPROACH_HEIGHT,
+                                                            split.place_yaw_deg), q_end[0])
+    except PlanningError as e:
+        return None, f"placement {index}: slide-in not planned ({e}); top-down instead"
+
+    pieces, waypoints, suction = [], [], []
+    t = t0
+
+    def add(piece, label, q, pose):
+        nonlocal t
+        pieces.append(piece)
+        t = piece.end_time()
+        waypoints.append(Waypoint(label, t, q, pose))
+
+    waypoints.append(Waypoint("start", t0, np.asarray(q_start), kin.fk(q_start)))
+    add(time_parameterize(arm_plant, transit, limits, t), "above_pick", transit[-1],
+        X["above_pick"])
+    add(time_parameterize(arm_plant, descend, limits, t), "pick", descend[-1], X["pick"])
+    pieces.append(hold(descend[-1], t, SUCTION_DWELL))
+    suction.append((t, True))
+    t += SUCTION_DWELL
+    add(time_parameterize(arm_plant, rise, limits, t), "lifted", rise[-1], X["carry_start"])
+    add(time_parameterize(arm_plant, carry, limits, t), "above_place", carry[-1], X["carry_end"])
+    add(time_parameterize(arm_plant, lower, limits, t), "diagonal_start", lower[-1],
+        X["diagonal_start"])
+    add(_sampled(bspline, t, limits), "place", q_end[0], X["place"])
+    pieces.append(hold(q_end[0], t, SUCTION_DWELL))
+    suction.append((t, False))
+    t += SUCTION_DWELL
+    add(time_parameterize(arm_plant, leave, limits, t), "above_placed", leave[-1],
+        tip_pose(x, y, top_z + HOVER + APPROACH_HEIGHT, split.place_yaw_deg))
+    move = PlannedMove(f"stick->placement_{index}", "slide_in", concatenate(pieces), waypoints,
+                       suction, [f"{note}; dense-check clearance {clearance * 1000:.2f} mm"])
+    return move, f"placement {index}: {note}, clearance {clearance * 1000:.2f} mm"
+
+
+def _sampled(bspline, t0: float, limits: MotionLimits, dt: float = 0.02) -> PiecewisePolynomial:
+    """The optimized B-spline as the stored cubic Hermite form, slowed if sampling it
+    overshoots a limit."""
+    T = bspline.end_time() - bspline.start_time()
+    for stretch in (1.0, 1.1, 1.25, 1.5, 2.0):
+        times = np.linspace(0.0, T * stretch, max(2, int(math.ceil(T * stretch / dt)) + 1))
+        q = np.array([bspline.value(bspline.start_time() + t / stretch).ravel() for t in times])
+        qd = np.array([bspline.EvalDerivative(bspline.start_time() + t / stretch, 1).ravel()
+                       for t in times]) / stretch
+        qd[0] = qd[-1] = 0.0
+        piece = PiecewisePolynomial.CubicHermite(times + t0, q.T, qd.T)
+        v, a = limit_ratios(piece, limits, 2000)
+        if v <= 1.0 and a <= 1.0:
+            return piece
+    raise PlanningError("the slide-in cannot be sampled within the joint limits")
