@@ -31,6 +31,7 @@ bench: $(INSTALLED)
 	$(PY) benchmarks/kinematics.py
 	$(PY) benchmarks/simulation.py
 	$(PY) benchmarks/design.py
+	$(PY) benchmarks/planning.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache

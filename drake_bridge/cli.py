@@ -46,6 +46,23 @@ def _design(args) -> int:
     return 0
 
 
+def _golden(args) -> int:
+    from pathlib import Path
+
+    from drake_bridge.motion.golden import GOLDEN_DIR, compare_with_golden, write_golden
+
+    directory = Path(args.dir) if args.dir else GOLDEN_DIR
+    if args.update:
+        print(f"golden: wrote {write_golden(directory)} (review the diff before committing)")
+        return 0
+    problems = compare_with_golden(directory)
+    for p in problems:
+        print(f"golden: {p}")
+    print("golden: the plan matches the goldens" if not problems else
+          f"golden: {len(problems)} differences (drake-bridge golden --update to accept)")
+    return 0 if not problems else 1
+
+
 class UsageError(ValueError):
     """A bad option value: reported like a bad scenario (one line, exit 2)."""
 
@@ -73,6 +90,11 @@ def make_parser() -> argparse.ArgumentParser:
     des.add_argument("--json", action="store_true", help="print JSON")
     des.add_argument("--plot", default=None, help="write a side view with contact forces (PNG)")
     des.set_defaults(run=_design)
+
+    gold = sub.add_parser("golden", help="compare the default build's plan with the goldens")
+    gold.add_argument("--update", action="store_true", help="rewrite the golden files")
+    gold.add_argument("--dir", default=None, help="golden folder (default tests/golden)")
+    gold.set_defaults(run=_golden)
     return parser
 
 

@@ -49,7 +49,7 @@ class BuildPlan:
 
 def plan_build(scenario: Scenario, design: BridgeDesign, symmetric: bool = True,
                bias_deg: float = REPORT_BIAS_DEG, limits: MotionLimits = MotionLimits(),
-               slide_in: bool = True) -> BuildPlan:
+               slide_in: bool = True, slide_in_config=None) -> BuildPlan:
     kin = robot_kinematics(scenario)
     _, plant, _, _ = make_planning_plant(scenario)
     sticks = scenario.stick_poses()
@@ -74,9 +74,9 @@ def plan_build(scenario: Scenario, design: BridgeDesign, symmetric: bool = True,
                                       bias_deg, symmetric)
                 move = None
                 if slide_in and i == penultimate:
-                    from drake_bridge.motion.slide_in import slide_in_move
-                    move, note = slide_in_move(scenario, kin, plant, q, stick, split,
-                                               design, i, t, limits)
+                    from drake_bridge.motion.slide_in import SlideInConfig, slide_in_move
+                    move, note = slide_in_move(scenario, kin, q, stick, split, design, i, t,
+                                               limits, slide_in_config or SlideInConfig())
                     events.append(note)
                 if move is None:
                     move = rotate_and_move(kin, plant, q, (stick.x, stick.y), lab.STICK_HEIGHT,

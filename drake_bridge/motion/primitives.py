@@ -127,10 +127,10 @@ def _toppra(path, plant, v, a):
 def _sample(path, s_of_t, t0, dt) -> PiecewisePolynomial:
     T = s_of_t.end_time()
     times = np.linspace(0.0, T, max(2, int(math.ceil(T / dt)) + 1))
-    s = np.array([s_of_t.value(t)[0, 0] for t in times])
-    sdot = np.array([s_of_t.EvalDerivative(t, 1)[0, 0] for t in times])
-    q = np.array([path.value(si).ravel() for si in s])
-    qdot = np.array([path.EvalDerivative(si, 1).ravel() for si in s]) * sdot[:, None]
+    s = np.clip(s_of_t.vector_values(times)[0], path.start_time(), path.end_time())
+    sdot = s_of_t.MakeDerivative(1).vector_values(times)[0]
+    q = path.vector_values(s).T
+    qdot = path.MakeDerivative(1).vector_values(s).T * sdot[:, None]
     qdot[0] = qdot[-1] = 0.0
     return PiecewisePolynomial.CubicHermite(times + t0, q.T, qdot.T)
 
@@ -139,10 +139,10 @@ def limit_ratios(trajectory, limits: MotionLimits, samples_per_s: int = 500):
     """Largest |velocity| and |acceleration| over the limits, on a dense check."""
     t0, t1 = trajectory.start_time(), trajectory.end_time()
     ts = np.linspace(t0, t1, max(50, int((t1 - t0) * samples_per_s)))
-    v = np.array([trajectory.EvalDerivative(t, 1).ravel() for t in ts])
-    a = np.array([trajectory.EvalDerivative(t, 2).ravel() for t in ts])
-    return (float((np.abs(v) / np.asarray(limits.velocity)).max()),
-            float((np.abs(a) / np.asarray(limits.acceleration)).max()))
+    v = trajectory.MakeDerivative(1).vector_values(ts)
+    a = trajectory.MakeDerivative(2).vector_values(ts)
+    return (float((np.abs(v).T / np.asarray(limits.velocity)).max()),
+            float((np.abs(a).T / np.asarray(limits.acceleration)).max()))
 
 
 def time_parameterize(plant: MultibodyPlant, Q: np.ndarray, limits: MotionLimits,

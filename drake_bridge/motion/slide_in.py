@@ -15,6 +15,7 @@ and then with them, warm-started; the clearance is re-checked densely along the 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -59,11 +60,26 @@ class SlideInConfig:
     angle_deg: float = 45.0          # of the diagonal, above the horizontal
     distance: float = 0.03           # length of the diagonal (m)
     clearance: float = 0.003         # kept until the final contact approach (m)
-    contact_approach: float = 0.004  # the last part of the diagonal where contact may happen
+    # The last part of the diagonal, where the stick comes into contact (m). None: as short
+    # as geometry allows, the length over which moving along the diagonal away from the
+    # stick below and the neighbour opens the clearance, plus 1.5 mm.
+    contact_approach: float | None = None
     corridor: float = 0.002          # half-width of the corridor around the diagonal (m)
     control_points: int = 10
-    samples: int = 25                # distance-constraint samples
+    samples: int = 15                # distance-constraint samples
+    influence: float = 0.01          # pairs farther than clearance + this are not evaluated
     dense_check: int = 200
+
+
+    def contact_length(self) -> float:
+        if self.contact_approach is not None:
+            return self.contact_approach
+        a = math.radians(self.angle_deg)
+        return self.clearance / min(math.sin(a), math.cos(a)) + 0.0015
+
+    def contact_fraction(self) -> float:
+        """The path fraction (of the diagonal) after which contact is allowed."""
+        return max(0.0, 1.0 - self.contact_length() / self.distance)
 
 
 def slide_in_plant(scenario, built_targets, X_TS: RigidTransform):
@@ -101,9 +117,12 @@ def _diagonal_poses(place_xy, place_top_z, outward, yaw_deg, cfg: SlideInConfig)
 
 
 def solve_slide_in(diagram, plant, scene_graph, q_start, q_end, start, end, yaw_deg,
-                   limits: MotionLimits, cfg: SlideInConfig):
+                   limits: MotionLimits, cfg: SlideInConfig, guess_path=None):
     """The optimized slide-in from q_start (at `start`) to q_end (at `end`): a
-    BsplineTrajectory, its dense-check clearance and a note of what happened."""
+    BsplineTrajectory, its dense-check clearance and a note of what happened.
+
+    `guess_path` (N x 6, e.g. closed-form IK along the diagonal) seeds the solver; without it
+    the seed is a straight line in joint space."""
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyMutableContextFromRoot(context)
     tip = plant.GetFrameByName("cup_tip")
@@ -132,8 +151,14 @@ def solve_slide_in(diagram, plant, scene_graph, q_start, q_end, start, end, yaw_
         trajopt.AddPathPositionConstraint(
             OrientationConstraint(plant, plant.world_frame(), R_WT, tip, RotationMatrix(),
                                   math.radians(2.0), plant_context), s)
-    # Warm start: a straight line in joint space, then the solve without distances.
-    guess = np.linspace(q_start, q_end, cfg.control_points).T
+    # Warm start: the IK path along the diagonal (or a joint-space line), then the solve
+    # without distances.
+    if guess_path is not None and len(guess_path) >= 2:
+        u = np.linspace(0.0, 1.0, len(guess_path))
+        guess = np.array([np.interp(np.linspace(0, 1, cfg.control_points), u, guess_path[:, j])
+                          for j in range(n)])
+    else:
+        guess = np.linspace(q_start, q_end, cfg.control_points).T
     trajopt.SetInitialGuess(BsplineTrajectory(trajopt.basis(),
                                               [guess[:, [i]] for i in range(guess.shape[1])]))
     solver = SnoptSolver()
@@ -141,14 +166,14 @@ def solve_slide_in(diagram, plant, scene_graph, q_start, q_end, start, end, yaw_
     if not result.is_success():
         raise PlanningError("the slide-in has no solution even without distance constraints")
     free_solution = trajopt.ReconstructTrajectory(result)
-    s_contact = 1.0 - cfg.contact_approach / cfg.distance
+    s_contact = cfg.contact_fraction()
     samples = np.linspace(0.0, s_contact, cfg.samples)
     note = "slide-in solved"
     for attempt in range(3):
         for s in samples:
             trajopt.AddPathPositionConstraint(
                 MinimumDistanceLowerBoundConstraint(plant, cfg.clearance, plant_context,
-                                                    None, 0.01), s)
+                                                    None, cfg.influence), s)
         trajopt.SetInitialGuess(free_solution)
         result = solver.Solve(prog)
         if not result.is_success():
@@ -165,13 +190,35 @@ def solve_slide_in(diagram, plant, scene_graph, q_start, q_end, start, end, yaw_
             return trajectory, worst, note + (f" (refined {attempt}x)" if attempt else "")
         # Refine: constrain where the dense check found the path too close.
         samples = dense[np.array(clear) < cfg.clearance]
-        note = "slide-in solved"
     raise PlanningError(f"the slide-in keeps only {worst * 1000:.2f} mm clearance after "
                         "refinement")
 
 
-def slide_in_move(scenario, kin, plant_unused, q_start, stick, split: RotationSplit, design,
-                  index: int, t0: float, limits: MotionLimits = MotionLimits(),
+def solve_slide_in_with_restarts(diagram, plant, scene_graph, q_start, q_end, start, end,
+                                 yaw_deg, limits: MotionLimits, cfg: SlideInConfig,
+                                 guess_path=None):
+    """solve_slide_in, restarted from the other seed and with a longer final contact
+    approach when the solver fails (trajectory optimization with distance constraints is
+    sensitive to its start). Raises the last PlanningError when every restart fails."""
+    error = None
+    for extra in (0.0, 0.001, 0.002):
+        attempt_cfg = dataclasses.replace(cfg, contact_approach=cfg.contact_length() + extra)
+        for seed in ((guess_path, None) if guess_path is not None else (None,)):
+            try:
+                trajectory, clearance, note = solve_slide_in(
+                    diagram, plant, scene_graph, q_start, q_end, start, end, yaw_deg, limits,
+                    attempt_cfg, seed)
+                if extra or seed is not guess_path:
+                    note += (f" (restarted: {'joint-space' if seed is None else 'IK'} seed, "
+                             f"contact approach {attempt_cfg.contact_length() * 1000:.1f} mm)")
+                return trajectory, clearance, note
+            except PlanningError as e:
+                error = e
+    raise error
+
+
+def slide_in_move(scenario, kin, q_start, stick, split: RotationSplit, design, index: int,
+                  t0: float, limits: MotionLimits = MotionLimits(),
                   cfg: SlideInConfig = SlideInConfig()):
     """The penultimate move with a diagonal slide-in; (None, note) if it cannot be planned
     (the caller then falls back to the top-down primitive and reports the note)."""
@@ -209,15 +256,14 @@ def slide_in_move(scenario, kin, plant_unused, q_start, stick, split: RotationSp
         rise = cartesian_segment(kin, X["pick"], X["carry_start"], descend[-1])
         carry = cartesian_segment(kin, X["carry_start"], X["carry_end"], rise[-1])
         lower = cartesian_segment(kin, X["carry_end"], X["diagonal_start"], carry[-1])
-        q_end = kin.ik(X["place"], lower[-1])
-        if not q_end:
-            raise PlanningError("the placement is out of reach")
-        bspline, clearance, note = solve_slide_in(diagram, plant, scene_graph, lower[-1],
-                                                  q_end[0], start, end, split.place_yaw_deg,
-                                                  limits, cfg)
+        diagonal = cartesian_segment(kin, X["diagonal_start"], X["place"], lower[-1])
+        bspline, clearance, note = solve_slide_in_with_restarts(
+            diagram, plant, scene_graph, lower[-1], diagonal[-1], start, end,
+            split.place_yaw_deg, limits, cfg, guess_path=diagonal)
+        q_end = diagonal[-1]
         leave = cartesian_segment(kin, X["place"], tip_pose(x, y, top_z + HOVER +
                                                             APPROACH_HEIGHT,
-                                                            split.place_yaw_deg), q_end[0])
+                                                            split.place_yaw_deg), q_end)
     except PlanningError as e:
         return None, f"placement {index}: slide-in not planned ({e}); top-down instead"
 
@@ -241,8 +287,8 @@ def slide_in_move(scenario, kin, plant_unused, q_start, stick, split: RotationSp
     add(time_parameterize(arm_plant, carry, limits, t), "above_place", carry[-1], X["carry_end"])
     add(time_parameterize(arm_plant, lower, limits, t), "diagonal_start", lower[-1],
         X["diagonal_start"])
-    add(_sampled(bspline, t, limits), "place", q_end[0], X["place"])
-    pieces.append(hold(q_end[0], t, SUCTION_DWELL))
+    add(_sampled(bspline, t, limits), "place", q_end, X["place"])
+    pieces.append(hold(q_end, t, SUCTION_DWELL))
     suction.append((t, False))
     t += SUCTION_DWELL
     add(time_parameterize(arm_plant, leave, limits, t), "above_placed", leave[-1],

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -67,8 +68,15 @@ def save_moves(path: str | Path, moves: list[PlannedMove], scenario: Scenario,
     payload = {"format": FORMAT, "joint_names": list(JOINT_NAMES),
                "scenario_hash": scenario_hash(scenario), **(extra or {}),
                "moves": [move_to_dict(m) for m in moves]}
-    path.write_text(json.dumps(payload, indent=1) + "\n")
+    path.write_text(_dump(payload) + "\n")
     return path
+
+
+def _dump(payload) -> str:
+    """JSON with one line per list of numbers (a knot, a waypoint), so diffs stay readable."""
+    text = json.dumps(payload, indent=1)
+    return re.sub(r"\[\s+([-+0-9.eE,\s]+?)\s+\]",
+                  lambda m: "[" + " ".join(m.group(1).split()) + "]", text)
 
 
 def load_moves(path: str | Path) -> tuple[list[PlannedMove], dict]:

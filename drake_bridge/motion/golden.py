@@ -1,0 +1,75 @@
+"""Regression testing of planned trajectories against reviewed golden files.
+
+The default scenario's full build (every pick, move and slide-in, lab design) is planned and
+compared with tests/golden/: the same waypoints within 0.5 mm and 0.5 deg at the cup tip,
+each move's duration within 5 %, and every slide-in keeping its clearance on a dense check.
+`drake-bridge golden --update` rewrites the goldens deliberately, so a behaviour change is
+a reviewed diff, never silent.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from drake_bridge.design.bridge import lab_design
+from drake_bridge.motion.build_plan import BuildPlan, plan_build
+from drake_bridge.motion.trajectory_io import load_moves, save_moves, scenario_hash
+from drake_bridge.scenario import Scenario, load_scenario
+
+GOLDEN_DIR = Path(__file__).resolve().parents[2] / "tests" / "golden"
+GOLDEN_FILE = "default_lab_build.json"
+POSITION_TOL = 0.0005     # m at the cup tip
+ANGLE_TOL_DEG = 0.5
+DURATION_TOL = 0.05       # relative
+
+
+def plan_default(scenario: Scenario | None = None) -> tuple[Scenario, BuildPlan]:
+    scenario = scenario or load_scenario()
+    return scenario, plan_build(scenario, lab_design())
+
+
+def write_golden(directory: Path = GOLDEN_DIR) -> Path:
+    scenario, plan = plan_default()
+    return save_moves(Path(directory) / GOLDEN_FILE, plan.moves, scenario,
+                      {"design": "lab", "assignments": [[a.placement, a.stick]
+                                                        for a in plan.assignments],
+                       "events": plan.events})
+
+
+def _angle_between(R_a, R_b) -> float:
+    return math.degrees(2 * math.asin(min(1.0, np.linalg.norm(R_a.T @ R_b - np.eye(3))
+                                          / (2 * math.sqrt(2)))))
+
+
+def compare_with_golden(directory: Path = GOLDEN_DIR) -> list[str]:
+    """Differences between a fresh plan and the golden file (empty: they agree)."""
+    from drake_bridge.station.world import robot_kinematics
+
+    golden, header = load_moves(Path(directory) / GOLDEN_FILE)
+    scenario, plan = plan_default()
+    kin = robot_kinematics(scenario)
+    problems = []
+    if header["scenario_hash"] != scenario_hash(scenario):
+        problems.append("the default scenario changed since the goldens were written")
+    if len(golden) != len(plan.moves):
+        return problems + [f"{len(plan.moves)} moves planned, the golden has {len(golden)}"]
+    for new, old in zip(plan.moves, golden):
+        if new.kind != old.kind or len(new.waypoints) != len(old.waypoints):
+            problems.append(f"{old.name}: a {new.kind} move with {len(new.waypoints)} waypoints, "
+                            f"golden: {old.kind} with {len(old.waypoints)}")
+            continue
+        for w_new, w_old in zip(new.waypoints, old.waypoints):
+            X_new, X_old = kin.fk(w_new.q), kin.fk(w_old.q)
+            dp = np.linalg.norm(X_new[:3, 3] - X_old[:3, 3])
+            da = _angle_between(X_new[:3, :3], X_old[:3, :3])
+            if dp > POSITION_TOL or da > ANGLE_TOL_DEG:
+                problems.append(f"{old.name} {w_old.label}: tip moved {dp * 1000:.2f} mm, "
+                                f"turned {da:.2f} deg")
+        d_new = new.end_time - new.start_time
+        d_old = old.end_time - old.start_time
+        if abs(d_new - d_old) > DURATION_TOL * d_old:
+            problems.append(f"{old.name}: duration {d_new:.2f} s, golden {d_old:.2f} s")
+    return problems

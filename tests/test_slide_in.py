@@ -1,0 +1,84 @@
+"""The diagonal slide-in of the penultimate stick (default scenario, lab design)."""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform, RotationMatrix
+
+from drake_bridge.design.bridge import lab_design
+from drake_bridge.motion.build_plan import plan_build
+from drake_bridge.motion.slide_in import SlideInConfig, min_distance, slide_in_plant
+from drake_bridge.station.world import robot_kinematics
+
+
+@pytest.fixture(scope="module")
+def plan(default_scenario):
+    return plan_build(default_scenario, lab_design())
+
+
+@pytest.fixture(scope="module")
+def slide(plan, default_scenario):
+    move = plan.moves[9]
+    assert move.kind == "slide_in"
+    kin = robot_kinematics(default_scenario)
+    at = {w.label: w for w in move.waypoints}
+    X_pick = at["pick"].X_WT
+    stick = default_scenario.stick_poses()[plan.assignments[9].stick]
+    X_WS = RigidTransform(RotationMatrix.MakeZRotation(math.radians(stick.yaw_deg)),
+                          [stick.x, stick.y, 0.0125])
+    X_TS = RigidTransform(np.linalg.inv(X_pick) @ X_WS.GetAsMatrix4())
+    world = slide_in_plant(default_scenario, lab_design().world_targets()[:9], X_TS)
+    return move, kin, at, world
+
+
+def test_penultimate_stick_slides_in_and_the_plan_says_so(plan):
+    assert [m.kind for m in plan.moves].count("slide_in") == 1
+    assert any("placement 9: slide-in solved" in e for e in plan.events)
+
+
+def test_clearance_on_a_dense_check_until_the_final_contact_approach(slide):
+    move, kin, at, (diagram, plant, scene_graph) = slide
+    cfg = SlideInConfig()
+    t0, t1 = at["diagonal_start"].time, at["place"].time
+    context = diagram.CreateDefaultContext()
+    contact_from = cfg.contact_fraction()
+    start, end = at["diagonal_start"].X_WT[:3, 3], at["place"].X_WT[:3, 3]
+    for t in np.linspace(t0, t1, 300):
+        q = move.trajectory.value(t).ravel()
+        p = kin.fk(q)[:3, 3]
+        # Along the diagonal, inside its corridor (2 mm, checked at every sample).
+        along = np.dot(p - start, end - start) / np.dot(end - start, end - start)
+        off_line = np.linalg.norm(p - (start + along * (end - start)))
+        assert off_line < cfg.corridor + 0.0005
+        if along < contact_from - 0.02:
+            assert min_distance(diagram, plant, scene_graph, q, context) >= cfg.clearance - 1e-4
+
+
+def test_held_stick_reaches_its_place_touching_the_neighbour_without_penetrating(slide):
+    move, kin, at, (diagram, plant, scene_graph) = slide
+    context = diagram.CreateDefaultContext()
+    q = at["place"].q
+    plant.SetPositions(plant.GetMyMutableContextFromRoot(context), q)
+    pc = plant.GetMyContextFromRoot(context)
+    held = plant.EvalBodyPoseInWorld(pc, plant.GetBodyByName("stick", plant.GetModelInstanceByName("held::stick")))
+    x, y, z, yaw = lab_design().world_targets()[9]
+    assert np.linalg.norm(held.translation() - [x, y, z]) < 0.0011  # 1 mm below the lip
+    query = scene_graph.get_query_output_port().Eval(scene_graph.GetMyContextFromRoot(context))
+    inspector = query.inspector()
+    held_ids = set(plant.GetCollisionGeometriesForBody(
+        plant.GetBodyByName("stick", plant.GetModelInstanceByName("held::stick"))))
+    neighbour_ids = set(plant.GetCollisionGeometriesForBody(
+        plant.GetBodyByName("stick", plant.GetModelInstanceByName("built_8::stick"))))
+    gaps = [p.distance for p in query.ComputeSignedDistancePairwiseClosestPoints(0.01)
+            if {p.id_A, p.id_B} & held_ids and {p.id_A, p.id_B} & neighbour_ids]
+    assert gaps, "the held stick ends next to the other tower's level-5 stick"
+    assert min(gaps) > -1e-4            # no penetration
+    assert min(gaps) < 0.0015           # touching (the lab's offsets leave 1 mm)
+
+
+def test_failed_slide_in_falls_back_to_top_down_and_says_so(default_scenario):
+    impossible = SlideInConfig(distance=0.6)  # a diagonal starting out of the arm's reach
+    plan = plan_build(default_scenario, lab_design(), slide_in_config=impossible)
+    assert plan.moves[9].kind == "top_down"
+    assert any("slide-in not planned" in e and "top-down instead" in e for e in plan.events)
