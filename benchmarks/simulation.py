@@ -17,14 +17,10 @@ import copy
 import time
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
-
 from drake_bridge.design.bridge import lab_design
 from drake_bridge.scenario import Explicit, load_scenario
-from drake_bridge.station import build_station
-from drake_bridge.station.arm_controller import hold_trajectory
+from drake_bridge.station import resting_station
 from drake_bridge.station.placement import place_sticks, stick_positions
-from drake_bridge.station.world import home_q
 
 SETTINGS = [  # (contact, discrete approximation, time step)
     ("corner_spheres", "lagged", 0.003),
@@ -38,11 +34,8 @@ SETTINGS = [  # (contact, discrete approximation, time step)
 
 def run(scenario, seconds: float, stacked: bool) -> tuple[float, float]:
     """(real-time factor, largest stick motion in m) over `seconds` after a 0.3 s settle."""
-    diagram, station = build_station(scenario)
-    simulator = Simulator(diagram)
+    _, station, simulator = resting_station(scenario)
     context = simulator.get_mutable_context()
-    diagram.GetInputPort("trajectory").FixValue(context, hold_trajectory(home_q(scenario)))
-    diagram.GetInputPort("suction_on").FixValue(context, [0.0])
     plant, models = station.plant, station.models
     pc = plant.GetMyContextFromRoot(context)
     if stacked:

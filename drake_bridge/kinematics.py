@@ -126,51 +126,6 @@ def _twice(a: np.ndarray) -> np.ndarray:
     return np.repeat(a, 2, axis=1)
 
 
-def _dh_rotation(theta: np.ndarray, alpha: float) -> np.ndarray:
-    """Rz(theta) Rx(alpha) for an array of theta -> (..., 3, 3)."""
-    c, s = np.cos(theta), np.sin(theta)
-    ca, sa = math.cos(alpha), math.sin(alpha)
-    R = np.empty(theta.shape + (3, 3))
-    R[..., 0, 0] = c
-    R[..., 0, 1] = -s * ca
-    R[..., 0, 2] = s * sa
-    R[..., 1, 0] = s
-    R[..., 1, 1] = c * ca
-    R[..., 1, 2] = -c * sa
-    R[..., 2, 0] = 0.0
-    R[..., 2, 1] = sa
-    R[..., 2, 2] = ca
-    return R
-
-
-def _dh_transforms(Q: np.ndarray) -> list[np.ndarray]:
-    """The six DH link transforms for a batch of configurations Q (N x 6): list of N x 4 x 4."""
-    out = []
-    for i in range(6):
-        T = np.zeros(Q.shape[:1] + (4, 4))
-        T[:, :3, :3] = _dh_rotation(Q[:, i], DH_ALPHA[i])
-        T[:, 0, 3] = DH_A[i] * np.cos(Q[:, i])
-        T[:, 1, 3] = DH_A[i] * np.sin(Q[:, i])
-        T[:, 2, 3] = DH_D[i]
-        T[:, 3, 3] = 1.0
-        out.append(T)
-    return out
-
-
-def flange_fk_batch(Q: np.ndarray) -> np.ndarray:
-    """X_BF for a batch of configurations Q (N x 6) -> N x 4 x 4."""
-    Ts = _dh_transforms(np.atleast_2d(np.asarray(Q, dtype=float)))
-    X = Ts[0]
-    for T in Ts[1:]:
-        X = X @ T
-    return X
-
-
-# Branch signs for the eight IK solutions: (shoulder, wrist, elbow) = bits (4, 2, 1) of the index.
-_S_SHOULDER = np.array([1.0 if b & 4 == 0 else -1.0 for b in range(8)])
-_S_WRIST = np.array([1.0 if b & 2 == 0 else -1.0 for b in range(8)])
-_S_ELBOW = np.array([1.0 if b & 1 == 0 else -1.0 for b in range(8)])
-
 
 def _flange_ik_batch(X_BF: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """All eight analytic IK branches for flange poses X_BF (N x 4 x 4).

@@ -9,12 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from pydrake.systems.analysis import Simulator
-
 from drake_bridge.scenario import Scenario
-from drake_bridge.station import build_station
-from drake_bridge.station.arm_controller import hold_trajectory
-from drake_bridge.station.world import home_q
+from drake_bridge.station import resting_station
 from drake_bridge.visualization import rgb_array, start_meshcat, write_html_replay, write_png
 
 
@@ -30,11 +26,8 @@ def run_snapshot(scenario: Scenario, out_dir: str | Path, html: bool = False,
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     meshcat = start_meshcat() if html else None
-    diagram, station = build_station(scenario, meshcat)
-    simulator = Simulator(diagram)
+    diagram, station, simulator = resting_station(scenario, meshcat)
     context = simulator.get_mutable_context()
-    diagram.GetInputPort("trajectory").FixValue(context, hold_trajectory(home_q(scenario)))
-    diagram.GetInputPort("suction_on").FixValue(context, [0.0])
     if station.meshcat_visualizer is not None:
         station.meshcat_visualizer.StartRecording(set_transforms_while_recording=False)
     simulator.AdvanceTo(settle_s)

@@ -43,3 +43,21 @@ def default_scenario():
 def allow_meshcat(monkeypatch):
     """Meshcat is a server on localhost; tests that record a replay allow just that."""
     monkeypatch.setenv("DRAKE_ALLOW_NETWORK", "meshcat")
+
+
+@pytest.fixture(scope="session")
+def planned(default_scenario):
+    """One rotate-and-move of the default scenario's stick 0 to the +Y tower's level 2:
+    (kinematics, stick, rotation split, move)."""
+    from drake_bridge.motion.primitives import rotate_and_move
+    from drake_bridge.motion.rotation import plan_rotation
+    from drake_bridge.station import make_planning_plant
+    from drake_bridge.station.world import home_q, robot_kinematics
+
+    kin = robot_kinematics(default_scenario)
+    _, plant, _, _ = make_planning_plant(default_scenario)
+    stick = default_scenario.stick_poses()[0]
+    split = plan_rotation(kin, (stick.x, stick.y, 0.025), (0.27, 0.343, 0.05), stick.yaw_deg, 90)
+    move = rotate_and_move(kin, plant, home_q(default_scenario), (stick.x, stick.y), 0.025,
+                           (0.27, 0.343), 0.05, split, t0=2.0)
+    return kin, stick, split, move

@@ -3,7 +3,6 @@ import subprocess
 import sys
 
 import cv2
-import numpy as np
 
 from drake_bridge.cli import main
 

@@ -5,24 +5,18 @@ import math
 
 import numpy as np
 import pytest
-from pydrake.systems.analysis import Simulator
 
 from drake_bridge import lab
 from drake_bridge.design.bridge import lab_design
 from drake_bridge.scenario import Explicit, StickPose, camera_fx
-from drake_bridge.station import build_station, make_planning_plant
-from drake_bridge.station.arm_controller import hold_trajectory
+from drake_bridge.station import build_station, make_planning_plant, resting_station
 from drake_bridge.station.placement import place_sticks, stick_poses, stick_positions
-from drake_bridge.station.world import home_q, pose_to_transform
+from drake_bridge.station.world import pose_to_transform
 
 
 def make_context(scenario):
-    diagram, station = build_station(scenario)
-    simulator = Simulator(diagram)
-    context = simulator.get_mutable_context()
-    diagram.GetInputPort("trajectory").FixValue(context, hold_trajectory(home_q(scenario)))
-    diagram.GetInputPort("suction_on").FixValue(context, [0.0])
-    return diagram, station, simulator, context
+    diagram, station, simulator = resting_station(scenario)
+    return diagram, station, simulator, simulator.get_mutable_context()
 
 
 def test_station_ports(default_scenario):

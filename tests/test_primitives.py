@@ -8,23 +8,9 @@ from drake_bridge.motion.primitives import (
     PlanningError,
     cartesian_segment,
     limit_ratios,
-    rotate_and_move,
     tip_pose,
 )
-from drake_bridge.motion.rotation import plan_rotation
-from drake_bridge.station import make_planning_plant
-from drake_bridge.station.world import home_q, robot_kinematics
-
-
-@pytest.fixture(scope="module")
-def planned(default_scenario):
-    kin = robot_kinematics(default_scenario)
-    _, plant, _, _ = make_planning_plant(default_scenario)
-    stick = default_scenario.stick_poses()[0]
-    split = plan_rotation(kin, (stick.x, stick.y, 0.025), (0.27, 0.343, 0.05), stick.yaw_deg, 90)
-    move = rotate_and_move(kin, plant, home_q(default_scenario), (stick.x, stick.y), 0.025,
-                           (0.27, 0.343), 0.05, split, t0=2.0)
-    return kin, stick, split, move
+from drake_bridge.station.world import robot_kinematics
 
 
 def yaw_of(X):

@@ -65,7 +65,6 @@ def test_held_stick_reaches_its_place_touching_the_neighbour_without_penetrating
     x, y, z, yaw = lab_design().world_targets()[9]
     assert np.linalg.norm(held.translation() - [x, y, z]) < 0.0011  # 1 mm below the lip
     query = scene_graph.get_query_output_port().Eval(scene_graph.GetMyContextFromRoot(context))
-    inspector = query.inspector()
     held_ids = set(plant.GetCollisionGeometriesForBody(
         plant.GetBodyByName("stick", plant.GetModelInstanceByName("held::stick"))))
     neighbour_ids = set(plant.GetCollisionGeometriesForBody(

@@ -5,8 +5,6 @@ import pytest
 
 from drake_bridge.motion.trajectory_io import load_moves, save_moves, scenario_hash
 
-from test_primitives import planned  # noqa: F401  (the fixture)
-
 
 def test_moves_round_trip_exactly(planned, default_scenario, tmp_path):
     _, _, _, move = planned

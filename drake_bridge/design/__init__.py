@@ -14,6 +14,9 @@ from drake_bridge.design.bridge import (  # noqa: F401
 )
 from drake_bridge.design.stability import analyze, analyze_build, build_margin  # noqa: F401
 
+__all__ = ["BridgeDesign", "Placement", "harmonic_design", "lab_design", "two_tower_design",
+           "analyze", "analyze_build", "build_margin", "get_design", "DESIGNS"]
+
 DESIGNS = ("harmonic", "lab", "optimal")
 
 

@@ -7,14 +7,10 @@ import copy
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
-
 from drake_bridge.design.bridge import BridgeDesign, Placement
 from drake_bridge.scenario import Explicit, Scenario, StickPose, load_scenario
-from drake_bridge.station import build_station
-from drake_bridge.station.arm_controller import hold_trajectory
+from drake_bridge.station import resting_station
 from drake_bridge.station.placement import place_sticks, stick_positions
-from drake_bridge.station.world import home_q
 
 STANDS_MM = 2.0  # a stick that moves more than this has not stood
 
@@ -41,11 +37,8 @@ def simulate_placed(design: BridgeDesign, placements: list[Placement] | None = N
     # The station needs one stick per target; their table poses are overwritten at once.
     scenario.sticks = Explicit(poses=[StickPose(0.03 + 0.03 * (i % 6), -0.22 + 0.08 * (i // 6),
                                                 0.0) for i in range(len(targets))])
-    diagram, station = build_station(scenario)
-    simulator = Simulator(diagram)
+    _, station, simulator = resting_station(scenario)
     context = simulator.get_mutable_context()
-    diagram.GetInputPort("trajectory").FixValue(context, hold_trajectory(home_q(scenario)))
-    diagram.GetInputPort("suction_on").FixValue(context, [0.0])
     plant, models = station.plant, station.models
     plant_context = plant.GetMyContextFromRoot(context)
     place_sticks(plant, plant_context, models, targets)

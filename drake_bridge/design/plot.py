@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from drake_bridge.design.bridge import LEVEL_MM, STICK_MM
 from drake_bridge.design.stability import StabilityResult
 

@@ -6,4 +6,8 @@ from drake_bridge.station.diagram import (  # noqa: F401
     build_station,
     make_planning_plant,
     plant_config,
+    resting_station,
 )
+
+__all__ = ["Station", "add_station", "build_station", "make_planning_plant", "plant_config",
+           "resting_station"]

@@ -128,3 +128,20 @@ def build_station(scenario: Scenario, meshcat: Meshcat | None = None) -> tuple[D
     diagram = builder.Build()
     diagram.set_name("drake_bridge_station")
     return diagram, station
+
+
+def resting_station(scenario: Scenario, meshcat: Meshcat | None = None):
+    """The stand-alone station with the arm held at home and the suction off, in a
+    Simulator: for scenes that only need the physics (snapshots, designs placed directly).
+    Returns (diagram, station, simulator)."""
+    from pydrake.systems.analysis import Simulator
+
+    from drake_bridge.station.arm_controller import hold_trajectory
+    from drake_bridge.station.world import home_q
+
+    diagram, station = build_station(scenario, meshcat)
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    diagram.GetInputPort("trajectory").FixValue(context, hold_trajectory(home_q(scenario)))
+    diagram.GetInputPort("suction_on").FixValue(context, [0.0])
+    return diagram, station, simulator
