@@ -5,9 +5,11 @@
 1. Agreement: N randomly perturbed designs (the harmonic, lab and both optimal designs, each
    stick's y moved by a uniform error of a random size up to 12 mm, overlaps resolved as a
    robot would place them) are spawned in the Drake simulation and left for S seconds; the
-   analysis (with the simulation's friction, 0.5) predicts stand or fall, twice: for rigid
-   sticks (margin >= 0), and for the simulated sticks, whose corner spheres put every contact
-   point 0.5 mm inside the true edge (margin >= 0.5 mm). Target: >= 95 % agreement.
+   analysis predicts stand or fall: with the simulation's friction (0.5), for rigid sticks
+   (margin >= 0) and for the simulated sticks, whose corner spheres put every contact point
+   0.5 mm inside the true edge (margin >= 0.5 mm); and frictionless with that inset, as the
+   designs are analysed (the simulator's regularized friction creeps, so friction cannot be
+   relied on to hold a stack for ever). Target: >= 95 % agreement.
 2. Speed: the analysis of one 11-stick bridge (balance and margin), and of a whole build
    (every stage), against the time of one balance solve of the same bridge in this process.
    Target: one 11-stick bridge in under 50 ms.
@@ -86,10 +88,9 @@ def main() -> None:
     print("rigid analysis/physics: " + ", ".join(f"{k} {v}" for k, v in rows.items()))
     n = args.designs
     print(f"agreement, rigid sticks          : {agree['rigid']}/{n} = {agree['rigid'] / n:.1%}")
-    print(f"agreement, simulated sticks' inset: {agree['inset']}/{n} = {agree['inset'] / n:.1%}"
-          "  (target >= 95 %)")
+    print(f"agreement, simulated sticks' inset: {agree['inset']}/{n} = {agree['inset'] / n:.1%}")
     print(f"agreement, inset, no friction     : {agree['frictionless']}/{n} = "
-          f"{agree['frictionless'] / n:.1%}")
+          f"{agree['frictionless'] / n:.1%}  (the designs' own analysis; target >= 95 %)")
 
 
 if __name__ == "__main__":

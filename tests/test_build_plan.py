@@ -1,0 +1,62 @@
+"""The open-loop plan of a build, played in the station's simulation."""
+
+import numpy as np
+import pytest
+from pydrake.common.value import AbstractValue
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantValueSource, TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
+
+from drake_bridge.design.bridge import lab_design
+from drake_bridge.motion.build_plan import plan_build
+from drake_bridge.motion.primitives import concatenate
+from drake_bridge.station import add_station
+from drake_bridge.station.placement import stick_positions
+
+
+@pytest.fixture(scope="module")
+def plan(default_scenario):
+    return plan_build(default_scenario, lab_design())
+
+
+def play(scenario, moves, settle=1.0):
+    """Run the moves' trajectory and suction switching in one diagram; stick positions."""
+    trajectory = concatenate([m.trajectory for m in moves])
+    events = [(0.0, 0.0)] + [(t, 1.0 if on else 0.0) for m in moves for t, on in m.suction]
+    end = trajectory.end_time() + settle
+    schedule = PiecewisePolynomial.ZeroOrderHold([t for t, _ in events] + [end + 1.0],
+                                                 np.array([[v for _, v in events] + [0.0]]))
+    builder = DiagramBuilder()
+    station = add_station(builder, scenario)
+    arm = builder.AddSystem(ConstantValueSource(AbstractValue.Make(trajectory)))
+    builder.Connect(arm.get_output_port(), station.controller.GetInputPort("trajectory"))
+    suction = builder.AddSystem(TrajectorySource(schedule))
+    builder.Connect(suction.get_output_port(), station.suction.GetInputPort("suction_on"))
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(end)
+    plant = station.plant
+    return stick_positions(plant, plant.GetMyContextFromRoot(simulator.get_context()),
+                           station.models)
+
+
+def test_every_placement_gets_a_reachable_stick(plan):
+    assert len(plan.moves) == 11 and not plan.unreachable
+    assert sorted(a.stick for a in plan.assignments) == list(range(11))
+
+
+def test_first_two_sticks_land_on_their_targets(default_scenario, plan):
+    positions = play(default_scenario, plan.moves[:2])
+    targets = lab_design().world_targets()
+    for assignment in plan.assignments[:2]:
+        target = np.array(targets[assignment.placement][:3])
+        assert np.linalg.norm(positions[assignment.stick] - target) < 0.002
+
+
+@pytest.mark.slow
+def test_the_whole_lab_bridge_built_open_loop(default_scenario, plan):
+    positions = play(default_scenario, plan.moves, settle=3.0)
+    targets = lab_design().world_targets()
+    for assignment in plan.assignments:
+        target = np.array(targets[assignment.placement][:3])
+        assert np.linalg.norm(positions[assignment.stick] - target) < 0.002
