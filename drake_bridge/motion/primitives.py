@@ -189,58 +189,77 @@ def hold(q, t0: float, duration: float) -> PiecewisePolynomial:
                                             np.zeros((6, 2)))
 
 
+class MoveBuilder:
+    """The pieces of one move, appended in time order, with its waypoints and suction."""
+
+    def __init__(self, kin: UR3Kinematics, plant: MultibodyPlant, limits: MotionLimits,
+                 q_start, t0: float):
+        self.kin, self.plant, self.limits = kin, plant, limits
+        self.t = t0
+        self.q = np.asarray(q_start, dtype=float)
+        self.pieces: list[PiecewisePolynomial] = []
+        self.waypoints = [Waypoint("start", t0, self.q, kin.fk(self.q))]
+        self.suction: list[tuple[float, bool]] = []
+
+    def piece(self, trajectory: PiecewisePolynomial, label: str, q, X_WT) -> None:
+        """Append an already-timed piece that ends at rest at q (pose X_WT)."""
+        self.pieces.append(trajectory)
+        self.t = trajectory.end_time()
+        self.q = np.asarray(q, dtype=float)
+        self.waypoints.append(Waypoint(label, self.t, self.q, X_WT))
+
+    def path(self, Q: np.ndarray, label: str, X_WT) -> None:
+        """Append joint samples Q, timed by TOPPRA."""
+        self.piece(time_parameterize(self.plant, Q, self.limits, self.t), label, Q[-1], X_WT)
+
+    def line(self, X_to: np.ndarray, label: str) -> None:
+        """Append a straight top-down segment from the current pose to X_to."""
+        self.path(cartesian_segment(self.kin, self.kin.fk(self.q), X_to, self.q), label, X_to)
+
+    def switch_suction(self, on: bool) -> None:
+        """Dwell at rest while the vacuum builds (on) or releases (off)."""
+        self.pieces.append(hold(self.q, self.t, SUCTION_DWELL))
+        self.suction.append((self.t, on))
+        self.t += SUCTION_DWELL
+
+    def build(self, name: str, kind: str, notes=()) -> PlannedMove:
+        return PlannedMove(name, kind, concatenate(self.pieces), self.waypoints, self.suction,
+                           list(notes))
+
+
+def pick_and_carry(builder: MoveBuilder, pick_xy, pick_top_z: float, split: RotationSplit,
+                   X_approach: np.ndarray, approach_label: str) -> None:
+    """From rest: over the stick, down, suction on, up, across and down to X_approach.
+
+    The carry runs at the height of the higher of the two approach waypoints (5 cm above the
+    pick, 5 cm above X_approach), so the held stick passes 5 cm above everything built so
+    far (towers grow toward the target's level), turning on the way."""
+    kin = builder.kin
+    X_above_pick = tip_pose(*pick_xy, pick_top_z + HOVER + APPROACH_HEIGHT, split.pick_yaw_deg)
+    solutions = kin.ik(X_above_pick, builder.q)
+    if not solutions:
+        raise PlanningError(f"the pick at ({pick_xy[0]:.3f}, {pick_xy[1]:.3f}) m is out of reach")
+    # Transit from wherever the arm rests: in joint space, high above the table.
+    builder.path(np.linspace(builder.q, solutions[0], 20), "above_pick", X_above_pick)
+    builder.line(tip_pose(*pick_xy, pick_top_z + HOVER, split.pick_yaw_deg), "pick")
+    builder.switch_suction(True)
+    carry_z = max(X_above_pick[2, 3], X_approach[2, 3] + APPROACH_HEIGHT)
+    approach_xy = X_approach[:2, 3]
+    builder.line(tip_pose(*pick_xy, carry_z, split.pick_yaw_deg), "lifted")
+    builder.line(tip_pose(*approach_xy, carry_z, split.place_yaw_deg), "above_place")
+    builder.line(X_approach, approach_label)
+
+
 def rotate_and_move(kin: UR3Kinematics, plant: MultibodyPlant, q_start, pick_xy,
                     pick_top_z: float, place_xy, place_top_z: float, split: RotationSplit,
                     t0: float = 0.0, limits: MotionLimits = MotionLimits(),
                     name: str = "move") -> PlannedMove:
     """The report's rotate-and-move, from q_start (the arm at rest) back to rest above the
     placed stick. Suction switches on at the pick and off at the place."""
-    X = {
-        "above_pick": tip_pose(*pick_xy, pick_top_z + HOVER + APPROACH_HEIGHT, split.pick_yaw_deg),
-        "pick": tip_pose(*pick_xy, pick_top_z + HOVER, split.pick_yaw_deg),
-        "above_place": tip_pose(*place_xy, place_top_z + HOVER + APPROACH_HEIGHT,
-                                split.place_yaw_deg),
-        "place": tip_pose(*place_xy, place_top_z + HOVER, split.place_yaw_deg),
-    }
-    q_start = np.asarray(q_start, dtype=float)
-    solutions = kin.ik(X["above_pick"], q_start)
-    if not solutions:
-        raise PlanningError(f"the pick at ({pick_xy[0]:.3f}, {pick_xy[1]:.3f}) m is out of reach")
-    q_above_pick = solutions[0]
-    # Transit from wherever the arm rests: in joint space, high above the table.
-    transit = np.linspace(q_start, q_above_pick, 20)
-    # Carry at the height of the higher approach waypoint, so the held stick passes 5 cm
-    # above everything built so far (towers grow toward the target's level).
-    carry_z = max(X["above_pick"][2, 3], X["above_place"][2, 3])
-    X["carry_start"] = tip_pose(*pick_xy, carry_z, split.pick_yaw_deg)
-    X["carry_end"] = tip_pose(*place_xy, carry_z, split.place_yaw_deg)
-    descend = cartesian_segment(kin, X["above_pick"], X["pick"], q_above_pick)
-    rise = cartesian_segment(kin, X["pick"], X["carry_start"], descend[-1])
-    carry = cartesian_segment(kin, X["carry_start"], X["carry_end"], rise[-1])
-    lower = cartesian_segment(kin, X["carry_end"], X["place"], carry[-1])
-    leave = cartesian_segment(kin, X["place"], X["above_place"], lower[-1])
-
-    pieces, waypoints, suction = [], [], []
-    t = t0
-
-    def add(Q, label_end, pose):
-        nonlocal t
-        piece = time_parameterize(plant, Q, limits, t)
-        pieces.append(piece)
-        t = piece.end_time()
-        waypoints.append(Waypoint(label_end, t, Q[-1], pose))
-
-    waypoints.append(Waypoint("start", t0, q_start, kin.fk(q_start)))
-    add(transit, "above_pick", X["above_pick"])
-    add(descend, "pick", X["pick"])
-    pieces.append(hold(descend[-1], t, SUCTION_DWELL))
-    suction.append((t, True))
-    t += SUCTION_DWELL
-    add(rise, "lifted", X["carry_start"])
-    add(carry, "above_place", X["carry_end"])
-    add(lower, "place", X["place"])
-    pieces.append(hold(lower[-1], t, SUCTION_DWELL))
-    suction.append((t, False))
-    t += SUCTION_DWELL
-    add(leave, "above_placed", X["above_place"])
-    return PlannedMove(name, "top_down", concatenate(pieces), waypoints, suction)
+    builder = MoveBuilder(kin, plant, limits, q_start, t0)
+    pick_and_carry(builder, pick_xy, pick_top_z, split,
+                   tip_pose(*place_xy, place_top_z + HOVER, split.place_yaw_deg), "place")
+    builder.switch_suction(False)
+    builder.line(tip_pose(*place_xy, place_top_z + HOVER + APPROACH_HEIGHT, split.place_yaw_deg),
+                 "above_placed")
+    return builder.build(name, "top_down")

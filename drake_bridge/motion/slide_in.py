@@ -38,16 +38,12 @@ from drake_bridge.kinematics import top_down_pose
 from drake_bridge.motion.primitives import (
     APPROACH_HEIGHT,
     HOVER,
-    SUCTION_DWELL,
     MotionLimits,
-    PlannedMove,
+    MoveBuilder,
     PlanningError,
-    Waypoint,
     cartesian_segment,
-    concatenate,
-    hold,
     limit_ratios,
-    time_parameterize,
+    pick_and_carry,
     tip_pose,
 )
 from drake_bridge.motion.rotation import RotationSplit
@@ -231,70 +227,29 @@ def slide_in_move(scenario, kin, q_start, stick, split: RotationSplit, design, i
     outward = 1.0 if y >= hy else -1.0
     start, end = _diagonal_poses((x, y), top_z, outward, split.place_yaw_deg, cfg)
     _, arm_plant, _, _ = make_planning_plant(scenario)
+    builder = MoveBuilder(kin, arm_plant, limits, q_start, t0)
+    X_place = top_down_pose(*end, math.radians(split.place_yaw_deg))
     try:
         X_pick = tip_pose(stick.x, stick.y, lab.STICK_HEIGHT + HOVER, split.pick_yaw_deg)
         X_WS = RigidTransform(RotationMatrix.MakeZRotation(math.radians(stick.yaw_deg)),
                               [stick.x, stick.y, lab.STICK_HEIGHT / 2]).GetAsMatrix4()
         X_TS = RigidTransform(np.linalg.inv(X_pick) @ X_WS)
         diagram, plant, scene_graph = slide_in_plant(scenario, targets[:index], X_TS)
-        X = {
-            "above_pick": tip_pose(stick.x, stick.y, lab.STICK_HEIGHT + HOVER + APPROACH_HEIGHT,
-                                   split.pick_yaw_deg),
-            "pick": X_pick,
-            "diagonal_start": top_down_pose(*start, math.radians(split.place_yaw_deg)),
-            "place": top_down_pose(*end, math.radians(split.place_yaw_deg)),
-        }
-        carry_z = max(X["above_pick"][2, 3], start[2] + APPROACH_HEIGHT)
-        X["carry_start"] = tip_pose(stick.x, stick.y, carry_z, split.pick_yaw_deg)
-        X["carry_end"] = top_down_pose(start[0], start[1], carry_z,
-                                       math.radians(split.place_yaw_deg))
-        q_above = kin.ik(X["above_pick"], q_start)
-        if not q_above:
-            raise PlanningError("the pick is out of reach")
-        transit = np.linspace(q_start, q_above[0], 20)
-        descend = cartesian_segment(kin, X["above_pick"], X["pick"], q_above[0])
-        rise = cartesian_segment(kin, X["pick"], X["carry_start"], descend[-1])
-        carry = cartesian_segment(kin, X["carry_start"], X["carry_end"], rise[-1])
-        lower = cartesian_segment(kin, X["carry_end"], X["diagonal_start"], carry[-1])
-        diagonal = cartesian_segment(kin, X["diagonal_start"], X["place"], lower[-1])
+        pick_and_carry(builder, (stick.x, stick.y), lab.STICK_HEIGHT, split,
+                       top_down_pose(*start, math.radians(split.place_yaw_deg)),
+                       "diagonal_start")
+        diagonal = cartesian_segment(kin, builder.kin.fk(builder.q), X_place, builder.q)
         bspline, clearance, note = solve_slide_in_with_restarts(
-            diagram, plant, scene_graph, lower[-1], diagonal[-1], start, end,
+            diagram, plant, scene_graph, builder.q, diagonal[-1], start, end,
             split.place_yaw_deg, limits, cfg, guess_path=diagonal)
-        q_end = diagonal[-1]
-        leave = cartesian_segment(kin, X["place"], tip_pose(x, y, top_z + HOVER +
-                                                            APPROACH_HEIGHT,
-                                                            split.place_yaw_deg), q_end)
+        builder.piece(_sampled(bspline, builder.t, limits), "place", diagonal[-1], X_place)
+        builder.switch_suction(False)
+        builder.line(tip_pose(x, y, top_z + HOVER + APPROACH_HEIGHT, split.place_yaw_deg),
+                     "above_placed")
     except PlanningError as e:
         return None, f"placement {index}: slide-in not planned ({e}); top-down instead"
-
-    pieces, waypoints, suction = [], [], []
-    t = t0
-
-    def add(piece, label, q, pose):
-        nonlocal t
-        pieces.append(piece)
-        t = piece.end_time()
-        waypoints.append(Waypoint(label, t, q, pose))
-
-    waypoints.append(Waypoint("start", t0, np.asarray(q_start), kin.fk(q_start)))
-    add(time_parameterize(arm_plant, transit, limits, t), "above_pick", transit[-1],
-        X["above_pick"])
-    add(time_parameterize(arm_plant, descend, limits, t), "pick", descend[-1], X["pick"])
-    pieces.append(hold(descend[-1], t, SUCTION_DWELL))
-    suction.append((t, True))
-    t += SUCTION_DWELL
-    add(time_parameterize(arm_plant, rise, limits, t), "lifted", rise[-1], X["carry_start"])
-    add(time_parameterize(arm_plant, carry, limits, t), "above_place", carry[-1], X["carry_end"])
-    add(time_parameterize(arm_plant, lower, limits, t), "diagonal_start", lower[-1],
-        X["diagonal_start"])
-    add(_sampled(bspline, t, limits), "place", q_end, X["place"])
-    pieces.append(hold(q_end, t, SUCTION_DWELL))
-    suction.append((t, False))
-    t += SUCTION_DWELL
-    add(time_parameterize(arm_plant, leave, limits, t), "above_placed", leave[-1],
-        tip_pose(x, y, top_z + HOVER + APPROACH_HEIGHT, split.place_yaw_deg))
-    move = PlannedMove(f"stick->placement_{index}", "slide_in", concatenate(pieces), waypoints,
-                       suction, [f"{note}; dense-check clearance {clearance * 1000:.2f} mm"])
+    move = builder.build(f"stick->placement_{index}", "slide_in",
+                         [f"{note}; dense-check clearance {clearance * 1000:.2f} mm"])
     return move, f"placement {index}: {note}, clearance {clearance * 1000:.2f} mm"
 
 
