@@ -45,6 +45,24 @@ def test_every_placement_gets_a_reachable_stick(plan):
     assert sorted(a.stick for a in plan.assignments) == list(range(11))
 
 
+def test_every_move_is_within_the_joint_limits(plan):
+    from drake_bridge.motion.primitives import MotionLimits, limit_ratios
+    for move in plan.moves:
+        v, a = limit_ratios(move.trajectory, MotionLimits(), samples_per_s=1000)
+        assert v <= 1.0 and a <= 1.0, move.name
+
+
+def test_an_unreachable_stick_is_reported_and_not_used(default_scenario):
+    import copy
+    from drake_bridge.scenario import StickPose
+    scenario = copy.deepcopy(default_scenario)
+    scenario.sticks.poses.append(StickPose(0.62, 0.55, 0.0))
+    plan = plan_build(scenario, lab_design(), slide_in=False)
+    assert [r.name for r in plan.unreachable] == ["stick_11"]
+    assert any("stick_11 at (0.620, 0.550) m is out of reach" in e for e in plan.events)
+    assert 11 not in [a.stick for a in plan.assignments]
+
+
 def test_first_two_sticks_land_on_their_targets(default_scenario, plan):
     positions = play(default_scenario, plan.moves[:2])
     targets = lab_design().world_targets()

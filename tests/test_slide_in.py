@@ -34,7 +34,8 @@ def slide(plan, default_scenario):
 
 def test_penultimate_stick_slides_in_and_the_plan_says_so(plan):
     assert [m.kind for m in plan.moves].count("slide_in") == 1
-    assert any("placement 9: slide-in solved" in e for e in plan.events)
+    assert any(e.startswith("placement 9: a top-down descent passes 1.0 mm")
+               and "slide-in solved" in e for e in plan.events)
 
 
 def test_clearance_on_a_dense_check_until_the_final_contact_approach(slide):
@@ -81,3 +82,27 @@ def test_failed_slide_in_falls_back_to_top_down_and_says_so(default_scenario):
     plan = plan_build(default_scenario, lab_design(), slide_in_config=impossible)
     assert plan.moves[9].kind == "top_down"
     assert any("slide-in not planned" in e and "top-down instead" in e for e in plan.events)
+
+
+def test_collision_prone_placements_are_found_by_geometry(default_scenario):
+    from drake_bridge.design.bridge import harmonic_design
+    from drake_bridge.design.optimizer import greedy_design
+    from drake_bridge.motion.rotation import plan_rotation
+    from drake_bridge.motion.slide_in import top_down_clearance
+
+    kin = robot_kinematics(default_scenario)
+    stick = default_scenario.stick_poses()[2]
+
+    def clearance(design, index):
+        x, y, z, yaw = design.world_targets()[index]
+        split = plan_rotation(kin, (stick.x, stick.y, 0.025), (x, y, z + 0.0125),
+                              stick.yaw_deg, math.degrees(yaw))
+        return top_down_clearance(default_scenario, kin, stick, split, design, index)
+
+    # The report's penultimate stick passes 1 mm (lab offsets) or 0 mm (harmonic) from the
+    # other tower's level-5 stick on a straight way down: it must slide in.
+    assert clearance(lab_design(), 9) == pytest.approx(0.001, abs=2e-4)
+    assert clearance(harmonic_design(), 9) < 2e-4
+    # The first level-5 stick, and the top stick over separated level-5 sticks, have room.
+    assert clearance(lab_design(), 8) > 0.003
+    assert clearance(greedy_design(11, "separated", 2.2), 10) > 0.003

@@ -2,8 +2,10 @@
 
 Open loop, from the scenario's true stick poses (the closed-loop task re-plans from what the
 camera sees). Each design placement, in build order, takes the nearest reachable stick not
-yet used whose rotation split fits the joint limits; the penultimate placement (the stick
-that closes the gap between the towers) slides in diagonally.
+yet used whose rotation split fits the joint limits. A placement whose straight top-down
+descent would pass closer than the slide-in clearance to what is already built (in the
+report's bridge, the penultimate stick, which closes the gap between the towers) slides in
+diagonally instead.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from drake_bridge.motion.primitives import (
 )
 from drake_bridge.motion.reachability import Reach, stick_reach
 from drake_bridge.motion.rotation import REPORT_BIAS_DEG, RotationError, plan_rotation
+from drake_bridge.motion.slide_in import SlideInConfig, slide_in_move, top_down_clearance
 from drake_bridge.scenario import Scenario
 from drake_bridge.station import make_planning_plant
 from drake_bridge.station.world import home_q, robot_kinematics
@@ -61,7 +64,7 @@ def plan_build(scenario: Scenario, design: BridgeDesign, symmetric: bool = True,
     t = 0.0
     moves, assignments = [], []
     targets = design.world_targets()
-    penultimate = len(targets) - 2
+    cfg = slide_in_config or SlideInConfig()
     for i, (x, y, z, yaw) in enumerate(targets):
         top_z = z + lab.STICK_HEIGHT / 2
         order = sorted(free, key=lambda k: math.hypot(sticks[k].x - x, sticks[k].y - y))
@@ -73,11 +76,14 @@ def plan_build(scenario: Scenario, design: BridgeDesign, symmetric: bool = True,
                                       (x, y, top_z), stick.yaw_deg, math.degrees(yaw),
                                       bias_deg, symmetric)
                 move = None
-                if slide_in and i == penultimate:
-                    from drake_bridge.motion.slide_in import SlideInConfig, slide_in_move
-                    move, note = slide_in_move(scenario, kin, q, stick, split, design, i, t,
-                                               limits, slide_in_config or SlideInConfig())
-                    events.append(note)
+                if slide_in and i > 0:
+                    clearance = top_down_clearance(scenario, kin, stick, split, design, i, cfg)
+                    if clearance < cfg.clearance:
+                        move, note = slide_in_move(scenario, kin, q, stick, split, design, i,
+                                                   t, limits, cfg)
+                        events.append(f"placement {i}: a top-down descent passes "
+                                      f"{clearance * 1000:.1f} mm from the built sticks; "
+                                      + note.split(": ", 1)[1])
                 if move is None:
                     move = rotate_and_move(kin, plant, q, (stick.x, stick.y), lab.STICK_HEIGHT,
                                            (x, y), top_z, split, t, limits,

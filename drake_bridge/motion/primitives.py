@@ -139,6 +139,11 @@ def limit_ratios(trajectory, limits: MotionLimits, samples_per_s: int = 500):
     """Largest |velocity| and |acceleration| over the limits, on a dense check."""
     t0, t1 = trajectory.start_time(), trajectory.end_time()
     ts = np.linspace(t0, t1, max(50, int((t1 - t0) * samples_per_s)))
+    if hasattr(trajectory, "get_segment_times"):
+        # A cubic's acceleration is linear, so its extremes sit at the segment ends: check
+        # just inside both ends of every segment as well.
+        breaks = np.asarray(trajectory.get_segment_times())
+        ts = np.clip(np.concatenate([ts, breaks + 1e-9, breaks - 1e-9]), t0, t1)
     v = trajectory.MakeDerivative(1).vector_values(ts)
     a = trajectory.MakeDerivative(2).vector_values(ts)
     return (float((np.abs(v).T / np.asarray(limits.velocity)).max()),
@@ -170,7 +175,13 @@ def time_parameterize(plant: MultibodyPlant, Q: np.ndarray, limits: MotionLimits
             return trajectory
         scale_v /= max(1.0, ratio_v / 0.98)
         scale_a /= max(1.0, ratio_a / 0.98)
-    raise PlanningError("could not time the path within the joint limits")
+    # Still over (the spline's overshoot does not always shrink with the limits): slow the
+    # last timing down uniformly, which scales velocity by 1/f and acceleration by 1/f^2.
+    f = max(ratio_v, math.sqrt(ratio_a)) / 0.98
+    breaks = np.asarray(trajectory.get_segment_times())
+    q = trajectory.vector_values(breaks)
+    qdot = trajectory.MakeDerivative(1).vector_values(breaks) / f
+    return PiecewisePolynomial.CubicHermite(t0 + (breaks - t0) * f, q, qdot)
 
 
 def concatenate(pieces: list[PiecewisePolynomial]) -> PiecewisePolynomial:

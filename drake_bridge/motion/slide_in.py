@@ -213,11 +213,40 @@ def solve_slide_in_with_restarts(diagram, plant, scene_graph, q_start, q_end, st
     raise error
 
 
+def grasp_of(stick, split: RotationSplit) -> RigidTransform:
+    """X_TS of a stick picked top-down at its centre with the split's pick yaw."""
+    X_pick = tip_pose(stick.x, stick.y, lab.STICK_HEIGHT + HOVER, split.pick_yaw_deg)
+    X_WS = RigidTransform(RotationMatrix.MakeZRotation(math.radians(stick.yaw_deg)),
+                          [stick.x, stick.y, lab.STICK_HEIGHT / 2]).GetAsMatrix4()
+    return RigidTransform(np.linalg.inv(X_pick) @ X_WS)
+
+
+def top_down_clearance(scenario, kin, stick, split: RotationSplit, design, index: int,
+                       cfg: SlideInConfig = SlideInConfig()) -> float:
+    """The smallest distance between anything (held stick and arm) and anything else along a
+    straight top-down descent onto placement `index`, before its final contact approach
+    (the last clearance + 1.5 mm of the descent). Below cfg.clearance, the placement is
+    collision-prone: a small pick error makes the stick touch a neighbour on its way down."""
+    x, y, z, _ = design.world_targets()[index]
+    top_z = z + lab.STICK_HEIGHT / 2
+    diagram, plant, scene_graph = slide_in_plant(scenario, design.world_targets()[:index],
+                                                 grasp_of(stick, split))
+    X_above = tip_pose(x, y, top_z + HOVER + APPROACH_HEIGHT, split.place_yaw_deg)
+    X_stop = tip_pose(x, y, top_z + HOVER + cfg.clearance + 0.0015, split.place_yaw_deg)
+    solutions = kin.ik(X_above)
+    if not solutions:
+        raise PlanningError("the placement is out of reach")
+    context = diagram.CreateDefaultContext()
+    return min(min_distance(diagram, plant, scene_graph, q, context)
+               for q in cartesian_segment(kin, X_above, X_stop, solutions[0], step=0.002))
+
+
 def slide_in_move(scenario, kin, q_start, stick, split: RotationSplit, design, index: int,
                   t0: float, limits: MotionLimits = MotionLimits(),
                   cfg: SlideInConfig = SlideInConfig()):
-    """The penultimate move with a diagonal slide-in; (None, note) if it cannot be planned
-    (the caller then falls back to the top-down primitive and reports the note)."""
+    """A move whose placement slides in along the diagonal (coming from the side away from
+    the bridge centre); (None, note) if it cannot be planned (the caller then falls back to
+    the top-down primitive and reports the note)."""
     from drake_bridge.station import make_planning_plant
 
     targets = design.world_targets()
@@ -230,11 +259,8 @@ def slide_in_move(scenario, kin, q_start, stick, split: RotationSplit, design, i
     builder = MoveBuilder(kin, arm_plant, limits, q_start, t0)
     X_place = top_down_pose(*end, math.radians(split.place_yaw_deg))
     try:
-        X_pick = tip_pose(stick.x, stick.y, lab.STICK_HEIGHT + HOVER, split.pick_yaw_deg)
-        X_WS = RigidTransform(RotationMatrix.MakeZRotation(math.radians(stick.yaw_deg)),
-                              [stick.x, stick.y, lab.STICK_HEIGHT / 2]).GetAsMatrix4()
-        X_TS = RigidTransform(np.linalg.inv(X_pick) @ X_WS)
-        diagram, plant, scene_graph = slide_in_plant(scenario, targets[:index], X_TS)
+        diagram, plant, scene_graph = slide_in_plant(scenario, targets[:index],
+                                                     grasp_of(stick, split))
         pick_and_carry(builder, (stick.x, stick.y), lab.STICK_HEIGHT, split,
                        top_down_pose(*start, math.radians(split.place_yaw_deg)),
                        "diagonal_start")
