@@ -28,3 +28,14 @@ def test_a_changed_golden_is_reported(tmp_path):
     problems = compare_with_golden(tmp_path)
     assert any("pick: tip moved" in p for p in problems)
     assert any("duration" in p for p in problems)
+
+
+def test_slide_in_clearance_is_checked_densely():
+    from drake_bridge.motion.golden import plan_default, slide_in_clearance
+    from drake_bridge.station.world import robot_kinematics
+
+    scenario, plan = plan_default()
+    (i,) = [k for k, m in enumerate(plan.moves) if m.kind == "slide_in"]
+    stick = scenario.stick_poses()[plan.assignments[i].stick]
+    worst = slide_in_clearance(scenario, robot_kinematics(scenario), plan.moves[i], stick, i)
+    assert 0.003 - 1e-4 <= worst < 0.01

@@ -2,7 +2,8 @@
 
 The default scenario's full build (every pick, move and slide-in, lab design) is planned and
 compared with tests/golden/: the same waypoints within 0.5 mm and 0.5 deg at the cup tip,
-each move's duration within 5 %, and every slide-in keeping its clearance on a dense check.
+each move's duration within 5 %, and every slide-in keeping its clearance (up to its final
+contact approach) on a dense check of the fresh plan.
 `drake-bridge golden --update` rewrites the goldens deliberately, so a behaviour change is
 a reviewed diff, never silent.
 """
@@ -16,6 +17,8 @@ import numpy as np
 
 from drake_bridge.design.bridge import lab_design
 from drake_bridge.motion.build_plan import BuildPlan, plan_build
+from drake_bridge.motion.rotation import RotationSplit
+from drake_bridge.motion.slide_in import SlideInConfig, grasp_of, min_distance, slide_in_plant
 from drake_bridge.motion.trajectory_io import load_moves, save_moves, scenario_hash
 from drake_bridge.scenario import Scenario, load_scenario
 
@@ -72,4 +75,33 @@ def compare_with_golden(directory: Path = GOLDEN_DIR) -> list[str]:
         d_old = old.end_time - old.start_time
         if abs(d_new - d_old) > DURATION_TOL * d_old:
             problems.append(f"{old.name}: duration {d_new:.2f} s, golden {d_old:.2f} s")
+    for i, move in enumerate(plan.moves):
+        if move.kind == "slide_in":
+            stick = scenario.stick_poses()[plan.assignments[i].stick]
+            worst = slide_in_clearance(scenario, kin, move, stick, i)
+            if worst < SlideInConfig().clearance - 1e-4:
+                problems.append(f"{move.name}: the slide-in comes {worst * 1000:.2f} mm from the "
+                                f"built sticks (bound {SlideInConfig().clearance * 1000:.1f} mm)")
     return problems
+
+
+def slide_in_clearance(scenario, kin, move, stick, index: int, samples: int = 200) -> float:
+    """The smallest distance along a slide-in move's diagonal, up to its final contact
+    approach, on a dense check."""
+    design = lab_design()
+    cfg = SlideInConfig()
+    at = {w.label: w for w in move.waypoints}
+    start, end = at["diagonal_start"].X_WT[:3, 3], at["place"].X_WT[:3, 3]
+    yaw_pick = math.atan2(at["pick"].X_WT[1, 0], at["pick"].X_WT[0, 0])
+    split = RotationSplit(0.0, math.degrees(yaw_pick), 0.0, 0.0)
+    diagram, plant, scene_graph = slide_in_plant(scenario, design.world_targets()[:index],
+                                                 grasp_of(stick, split))
+    context = diagram.CreateDefaultContext()
+    worst = math.inf
+    for t in np.linspace(at["diagonal_start"].time, at["place"].time, samples):
+        q = move.trajectory.value(t).ravel()
+        p = kin.fk(q)[:3, 3]
+        along = np.dot(p - start, end - start) / np.dot(end - start, end - start)
+        if along <= cfg.contact_fraction():
+            worst = min(worst, min_distance(diagram, plant, scene_graph, q, context))
+    return worst
