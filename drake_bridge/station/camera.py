@@ -39,3 +39,18 @@ def add_camera(builder: DiagramBuilder, scene_graph: SceneGraph, camera: Camera,
     sensor.set_name("overhead_camera")
     builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
     return sensor
+
+
+def true_camera_model(camera: Camera, X_WC: RigidTransform):
+    """The simulator's own camera as a CameraModel (OpenCV pixel convention: Drake's
+    principal point is at pixel-centre half-integers, OpenCV's at integers). For tests and
+    as the 'perfect calibration' baseline; perception proper calibrates instead."""
+    import numpy as np
+
+    from drake_bridge.perception.detection import CameraModel
+
+    info = camera_info(camera)
+    K = np.array([[info.focal_x(), 0.0, info.center_x() - 0.5],
+                  [0.0, info.focal_y(), info.center_y() - 0.5],
+                  [0.0, 0.0, 1.0]])
+    return CameraModel(K, np.zeros(5), X_WC.GetAsMatrix4())
