@@ -64,7 +64,7 @@ class SlideInConfig:
     control_points: int = 10
     samples: int = 15                # distance-constraint samples
     influence: float = 0.01          # pairs farther than clearance + this are not evaluated
-    dense_check: int = 200
+    dense_check: int = 100           # re-check samples along the diagonal (0.3 mm apart)
 
 
     def contact_length(self) -> float:
