@@ -2,17 +2,13 @@
 
 import numpy as np
 import pytest
-from pydrake.common.value import AbstractValue
-from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantValueSource, TrajectorySource
-from pydrake.trajectories import PiecewisePolynomial
 
 from drake_bridge.design.bridge import lab_design
 from drake_bridge.motion.build_plan import plan_build
 from drake_bridge.motion.primitives import concatenate
-from drake_bridge.station import add_station
 from drake_bridge.station.placement import stick_positions
+
+from station_helpers import scripted_run
 
 
 @pytest.fixture(scope="module")
@@ -25,19 +21,11 @@ def play(scenario, moves, settle=1.0):
     trajectory = concatenate([m.trajectory for m in moves])
     events = [(0.0, 0.0)] + [(t, 1.0 if on else 0.0) for m in moves for t, on in m.suction]
     end = trajectory.end_time() + settle
-    schedule = PiecewisePolynomial.ZeroOrderHold([t for t, _ in events] + [end + 1.0],
-                                                 np.array([[v for _, v in events] + [0.0]]))
-    builder = DiagramBuilder()
-    station = add_station(builder, scenario)
-    arm = builder.AddSystem(ConstantValueSource(AbstractValue.Make(trajectory)))
-    builder.Connect(arm.get_output_port(), station.controller.GetInputPort("trajectory"))
-    suction = builder.AddSystem(TrajectorySource(schedule))
-    builder.Connect(suction.get_output_port(), station.suction.GetInputPort("suction_on"))
-    simulator = Simulator(builder.Build())
-    simulator.AdvanceTo(end)
-    plant = station.plant
-    return stick_positions(plant, plant.GetMyContextFromRoot(simulator.get_context()),
-                           station.models)
+    run = scripted_run(scenario, trajectory, [t for t, _ in events] + [end + 1.0],
+                       [v for _, v in events] + [0.0])
+    run.simulator.AdvanceTo(end)
+    plant = run.station.plant
+    return stick_positions(plant, plant.GetMyContextFromRoot(run.context), run.station.models)
 
 
 def test_every_placement_gets_a_reachable_stick(plan):

@@ -153,7 +153,7 @@ class SuctionCup(LeafSystem):
                 x[_HELD] = k_new
                 x[_QUAT] = X_CS_new.rotation().ToQuaternion().wxyz()
                 x[_POS] = X_CS_new.translation()
-        elif k != NOT_HOLDING and not on:
+        elif not on:
             x[_HELD] = NOT_HOLDING
         else:
             velocities = self.get_input_port(2).Eval(context)

@@ -13,8 +13,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from drake_bridge import lab
 from drake_bridge.design.bridge import BridgeDesign
 from drake_bridge.motion.primitives import (
@@ -103,6 +101,3 @@ def plan_build(scenario: Scenario, design: BridgeDesign, symmetric: bool = True,
         t = move.end_time
     return BuildPlan(moves, assignments, unreachable, events)
 
-
-def tip_positions_at_waypoints(kin, move: PlannedMove) -> np.ndarray:
-    return np.array([kin.fk(w.q)[:3, 3] for w in move.waypoints])

@@ -213,9 +213,9 @@ def solve_slide_in_with_restarts(diagram, plant, scene_graph, q_start, q_end, st
     raise error
 
 
-def grasp_of(stick, split: RotationSplit) -> RigidTransform:
-    """X_TS of a stick picked top-down at its centre with the split's pick yaw."""
-    X_pick = tip_pose(stick.x, stick.y, lab.STICK_HEIGHT + HOVER, split.pick_yaw_deg)
+def grasp_of(stick, pick_yaw_deg: float) -> RigidTransform:
+    """X_TS of a stick picked top-down at its centre with the cup at pick_yaw_deg."""
+    X_pick = tip_pose(stick.x, stick.y, lab.STICK_HEIGHT + HOVER, pick_yaw_deg)
     X_WS = RigidTransform(RotationMatrix.MakeZRotation(math.radians(stick.yaw_deg)),
                           [stick.x, stick.y, lab.STICK_HEIGHT / 2]).GetAsMatrix4()
     return RigidTransform(np.linalg.inv(X_pick) @ X_WS)
@@ -230,7 +230,7 @@ def top_down_clearance(scenario, kin, stick, split: RotationSplit, design, index
     x, y, z, _ = design.world_targets()[index]
     top_z = z + lab.STICK_HEIGHT / 2
     diagram, plant, scene_graph = slide_in_plant(scenario, design.world_targets()[:index],
-                                                 grasp_of(stick, split))
+                                                 grasp_of(stick, split.pick_yaw_deg))
     X_above = tip_pose(x, y, top_z + HOVER + APPROACH_HEIGHT, split.place_yaw_deg)
     X_stop = tip_pose(x, y, top_z + HOVER + cfg.clearance + 0.0015, split.place_yaw_deg)
     solutions = kin.ik(X_above)
@@ -260,7 +260,7 @@ def slide_in_move(scenario, kin, q_start, stick, split: RotationSplit, design, i
     X_place = top_down_pose(*end, math.radians(split.place_yaw_deg))
     try:
         diagram, plant, scene_graph = slide_in_plant(scenario, targets[:index],
-                                                     grasp_of(stick, split))
+                                                     grasp_of(stick, split.pick_yaw_deg))
         pick_and_carry(builder, (stick.x, stick.y), lab.STICK_HEIGHT, split,
                        top_down_pose(*start, math.radians(split.place_yaw_deg)),
                        "diagonal_start")

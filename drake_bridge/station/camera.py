@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 from pydrake.geometry import (
     ClippingRange,
     ColorRenderCamera,
@@ -45,8 +46,6 @@ def true_camera_model(camera: Camera, X_WC: RigidTransform):
     """The simulator's own camera as a CameraModel (OpenCV pixel convention: Drake's
     principal point is at pixel-centre half-integers, OpenCV's at integers). For tests and
     as the 'perfect calibration' baseline; perception proper calibrates instead."""
-    import numpy as np
-
     from drake_bridge.perception.detection import CameraModel
 
     info = camera_info(camera)
