@@ -63,6 +63,54 @@ def _golden(args) -> int:
     return 0 if not problems else 1
 
 
+def _perceive(args) -> int:
+    from drake_bridge.perception.detection import METHODS
+    from drake_bridge.perception.calibration import KINDS
+    from drake_bridge.perception.job import run_perceive, with_seed
+
+    if args.method not in METHODS:
+        raise UsageError(f"--method must be one of {', '.join(METHODS)}; got {args.method!r}")
+    if args.calibration not in KINDS:
+        raise UsageError(f"--calibration must be one of {', '.join(KINDS)}; "
+                         f"got {args.calibration!r}")
+    scenario = load_scenario(args.scenario)
+    if args.seed is not None:
+        if args.seed < 0:
+            raise UsageError(f"--seed must be >= 0, got {args.seed}")
+        scenario = with_seed(scenario, args.seed)
+    try:
+        r = run_perceive(scenario, args.out, args.method, args.calibration,
+                         args.calibration_file)
+    except ValueError as e:  # a bad calibration file, a calibration that failed
+        raise UsageError(str(e)) from None
+    print(f"perceive: {r.resolved} of {r.found} sticks resolved ({r.truth} on the table; "
+          f"missed {r.missed}, false {r.false}); position error p50 {r.position_mm_p50_max[0]:.2f}"
+          f" / max {r.position_mm_p50_max[1]:.2f} mm, yaw p50 {r.yaw_deg_p50_max[0]:.2f} / max "
+          f"{r.yaw_deg_p50_max[1]:.2f} deg")
+    print(f"perceive: wrote {r.detections_json} and {r.overlay_png}")
+    return 0
+
+
+def _calibrate(args) -> int:
+    from drake_bridge.perception.calibration import KINDS, calibrate, save_calibration
+
+    if args.calibration not in KINDS:
+        raise UsageError(f"--calibration must be one of {', '.join(KINDS)}; "
+                         f"got {args.calibration!r}")
+    result = calibrate(load_scenario(args.scenario), args.calibration)
+    path = save_calibration(result, args.out)
+    r = result.report
+    if r.kind == "full":
+        print(f"calibrate: checkerboard in {r.views_used} of {r.views_total} views, "
+              f"reprojection {r.intrinsics_rms_px:.3f} px; {r.markers_used} markers, "
+              f"{r.markers_rms_px:.3f} px")
+    else:
+        print(f"calibrate: lab model from {r.markers_used} markers, residual "
+              f"{r.markers_rms_px:.2f} px")
+    print(f"calibrate: wrote {path}")
+    return 0
+
+
 class UsageError(ValueError):
     """A bad option value: reported like a bad scenario (one line, exit 2)."""
 
@@ -90,6 +138,24 @@ def make_parser() -> argparse.ArgumentParser:
     des.add_argument("--json", action="store_true", help="print JSON")
     des.add_argument("--plot", default=None, help="write a side view with contact forces (PNG)")
     des.set_defaults(run=_design)
+
+    per = sub.add_parser("perceive", help="detect the sticks in one camera frame")
+    per.add_argument("--scenario", default=None, help="scenario YAML (default: built-in)")
+    per.add_argument("--seed", type=int, default=None,
+                     help="a seeded random stick layout (and lens noise) instead of the "
+                          "scenario's layout")
+    per.add_argument("--method", default="robust", help="robust | lab (default robust)")
+    per.add_argument("--calibration", default="full", help="full | lab (default full)")
+    per.add_argument("--calibration-file", default=None,
+                     help="use this saved calibration (drake-bridge calibrate) instead")
+    per.add_argument("--out", required=True, help="output folder")
+    per.set_defaults(run=_perceive)
+
+    cal = sub.add_parser("calibrate", help="calibrate the scenario's camera, save to a file")
+    cal.add_argument("--scenario", default=None, help="scenario YAML (default: built-in)")
+    cal.add_argument("--calibration", default="full", help="full | lab (default full)")
+    cal.add_argument("--out", required=True, help="calibration file to write (JSON)")
+    cal.set_defaults(run=_calibrate)
 
     gold = sub.add_parser("golden", help="compare the default build's plan with the goldens")
     gold.add_argument("--update", action="store_true", help="rewrite the golden files")

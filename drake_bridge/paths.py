@@ -27,3 +27,8 @@ def model_file(name: str) -> str:
 
 def default_scenario_file() -> str:
     return model_file("scenarios/default.yaml")
+
+
+def cache_dir() -> Path:
+    """The per-user cache folder ($XDG_CACHE_HOME/drake_bridge, else ~/.cache/drake_bridge)."""
+    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "drake_bridge"

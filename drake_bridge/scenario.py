@@ -55,8 +55,28 @@ class Robot:
 
 
 @dataclass
+class Lens:
+    """What makes the image look like the lab's webcam, applied after the renderer.
+
+    distortion: OpenCV radial/tangential coefficients [k1, k2, p1, p2, k3] (default: a
+    webcam's barrel distortion). tilt_deg: how far the camera is tipped away from its
+    nominal mount, about the camera's own x and y axes (the report: "the camera is not
+    pointing perfectly down"). noise_std: Gaussian pixel noise, as a fraction of full scale
+    (the course simulator's 0.007). seed: the noise's seed.
+    """
+
+    distortion: list[float] = field(default_factory=lambda: [-0.12, 0.06, 0.0008, -0.0006, 0.0])
+    tilt_deg: list[float] = field(default_factory=lambda: [2.0, -1.5])
+    noise_std: float = 0.007
+    seed: int = 0
+
+
+@dataclass
 class Camera:
-    """The overhead camera (default: the course simulator's, looking straight down)."""
+    """The overhead camera (default: the course simulator's mount, looking down).
+
+    `pose` is the nominal mount; the lens stage tips the real camera by `lens.tilt_deg`.
+    """
 
     pose: Pose = field(default_factory=lambda: Pose(translation=[0.29, 0.105, 0.92],
                                                     rpy_deg=[180.0, 0.0, 90.0]))
@@ -66,6 +86,7 @@ class Camera:
     near: float = 0.05
     far: float = 3.0
     rate_hz: float = 30.0
+    lens: Lens = field(default_factory=Lens)
 
 
 @dataclass
@@ -130,6 +151,11 @@ class Suction:
     max_force: float = 5.0
 
 
+def _default_markers() -> list[list[float]]:
+    return [[0.02, -0.25], [0.30, -0.265], [0.52, -0.24], [0.52, 0.10], [0.52, 0.44],
+            [0.0, 0.47]]
+
+
 @dataclass
 class Scenario:
     robot: Robot = field(default_factory=Robot)
@@ -137,6 +163,9 @@ class Scenario:
     sticks: typing.Union[Explicit, Random] = field(default_factory=_default_layout)
     physics: Physics = field(default_factory=Physics)
     suction: Suction = field(default_factory=Suction)
+    # Red 25 mm calibration cubes fixed on the table at these centres (x, y in m): the
+    # known points for the camera's extrinsic calibration.
+    markers: list[list[float]] = field(default_factory=_default_markers)
 
     def stick_poses(self) -> list[StickPose]:
         """The resolved stick layout (random layouts sampled with their seed)."""
@@ -146,6 +175,7 @@ class Scenario:
 
 
 CONTACT_SETTINGS = ("corner_spheres", "hydroelastic")
+MARKER_CLEARANCE = 0.01  # sticks keep this far from a calibration marker (m)
 DISCRETE_APPROXIMATIONS = ("lagged", "sap", "similar")
 
 
@@ -309,10 +339,26 @@ def _overlaps_box(corners: np.ndarray, box) -> bool:
                 and corners[:, 1].max() > y0 and corners[:, 1].min() < y1)
 
 
-def _check_sticks_on_table(poses: list[StickPose], path: str, min_gap: float = 0.0) -> None:
+def marker_corners(m) -> np.ndarray:
+    h = lab.BLOCK / 2
+    return np.array([[m[0] - h, m[1] - h], [m[0] + h, m[1] + h]])
+
+
+def _marker_box(m, clearance: float) -> tuple[float, float, float, float]:
+    h = lab.BLOCK / 2 + clearance
+    return (m[0] - h, m[0] + h, m[1] - h, m[1] + h)
+
+
+def _check_sticks_on_table(poses: list[StickPose], path: str, min_gap: float = 0.0,
+                           markers=()) -> None:
     x0, x1, y0, y1 = lab.TABLE_BOUNDS
     for i, p in enumerate(poses):
         corners = stick_corners(p.x, p.y, math.radians(p.yaw_deg))
+        for j, m in enumerate(markers):
+            _require(not _overlaps_box(corners, _marker_box(m, MARKER_CLEARANCE)),
+                     f"scenario field '{path}[{i}]': stick at ({p.x:g}, {p.y:g}) is within "
+                     f"{MARKER_CLEARANCE * 1000:.0f} mm of calibration marker markers[{j}] "
+                     f"at ({m[0]:g}, {m[1]:g})")
         _require(_inside_box(corners, lab.TABLE_BOUNDS),
                  f"scenario field '{path}[{i}]': stick at ({p.x:g}, {p.y:g}) is off the table "
                  f"(its footprint must lie within x in [{x0:g}, {x1:g}], y in [{y0:g}, {y1:g}] m)")
@@ -399,6 +445,13 @@ def validate(s: Scenario) -> None:
     _in_range(c.near, 1e-3, 1.0, "camera.near", " m")
     _in_range(c.far, c.near + 1e-3, 100.0, "camera.far", " m")
     _in_range(c.rate_hz, 0.1, 1000.0, "camera.rate_hz", " Hz")
+    _check_vector(c.lens.distortion, 5, "camera.lens.distortion")
+    for i, (v, bound) in enumerate(zip(c.lens.distortion, (0.5, 0.5, 0.02, 0.02, 0.5))):
+        _in_range(v, -bound, bound, f"camera.lens.distortion[{i}]")
+    _check_vector(c.lens.tilt_deg, 2, "camera.lens.tilt_deg")
+    for i, v in enumerate(c.lens.tilt_deg):
+        _in_range(v, -10.0, 10.0, f"camera.lens.tilt_deg[{i}]", " deg")
+    _in_range(c.lens.noise_std, 0.0, 0.1, "camera.lens.noise_std")
     _require(camera_table_fraction(c) > 0.0,
              "scenario field 'camera.pose': the camera sees nothing of the table (no image ray "
              "hits the table top within camera.far)")
@@ -426,12 +479,19 @@ def validate(s: Scenario) -> None:
              f"= {p.time_step:g} s: the suction hold is unstable at this step; with this "
              f"stiffness and damping ratio the time step must be <= {limit:.4f} s")
 
+    for i, m in enumerate(s.markers):
+        _check_vector(m, 2, f"markers[{i}]")
+        _require(_inside_box(marker_corners(m), lab.TABLE_BOUNDS)
+                 and not _overlaps_box(marker_corners(m), lab.BASE_PLATE_BOUNDS),
+                 f"scenario field 'markers[{i}]' = {list(m)} must be on the table, off the "
+                 f"base plate")
+
     if isinstance(s.sticks, Explicit):
         for i, pose in enumerate(s.sticks.poses):
             for name in ("x", "y", "yaw_deg"):
                 _require(math.isfinite(getattr(pose, name)),
                          f"scenario field 'sticks.poses[{i}].{name}' must be finite")
-        _check_sticks_on_table(s.sticks.poses, "sticks.poses")
+        _check_sticks_on_table(s.sticks.poses, "sticks.poses", markers=s.markers)
     else:
         rnd = s.sticks
         _in_range(rnd.count, 0, 40, "sticks.count")
@@ -444,7 +504,8 @@ def validate(s: Scenario) -> None:
                  f"scenario field 'sticks.region' must lie on the table {list(lab.TABLE_BOUNDS)}")
         for i, box in enumerate(rnd.keep_out):
             _check_vector(box, 4, f"sticks.keep_out[{i}]")
-        _check_sticks_on_table(_sample_random_layout(rnd, s), "sticks (random)", rnd.min_gap)
+        _check_sticks_on_table(_sample_random_layout(rnd, s), "sticks (random)", rnd.min_gap,
+                               s.markers)
 
 
 def _sample_random_layout(rnd: Random, s: Scenario, max_tries: int = 20000) -> list[StickPose]:
@@ -466,6 +527,8 @@ def _sample_random_layout(rnd: Random, s: Scenario, max_tries: int = 20000) -> l
         if not _inside_box(corners, rnd.region) or _overlaps_box(corners, lab.BASE_PLATE_BOUNDS):
             continue
         if any(_overlaps_box(corners, box) for box in rnd.keep_out):
+            continue
+        if any(_overlaps_box(corners, _marker_box(m, MARKER_CLEARANCE)) for m in s.markers):
             continue
         if any(footprint_gap(p, cand) < rnd.min_gap for p in poses):
             continue

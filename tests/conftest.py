@@ -27,6 +27,9 @@ def _make_offline() -> None:
     (tmp / ".cache" / "drake" / "package_map" / f"{meta['sha256']}-{strip}").mkdir(parents=True)
     os.environ["TEST_TMPDIR"] = str(tmp)
     os.environ["DRAKE_ALLOW_NETWORK"] = "none"
+    # The product's own caches (optimal designs, calibrations) start empty in every test
+    # session: no test passes because of what an earlier run left in ~/.cache.
+    os.environ["XDG_CACHE_HOME"] = str(tmp / ".cache")
 
 
 _make_offline()
@@ -37,6 +40,21 @@ def default_scenario():
     from drake_bridge.scenario import load_scenario
 
     return load_scenario()
+
+
+@pytest.fixture(scope="session")
+def full_calibration(default_scenario):
+    """The default camera's full calibration (checkerboard + markers), once per session."""
+    from drake_bridge.perception.calibration import calibration_for
+
+    return calibration_for(default_scenario, "full")
+
+
+@pytest.fixture(scope="session")
+def lab_calibration(default_scenario):
+    from drake_bridge.perception.calibration import calibration_for
+
+    return calibration_for(default_scenario, "lab")
 
 
 @pytest.fixture

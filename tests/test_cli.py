@@ -90,3 +90,45 @@ def test_design_bad_input_exits_2_with_its_message():
         assert result.returncode == 2, args
         assert message in result.stderr
         assert "Traceback" not in result.stderr
+
+
+def test_perceive_writes_scored_detections_and_an_overlay(tmp_path, full_calibration, capsys):
+    assert main(["perceive", "--out", str(tmp_path)]) == 0
+    import json
+    data = json.loads((tmp_path / "detections.json").read_text())
+    assert data["summary"]["method"] == "robust" and data["summary"]["calibration"] == "full"
+    assert len(data["sticks"]) == 11 and data["summary"]["missed"] == []
+    for s in data["sticks"]:
+        assert s["resolved"] and s["position_error_mm"] < 1.0 and s["yaw_error_deg"] < 1.0
+    overlay = cv2.imread(str(tmp_path / "overlay.png"))
+    assert overlay.shape == (480, 640, 3)
+    assert "11 of 11 sticks resolved" in capsys.readouterr().out
+
+
+def test_perceive_the_lab_way_is_measurably_worse(tmp_path, lab_calibration):
+    assert main(["perceive", "--method", "lab", "--calibration", "lab", "--out",
+                 str(tmp_path)]) == 0
+    import json
+    summary = json.loads((tmp_path / "detections.json").read_text())["summary"]
+    assert summary["position_error_mm"]["p50"] > 2.0 and len(summary["missed"]) > 0
+
+
+def test_calibrate_then_perceive_with_the_saved_file(tmp_path, lab_calibration):
+    calib = tmp_path / "lab.json"
+    assert main(["calibrate", "--calibration", "lab", "--out", str(calib)]) == 0
+    assert main(["perceive", "--calibration-file", str(calib), "--seed", "5", "--out",
+                 str(tmp_path / "p")]) == 0
+    import json
+    summary = json.loads((tmp_path / "p" / "detections.json").read_text())["summary"]
+    assert summary["calibration"] == "lab"
+
+
+def test_perceive_bad_options_get_one_line_errors(tmp_path):
+    for args, message in ((["--method", "hough"], "--method must be one of robust, lab"),
+                          (["--calibration", "none"], "--calibration must be one of lab, full"),
+                          (["--calibration-file", str(tmp_path / "no.json")],
+                           "cannot read calibration file"),
+                          (["--seed", "-1"], "--seed must be >= 0")):
+        result = run_cli("perceive", *args, "--out", str(tmp_path / "out"))
+        assert result.returncode == 2, result.stderr
+        assert message in result.stderr and "Traceback" not in result.stderr

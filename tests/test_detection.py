@@ -1,4 +1,5 @@
-"""Stick detection on rendered scenes (with the simulator's own camera: no lens stage yet)."""
+"""Stick detection: on rendered scenes through the lab-like camera, and the assembly rules
+on hand-made centroid sets."""
 
 import math
 
@@ -7,42 +8,66 @@ import pytest
 
 from drake_bridge.perception.detection import (
     Block,
+    TopFace,
     assemble_lab,
     assemble_robust,
     detect_sticks,
+    find_blocks,
 )
+from drake_bridge.perception.evaluation import score
 from drake_bridge.scenario import load_scenario_text
-from drake_bridge.station import resting_station
 from drake_bridge.station.camera import true_camera_model
-from drake_bridge.station.world import pose_to_transform
 
 
 def render(scenario):
-    diagram, _, simulator = resting_station(scenario)
-    simulator.AdvanceTo(0.1)
-    rgb = diagram.GetOutputPort("rgb_image").Eval(simulator.get_context()).data[:, :, :3]
-    return rgb.copy(), true_camera_model(scenario.camera, pose_to_transform(scenario.camera.pose))
+    """The lens-stage camera image of the settled scene, and the true stick poses."""
+    from drake_bridge.perception.job import settled_frame
 
-
-def errors(detected, truth):
-    out = []
-    for p in truth:
-        best = min(detected, key=lambda d: math.hypot(d.x - p.x, d.y - p.y))
-        out.append((math.hypot(best.x - p.x, best.y - p.y),
-                    (best.yaw_deg - p.yaw_deg + 180) % 360 - 180))
-    return np.array(out)
+    return settled_frame(scenario, settle_s=0.1)
 
 
 @pytest.mark.parametrize("layout", ["default", "!Random {seed: 4, count: 11, min_gap: 0.005}"])
-def test_robust_detection_finds_every_stick_with_full_yaw(default_scenario, layout):
+def test_robust_detection_with_full_calibration_meets_its_tolerances(default_scenario,
+                                                                    full_calibration, layout):
+    """Tilted, distorted, noisy camera; the calibration recovered from images only."""
     scenario = default_scenario if layout == "default" else load_scenario_text(
         f"sticks: {layout}\n")
-    rgb, camera = render(scenario)
-    detected = detect_sticks(rgb, camera, "robust")
-    assert len(detected) == 11 and all(d.resolved for d in detected)
-    e = errors(detected, scenario.stick_poses())
-    assert e[:, 0].max() < 0.001                 # position, m
-    assert np.abs(e[:, 1]).max() < 1.0           # yaw, deg (yellow-to-green, 360 deg)
+    rgb, truth = render(scenario)
+    detected = detect_sticks(rgb, full_calibration.camera, "robust")
+    result = score(detected, truth)
+    assert result.missed == [] and result.false == []
+    assert max(result.position_mm) < 1.0
+    assert max(result.yaw_deg) < 1.0            # over 360 deg: yellow-to-green
+
+
+def test_top_face_centroids_remove_the_side_face_bias(default_scenario):
+    """Blocks away from the image centre show a side face: the whole blob's centroid moves
+    toward the camera by millimetres; the top face's does not."""
+    rgb, truth = render(default_scenario)
+    camera = true_camera_model(default_scenario.camera)
+    whole = find_blocks(rgb, camera, top_face=False)
+    top = find_blocks(rgb, camera, top_face=True)
+    true_blocks = np.array([[x + d * math.cos(math.radians(yaw)),
+                             y + d * math.sin(math.radians(yaw))]
+                            for x, y, yaw in truth for d in (-0.025, 0.0, 0.025)])
+
+    def error_mm(blocks):
+        xy = np.array([b.xy for b in blocks])
+        return 1000 * np.linalg.norm(xy[:, None] - true_blocks[None], axis=2).min(axis=1)
+
+    assert len(whole) == len(top) == 33          # the same blobs, in the same order
+    biased = error_mm(whole) > 1.0               # the bias the report complains about
+    assert biased.sum() >= 3 and error_mm(whole).max() > 2.0
+    assert error_mm(top).max() < 1.0
+
+
+def test_lab_method_on_an_image_keeps_its_failure_modes(default_scenario, full_calibration):
+    rgb, _ = render(default_scenario)
+    detected = detect_sticks(rgb, full_calibration.camera, "lab")
+    assert len(detected) == 11                   # one stick per purple block
+    # The default layout has sticks steeper than 45 deg: the report's arcsin gives no yaw.
+    unresolved = [d for d in detected if not d.resolved]
+    assert unresolved and all(math.isnan(d.yaw_deg) for d in unresolved)
 
 
 def B(colour, x_mm, y_mm):
@@ -99,13 +124,44 @@ def test_robust_method_does_not_use_a_block_twice_and_flags_what_it_cannot_resol
     ([[1, 2, 3]], TypeError, "rgb must be a numpy array"),
 ])
 def test_bad_images_get_their_messages(default_scenario, rgb, error, message):
-    camera = true_camera_model(default_scenario.camera,
-                               pose_to_transform(default_scenario.camera.pose))
     with pytest.raises(error, match=message):
-        detect_sticks(rgb, camera)
+        detect_sticks(rgb, true_camera_model(default_scenario.camera))
 
 
 def test_an_image_with_no_sticks_gives_no_sticks(default_scenario):
-    camera = true_camera_model(default_scenario.camera,
-                               pose_to_transform(default_scenario.camera.pose))
+    camera = true_camera_model(default_scenario.camera)
     assert detect_sticks(np.full((480, 640, 3), 200, np.uint8), camera) == []
+
+
+def test_unknown_method_and_camera_get_their_messages(default_scenario):
+    rgb = np.zeros((48, 64, 3), np.uint8)
+    with pytest.raises(ValueError, match="method must be one of robust, lab"):
+        detect_sticks(rgb, true_camera_model(default_scenario.camera), "hough")
+    with pytest.raises(TypeError, match="camera must be a calibration"):
+        detect_sticks(rgb, "camera.json")
+
+
+class _Millimetres:
+    """A 'camera' whose pixels are millimetres on the table."""
+
+    def back_project(self, px, height):
+        px = np.asarray(px, float).reshape(-1, 2) / 1000
+        return np.concatenate([px, np.full((len(px), 1), height)], 1)
+
+
+def _face(u, v, cov):
+    return TopFace(300, np.array([u, v], float), np.array(cov, float))
+
+
+def test_a_stick_whose_top_faces_disagree_with_its_blocks_is_flagged():
+    """The top-face fit and the block line must agree; a stick that touches another can
+    pool their pixels and turn the fitted axis: it is flagged, not guessed."""
+    square = [[52, 0], [0, 52]]  # a 25 mm square's pixel covariance (mm^2)
+    line = [Block("yellow", (-25, 0), 300, (-0.025, 0.0), _face(-25, 0, square)),
+            Block("purple", (0, 0), 300, (0.0, 0.0), _face(0, 0, square)),
+            Block("green", (25, 0), 300, (0.025, 0.0), _face(25, 0, square))]
+    (good,) = assemble_robust(line, camera=_Millimetres())
+    assert good.resolved and good.yaw_deg == pytest.approx(0.0, abs=1e-6)
+    smeared = Block("purple", (0, 0), 300, (0.0, 0.0), _face(0, 0, [[52, 0], [0, 4000]]))
+    (flagged,) = assemble_robust([line[0], smeared, line[2]], camera=_Millimetres())
+    assert not flagged.resolved and "off the blocks' line" in flagged.reason

@@ -8,10 +8,11 @@ import pytest
 
 from drake_bridge import lab
 from drake_bridge.design.bridge import lab_design
-from drake_bridge.scenario import Explicit, StickPose, camera_fx
+from drake_bridge.scenario import Explicit, StickPose
 from drake_bridge.station import build_station, make_planning_plant, resting_station
 from drake_bridge.station.placement import place_sticks, stick_poses, stick_positions
-from drake_bridge.station.world import pose_to_transform
+from drake_bridge.station.camera import render_camera_info, true_camera_model
+from drake_bridge.station.lens import true_camera_pose
 
 
 def make_context(scenario):
@@ -31,13 +32,20 @@ def test_station_ports(default_scenario):
 
 
 def project(scenario, p_W):
-    """Pixel (u, v) of a world point with the simulator's true pinhole camera."""
-    X_WC = pose_to_transform(scenario.camera.pose)
-    p_C = X_WC.inverse().multiply(np.asarray(p_W, dtype=float))
-    f = camera_fx(scenario.camera)
-    u = f * p_C[0] / p_C[2] + scenario.camera.width / 2
-    v = f * p_C[1] / p_C[2] + scenario.camera.height / 2
-    return u, v
+    """Pixel (u, v) of a world point in the camera image (the true camera: tilted,
+    with its lens distortion), OpenCV convention (pixel centres at integers)."""
+    (uv,) = true_camera_model(scenario.camera).project(np.asarray(p_W, float)[None])
+    return uv
+
+
+def depth_pixel_and_range(scenario, p_W):
+    """Pixel (u, v) in the renderer's depth image (ideal, supersampled, with margins) and
+    the depth (m) of a world point."""
+    info = render_camera_info(scenario.camera)
+    p_C = true_camera_pose(scenario.camera).inverse().multiply(np.asarray(p_W, dtype=float))
+    u = info.focal_x() * p_C[0] / p_C[2] + info.center_x()
+    v = info.focal_y() * p_C[1] / p_C[2] + info.center_y()
+    return u, v, p_C[2]
 
 
 def hue(rgb) -> float:
@@ -58,17 +66,16 @@ def test_camera_sees_every_stick_in_its_colours(default_scenario):
                                  (lab.BLOCK, (120, 160))):    # green
             u, v = project(default_scenario, centre + offset * axis)
             assert 0 <= u < 640 and 0 <= v < 480
-            assert lo <= hue(image[int(v), int(u)]) <= hi
+            assert lo <= hue(image[int(round(v)), int(round(u))]) <= hi
 
 
 def test_depth_image_sees_the_table_and_the_stick_tops(default_scenario):
     diagram, _, _, context = make_context(default_scenario)
     depth = diagram.GetOutputPort("depth_image").Eval(context).data[:, :, 0]
     pose = default_scenario.stick_poses()[0]
-    u, v = project(default_scenario, [pose.x, pose.y, lab.STICK_HEIGHT])
-    camera_z = default_scenario.camera.pose.translation[2]
-    assert depth[int(v), int(u)] == pytest.approx(camera_z - lab.STICK_HEIGHT, abs=0.002)
-    assert depth[470, 630] == pytest.approx(camera_z, abs=0.002)
+    for p_W in ([pose.x, pose.y, lab.STICK_HEIGHT], [0.45, 0.3, 0.0]):  # a stick top, the table
+        u, v, z = depth_pixel_and_range(default_scenario, p_W)
+        assert depth[int(v), int(u)] == pytest.approx(z, abs=0.002)
 
 
 def test_planning_plant_is_the_arm_and_the_static_world(default_scenario):

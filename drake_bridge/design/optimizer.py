@@ -19,10 +19,10 @@ import dataclasses
 import hashlib
 import json
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from drake_bridge.paths import cache_dir
 from drake_bridge.design.bridge import (
     STICK_MM,
     BridgeDesign,
@@ -194,8 +194,7 @@ def _cache_file(params: dict) -> Path:
     code = b"".join((here / f).read_bytes() for f in
                     ("bridge.py", "stability.py", "robustness.py", "optimizer.py"))
     key = hashlib.sha256(json.dumps(params, sort_keys=True).encode() + code).hexdigest()[:20]
-    root = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
-    return root / "drake_bridge" / f"optimal-{key}.json"
+    return cache_dir() / f"optimal-{key}.json"
 
 
 def optimal_design_cached(n_sticks: int = 11, friction: float = 0.0, error_mm: float = 2.0,

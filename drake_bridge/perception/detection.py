@@ -44,24 +44,43 @@ class CameraModel:
 
     def back_project(self, pixels: np.ndarray, height: float) -> np.ndarray:
         """World points (N x 3) on the horizontal plane z = height seen at pixels (N x 2)."""
-        pixels = np.asarray(pixels, dtype=np.float64).reshape(-1, 1, 2)
+        from drake_bridge.station.lens import undistort_normalized
+
+        pixels = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
         if len(pixels) == 0:
             return np.zeros((0, 3))
-        normalized = cv2.undistortPoints(pixels, self.K, np.asarray(self.distortion,
-                                                                    dtype=np.float64))
-        rays_C = np.concatenate([normalized.reshape(-1, 2), np.ones((len(pixels), 1))], 1)
+        normalized = undistort_normalized(pixels, self.K, self.distortion)
+        rays_C = np.concatenate([normalized, np.ones((len(pixels), 1))], 1)
         R_WC, p_WC = self.X_WC[:3, :3], self.X_WC[:3, 3]
         rays_W = rays_C @ R_WC.T
         t = (height - p_WC[2]) / rays_W[:, 2]
         return p_WC + t[:, None] * rays_W
 
+    def project(self, p_W: np.ndarray) -> np.ndarray:
+        """Pixels (N x 2) where world points (N x 3) are seen."""
+        X_CW = np.linalg.inv(self.X_WC)
+        rvec, _ = cv2.Rodrigues(X_CW[:3, :3])
+        px, _ = cv2.projectPoints(np.asarray(p_W, np.float64).reshape(-1, 1, 3), rvec,
+                                  X_CW[:3, 3], self.K, np.asarray(self.distortion, np.float64))
+        return px.reshape(-1, 2)
+
+
+@dataclass(frozen=True)
+class TopFace:
+    """The pixels of one block's top face: count, mean (u, v) and covariance (px^2)."""
+
+    count: int
+    mean: np.ndarray
+    cov: np.ndarray
+
 
 @dataclass(frozen=True)
 class Block:
     colour: str
-    pixel: tuple[float, float]
+    pixel: tuple[float, float]    # centroid used (the top face's, or the whole blob's)
     area: int
     xy: tuple[float, float]       # world, on the block-top plane
+    top: TopFace | None = None
 
 
 @dataclass
@@ -76,29 +95,105 @@ class DetectedStick:
     reason: str = ""
 
 
-def find_blocks(rgb: np.ndarray, camera: CameraModel, top_z: float = lab.STICK_HEIGHT,
-                min_area: int = 30, max_area: int = 5000) -> list[Block]:
-    """Coloured block tops: HSV thresholds, connected components with area and shape
-    filters, centroids back-projected onto the block-top plane."""
+TOP_FACE_FRACTION = 0.8  # top-face pixels are at least this bright relative to the top
+
+
+def _label_moments(labels: np.ndarray, xs: np.ndarray, ys: np.ndarray, n: int,
+                   weight: np.ndarray | None = None):
+    """Per-label pixel count, mean (u, v) and covariance, all labels at once."""
+    def total(w):
+        return np.bincount(labels, w, minlength=n)
+    w = np.ones(len(xs)) if weight is None else weight.astype(np.float64)
+    count = total(w)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mu = np.stack([total(w * xs), total(w * ys)], 1) / count[:, None]
+        sxx = total(w * xs * xs) / count - mu[:, 0] ** 2
+        sxy = total(w * xs * ys) / count - mu[:, 0] * mu[:, 1]
+        syy = total(w * ys * ys) / count - mu[:, 1] ** 2
+    cov = np.stack([np.stack([sxx, sxy], 1), np.stack([sxy, syy], 1)], 1)
+    return count, mu, cov
+
+
+@dataclass(frozen=True)
+class Blobs:
+    """The compact blobs of one colour mask: pixel count and centroid of each whole blob,
+    and its top face (count, mean, covariance)."""
+
+    count: np.ndarray
+    mean: np.ndarray
+    top: list[TopFace]
+
+
+def measure_blobs(masks: list[np.ndarray], value: np.ndarray, min_area: int = 30,
+                  max_area: int = 5000) -> list[Blobs]:
+    """Connected components of colour masks with area and shape filters, measured all at
+    once (per-label sums over every mask's pixels, not blob by blob).
+
+    The top face: the sides the camera sees bias a blob's centroid toward the camera by up
+    to a few mm, but they are lit at a slant and darker than the top, so the top is the
+    blob's bright part, relative to the blob's own top brightness (whatever the lighting)."""
+    labels, points, ranges, n = [], [], [], 1
+    for mask in masks:
+        # 16-bit labels with the Spaghetti algorithm: half the time of the default here.
+        k, lab_image = cv2.connectedComponentsWithAlgorithm(mask, 8, cv2.CV_16U,
+                                                            cv2.CCL_SPAGHETTI)
+        pts = cv2.findNonZero(mask)  # much faster than np.nonzero
+        if pts is not None:
+            pts = pts.reshape(-1, 2)
+            points.append(pts)
+            labels.append(lab_image[pts[:, 1], pts[:, 0]].astype(np.int64) + (n - 1))
+        ranges.append((n, n + k - 1))
+        n += k - 1
+    if not points:
+        return [Blobs(np.zeros(0), np.zeros((0, 2)), []) for _ in masks]
+    pts = np.concatenate(points)
+    lab_ = np.concatenate(labels)
+    xs, ys = pts[:, 0].astype(np.float64), pts[:, 1].astype(np.float64)
+    v = value[pts[:, 1], pts[:, 0]].astype(np.float64)
+    count, mean, cov = _label_moments(lab_, xs, ys, n)
+    # A block is compact and filled: its pixel spread is that of a square (at most about
+    # twice as long as wide), and its area what that spread implies (a filled rectangle's
+    # area is 12 sqrt(det cov)).
+    eig = np.linalg.eigvalsh(np.nan_to_num(cov))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        elongation = np.sqrt(eig[:, 1] / eig[:, 0])
+        fill = count / (12.0 * np.sqrt(eig[:, 0] * eig[:, 1]))
+        mean_v = np.bincount(lab_, v, minlength=n) / count
+        upper = v >= mean_v[lab_]
+        top_v = np.bincount(lab_, v * upper, minlength=n) / np.bincount(lab_, upper, minlength=n)
+    top = v >= TOP_FACE_FRACTION * top_v[lab_]
+    t_count, t_mean, t_cov = _label_moments(lab_, xs, ys, n, top)
+    keep = (count >= min_area) & (count <= max_area) & (elongation <= 2.2) & (fill >= 0.6) \
+        & (t_count > 0)
+    out = []
+    for lo, hi in ranges:
+        idx = lo + np.nonzero(keep[lo:hi])[0]
+        out.append(Blobs(count[idx], mean[idx],
+                         [TopFace(int(t_count[i]), t_mean[i], t_cov[i]) for i in idx]))
+    return out
+
+
+def find_blocks(rgb: np.ndarray, camera, top_z: float = lab.STICK_HEIGHT,
+                top_face: bool = True) -> list[Block]:
+    """Coloured blocks (HSV thresholds, then `measure_blobs`), each centroid back-projected
+    onto the block-top plane: the top face's centroid with `top_face`, else the whole
+    blob's (the lab's way, biased by the side faces). Specks of noise fall below the area
+    filter, so the masks need no morphological clean-up."""
     _check_image(rgb)
     hsv = cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2HSV)
-    blocks = []
-    for colour, (lo, hi) in HSV_RANGES.items():
-        mask = cv2.inRange(hsv, np.array(lo, np.uint8), np.array(hi, np.uint8))
-        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
-        n, _, stats, centroids = cv2.connectedComponentsWithStats(mask)
-        for i in range(1, n):
-            area = int(stats[i, cv2.CC_STAT_AREA])
-            w, h = stats[i, cv2.CC_STAT_WIDTH], stats[i, cv2.CC_STAT_HEIGHT]
-            # A block top is compact: its bounding box is at most twice as long as wide, and
-            # it fills a good part of it (a square seen at any angle fills half or more).
-            if not min_area <= area <= max_area or max(w, h) > 2.2 * min(w, h) \
-                    or area < 0.45 * w * h:
-                continue
-            (xy,) = camera.back_project(centroids[i][None], top_z)[:, :2]
-            blocks.append(Block(colour, (float(centroids[i][0]), float(centroids[i][1])), area,
-                                (float(xy[0]), float(xy[1]))))
-    return blocks
+    masks = [cv2.inRange(hsv, np.array(lo, np.uint8), np.array(hi, np.uint8))
+             for lo, hi in HSV_RANGES.values()]
+    found = []
+    for colour, blobs in zip(HSV_RANGES, measure_blobs(masks, hsv[:, :, 2])):
+        for count, mean, face in zip(blobs.count, blobs.mean, blobs.top):
+            pixel = face.mean if top_face else mean
+            found.append((colour, (float(pixel[0]), float(pixel[1])), int(count),
+                          face if top_face else None))
+    if not found:
+        return []
+    # One back-projection call for every block.
+    xy = camera.back_project(np.array([f[1] for f in found]), top_z)[:, :2]
+    return [Block(c, p, a, (float(q[0]), float(q[1])), t) for (c, p, a, t), q in zip(found, xy)]
 
 
 def _check_image(rgb) -> None:
@@ -163,9 +258,35 @@ def _triple_cost(Y: Block, P: Block, G: Block) -> float:
     return spacing + 2.0 * bend
 
 
+def _poses_from_top_faces(sticks_faces: list[list[TopFace]], camera, top_z: float):
+    """Centres (K x 2, world) and unit axes (K x 2) of K sticks from their blocks' top-face
+    pixels: the pooled mean and covariance of each stick's pixels, carried to the table
+    plane through the local Jacobian of the back-projection. The 75 x 25 mm top is a long
+    rectangle: its principal axis is the stick's axis, fitted on ~1000 pixels rather than
+    on three centroids. One back-projection call for all sticks."""
+    means, covs = [], []
+    for faces in sticks_faces:
+        n = np.array([f.count for f in faces], dtype=float)
+        m_i = np.array([f.mean for f in faces])
+        mean = (n[:, None] * m_i).sum(0) / n.sum()
+        cov = sum(k * (f.cov + np.outer(m - mean, m - mean)) for k, f, m in zip(n, faces, m_i))
+        means.append(mean)
+        covs.append(cov / n.sum())
+    means = np.array(means)
+    probe = np.concatenate([means, means + [1.0, 0.0], means + [0.0, 1.0]])
+    pts = camera.back_project(probe, top_z)[:, :2].reshape(3, len(means), 2)
+    J = np.stack([pts[1] - pts[0], pts[2] - pts[0]], axis=2)  # d(xy)/d(u, v), K x 2 x 2
+    w, v = np.linalg.eigh(J @ np.array(covs) @ J.transpose(0, 2, 1))
+    return pts[0], v[np.arange(len(means)), :, np.argmax(w, axis=1)]
+
+
+AXIS_AGREEMENT_DEG = 10.0  # top-face axis vs centroid axis: more apart is not one stick
+
+
 def assemble_robust(blocks: list[Block], top_z: float = lab.STICK_HEIGHT,
-                    max_cost_mm: float = 6.0) -> list[DetectedStick]:
-    """Joint assignment of blocks to sticks, an axis fit per stick, full yaw, confidence."""
+                    max_cost_mm: float = 6.0, camera=None) -> list[DetectedStick]:
+    """Joint assignment of blocks to sticks, an axis fit per stick, full yaw, confidence.
+    With `camera` and top faces, the pose is fitted on the stick's top-face pixels."""
     idx = {c: [i for i, b in enumerate(blocks) if b.colour == c] for c in HSV_RANGES}
     triples = []
     for p in idx["purple"]:
@@ -176,22 +297,36 @@ def assemble_robust(blocks: list[Block], top_z: float = lab.STICK_HEIGHT,
             if cost <= max_cost_mm:
                 triples.append((cost, y, p, g))
     used: set[int] = set()
-    sticks = []
+    chosen = []
     for cost, y, p, g in sorted(triples):  # best-fitting first; no block twice
-        if {y, p, g} & used:
-            continue
-        used |= {y, p, g}
+        if not {y, p, g} & used:
+            used |= {y, p, g}
+            chosen.append((cost, y, p, g))
+    faces = [[blocks[i].top for i in t[1:]] for t in chosen]
+    fitted = camera is not None and chosen and all(f is not None for fs in faces for f in fs)
+    if fitted:
+        centres, axes = _poses_from_top_faces(faces, camera, top_z)
+    sticks = []
+    for k, (cost, y, p, g) in enumerate(chosen):
         pts = np.array([blocks[i].xy for i in (y, p, g)])
-        centre = pts.mean(axis=0)
-        # Axis: the principal direction of the three centroids, oriented yellow -> green.
-        _, _, vt = np.linalg.svd(pts - centre)
-        axis = vt[0] if np.dot(vt[0], pts[2] - pts[0]) > 0 else -vt[0]
+        line = pts[2] - pts[0]  # the centroids' yellow -> green direction
+        if fitted:
+            centre, axis = centres[k], axes[k]
+        else:
+            centre = pts.mean(axis=0)
+            axis = np.linalg.svd(pts - centre)[2][0]  # principal direction of the centroids
+        axis = axis if np.dot(axis, line) > 0 else -axis  # yellow -> green
         residual = np.abs((pts - centre) @ np.array([-axis[1], axis[0]])).max() * 1000
-        yaw = math.degrees(math.atan2(axis[1], axis[0]))
-        sticks.append(DetectedStick(float(centre[0]), float(centre[1]),
-                                    top_z - lab.STICK_HEIGHT / 2, yaw,
-                                    float(max(0.0, 1.0 - cost / max_cost_mm)), (y, p, g), True,
-                                    f"fit residual {residual:.2f} mm"))
+        disagree = math.degrees(math.acos(min(1.0, abs(np.dot(axis, line)) /
+                                              np.linalg.norm(line))))
+        ok = disagree <= AXIS_AGREEMENT_DEG
+        sticks.append(DetectedStick(
+            float(centre[0]), float(centre[1]), top_z - lab.STICK_HEIGHT / 2,
+            math.degrees(math.atan2(axis[1], axis[0])) if ok else math.nan,
+            float(max(0.0, 1.0 - cost / max_cost_mm)) if ok else 0.0, (y, p, g), ok,
+            f"fit residual {residual:.2f} mm" if ok else
+            f"the top faces' axis is {disagree:.0f} deg off the blocks' line (occluded or "
+            "touching another stick)"))
     for p in idx["purple"]:
         if p not in used:
             P = blocks[p]
@@ -201,10 +336,22 @@ def assemble_robust(blocks: list[Block], top_z: float = lab.STICK_HEIGHT,
     return sticks
 
 
-def detect_sticks(rgb: np.ndarray, camera: CameraModel, method: str = "robust",
+METHODS = ("robust", "lab")
+
+
+def detect_sticks(rgb: np.ndarray, camera, method: str = "robust",
                   top_z: float = lab.STICK_HEIGHT) -> list[DetectedStick]:
-    """Sticks in an H x W x 3 uint8 RGB image seen by a calibrated camera."""
-    if method not in ("robust", "lab"):
-        raise ValueError(f"method must be 'robust' or 'lab', got {method!r}")
-    blocks = find_blocks(rgb, camera, top_z)
-    return (assemble_robust if method == "robust" else assemble_lab)(blocks, top_z)
+    """Sticks in an H x W x 3 uint8 RGB image seen by a calibrated camera (a CameraModel,
+    a LabCalibration, or anything with `back_project(pixels, height)`).
+
+    `robust` uses top-face centroids and fits; `lab` the whole blobs' centroids and the
+    report's assembly. An image without sticks gives an empty list."""
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+    if not hasattr(camera, "back_project"):
+        raise TypeError("camera must be a calibration (CameraModel, LabCalibration or one "
+                        f"loaded with load_calibration), got {type(camera).__name__}")
+    if method == "lab":
+        return assemble_lab(find_blocks(rgb, camera, top_z, top_face=False), top_z)
+    return assemble_robust(find_blocks(rgb, camera, top_z, top_face=True), top_z,
+                           camera=camera)

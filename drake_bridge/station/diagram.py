@@ -6,7 +6,8 @@ stand-alone diagram with the ports exported under the names below.
 
 Exported ports of `build_station`:
   inputs:  trajectory (abstract: a pydrake Trajectory of the 6 joint angles), suction_on (1)
-  outputs: rgb_image, depth_image, arm_state (12), holding (1), lost_grips (1),
+  outputs: rgb_image (the webcam image, after the lens stage), depth_image (ideal, the
+           renderer's larger frame), arm_state (12), holding (1), lost_grips (1),
            body_poses, plant_state
 """
 
@@ -29,7 +30,8 @@ from drake_bridge.kinematics import JOINT_NAMES
 from drake_bridge.scenario import Scenario
 from drake_bridge.station.arm_controller import ArmController
 from drake_bridge.station.camera import add_camera
-from drake_bridge.station.world import LabModels, add_lab, pose_to_transform
+from drake_bridge.station.lens import LensStage
+from drake_bridge.station.world import LabModels, add_lab
 
 
 def plant_config(scenario: Scenario) -> MultibodyPlantConfig:
@@ -49,6 +51,7 @@ class Station:
     scene_graph: SceneGraph
     models: LabModels
     camera: RgbdSensor
+    lens: LensStage
     controller: ArmController
     suction: SuctionCup
     meshcat_visualizer: MeshcatVisualizer | None = None
@@ -82,8 +85,7 @@ def add_station(builder: DiagramBuilder, scenario: Scenario,
     models = add_lab(plant, scenario)
     plant.Finalize()
 
-    camera = add_camera(builder, scene_graph, scenario.camera,
-                        pose_to_transform(scenario.camera.pose))
+    camera, lens = add_camera(builder, scene_graph, scenario.camera)
 
     velocity_limits = [plant.GetJointByName(n, models.arm).velocity_upper_limits()[0]
                        for n in JOINT_NAMES]
@@ -109,7 +111,7 @@ def add_station(builder: DiagramBuilder, scenario: Scenario,
     if meshcat is not None:
         visualizer = MeshcatVisualizer.AddToBuilder(
             builder, scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration))
-    return Station(plant, scene_graph, models, camera, controller, suction, visualizer)
+    return Station(plant, scene_graph, models, camera, lens, controller, suction, visualizer)
 
 
 def build_station(scenario: Scenario, meshcat: Meshcat | None = None) -> tuple[Diagram, Station]:
@@ -118,7 +120,7 @@ def build_station(scenario: Scenario, meshcat: Meshcat | None = None) -> tuple[D
     station = add_station(builder, scenario, meshcat)
     builder.ExportInput(station.controller.GetInputPort("trajectory"), "trajectory")
     builder.ExportInput(station.suction.GetInputPort("suction_on"), "suction_on")
-    builder.ExportOutput(station.camera.color_image_output_port(), "rgb_image")
+    builder.ExportOutput(station.lens.GetOutputPort("image"), "rgb_image")
     builder.ExportOutput(station.camera.depth_image_32F_output_port(), "depth_image")
     builder.ExportOutput(station.plant.get_state_output_port(station.models.arm), "arm_state")
     builder.ExportOutput(station.suction.GetOutputPort("holding"), "holding")

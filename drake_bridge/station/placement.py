@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
@@ -34,3 +36,13 @@ def stick_positions(plant, plant_context, models: LabModels) -> np.ndarray:
 def _zero_velocity():
     from pydrake.multibody.math import SpatialVelocity
     return SpatialVelocity(np.zeros(3), np.zeros(3))
+
+
+def stick_xy_yaw(plant, plant_context, models: LabModels) -> list[tuple[float, float, float]]:
+    """Each stick's (x, y, yaw deg of its yellow-to-green axis) in the world."""
+    out = []
+    for X in stick_poses(plant, plant_context, models):
+        R = X.rotation().matrix()
+        out.append((float(X.translation()[0]), float(X.translation()[1]),
+                    math.degrees(math.atan2(R[1, 0], R[0, 0]))))
+    return out

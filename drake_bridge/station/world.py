@@ -49,6 +49,7 @@ class LabModels:
     """Model instances added to one plant."""
 
     table: ModelInstanceIndex
+    markers: list[ModelInstanceIndex]
     arm: ModelInstanceIndex
     cup: ModelInstanceIndex
     sticks: list[ModelInstanceIndex]
@@ -68,6 +69,7 @@ def add_lab(plant: MultibodyPlant, scenario: Scenario, with_sticks: bool = True,
     parser = Parser(plant)
     (table,) = parser.AddModels(model_file("lab_table.sdf"))
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("table", table))
+    markers = add_markers(plant, scenario.markers)
     (arm,) = parser.AddModels(model_file("ur3.urdf"))
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", arm),
                      pose_to_transform(scenario.robot.base))
@@ -96,7 +98,18 @@ def add_lab(plant: MultibodyPlant, scenario: Scenario, with_sticks: bool = True,
             body = plant.GetBodyByName("stick", inst)
             plant.SetDefaultFloatingBaseBodyPose(body, stick_pose_on_table(pose.x, pose.y, pose.yaw_deg))
             sticks.append(inst)
-    return LabModels(table=table, arm=arm, cup=cup, sticks=sticks)
+    return LabModels(table=table, markers=markers, arm=arm, cup=cup, sticks=sticks)
+
+
+def add_markers(plant: MultibodyPlant, markers_xy) -> list[ModelInstanceIndex]:
+    """The calibration markers, welded to the table (their tops at the block-top height)."""
+    instances = []
+    for k, (x, y) in enumerate(markers_xy):
+        (inst,) = Parser(plant, f"marker_{k}").AddModels(model_file("marker.sdf"))
+        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("marker", inst),
+                         RigidTransform([x, y, lab.BLOCK / 2]))
+        instances.append(inst)
+    return instances
 
 
 def stick_pose_on_table(x: float, y: float, yaw_deg: float, level: int = 1) -> RigidTransform:

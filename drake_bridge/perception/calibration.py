@@ -1,0 +1,339 @@
+"""Camera calibration: the lab's planar model as the baseline, and a full calibration.
+
+  lab   one scale beta (px/m), a planar rotation and a translation about the image centre
+        (row 240, col 320; rows to world x, columns to world y), fitted from two or more
+        known points: it assumes the image plane parallel to the table, no lens distortion
+        and no parallax (LAB_FACTS.md, the report).
+  full  intrinsics and distortion from a simulated checkerboard seen in several poses on
+        and above the table (cv2.findChessboardCorners / calibrateCamera), then the camera
+        pose in the world from the red table markers (cv2.solvePnP). Back-projection onto
+        any horizontal plane (`CameraModel.back_project`) handles tilt and parallax.
+
+Both are saved to and loaded from JSON (`save_calibration`, `load_calibration`); the
+`calibration_for` helper calibrates once per scenario and keeps the result in the user's
+cache. Nothing here reads the simulator's true camera: only images and known world points.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from drake_bridge import lab
+from drake_bridge.perception.detection import CameraModel, measure_blobs
+from drake_bridge.scenario import Scenario
+
+KINDS = ("lab", "full")
+
+# The checkerboard: 9 x 6 inner corners, 25 mm squares, on a white plate with a margin.
+BOARD_CORNERS = (9, 6)
+BOARD_SQUARE = 0.025
+BOARD_MARGIN = 0.02
+BOARD_THICKNESS = 0.004
+
+# Red in OpenCV HSV wraps around hue 0.
+MARKER_HSV = (((0, 120, 40), (8, 255, 255)), ((172, 120, 40), (180, 255, 255)))
+
+
+@dataclass(frozen=True)
+class LabCalibration:
+    """The lab's model: world_xy = R(theta) (row - row0, col - col0) / beta + t."""
+
+    beta: float                   # px/m
+    theta: float                  # rad
+    t: tuple[float, float]        # world xy of the image centre (m)
+    centre: tuple[float, float] = (240.0, 320.0)  # (row0, col0)
+
+    def back_project(self, pixels: np.ndarray, height: float) -> np.ndarray:
+        """World points (N x 3) for pixels (N x 2, (u, v) = (col, row)); the height is
+        ignored, as the lab's model does (it is fitted at one fixed height)."""
+        pixels = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
+        d = np.stack([pixels[:, 1] - self.centre[0], pixels[:, 0] - self.centre[1]], 1)
+        c, s = math.cos(self.theta), math.sin(self.theta)
+        xy = d @ np.array([[c, s], [-s, c]]) / self.beta + np.array(self.t)
+        return np.concatenate([xy, np.full((len(xy), 1), height)], 1)
+
+    def project(self, p_W: np.ndarray) -> np.ndarray:
+        """Pixels (N x 2, (col, row)) of world points (N x 3; their height is ignored)."""
+        p_W = np.asarray(p_W, dtype=np.float64).reshape(-1, 3)
+        c, s = math.cos(self.theta), math.sin(self.theta)
+        d = (p_W[:, :2] - np.array(self.t)) @ np.array([[c, -s], [s, c]]) * self.beta
+        return np.stack([d[:, 1] + self.centre[1], d[:, 0] + self.centre[0]], 1)
+
+
+def fit_lab_calibration(pixels: np.ndarray, world_xy: np.ndarray,
+                        image_size: tuple[int, int] = (640, 480)) -> LabCalibration:
+    """Least-squares beta, rotation and translation from >= 2 known points (pixels N x 2 as
+    (col, row), world_xy N x 2): a 2-D similarity, in closed form (complex numbers)."""
+    pixels = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
+    world_xy = np.asarray(world_xy, dtype=np.float64).reshape(-1, 2)
+    if len(pixels) != len(world_xy):
+        raise ValueError(f"{len(pixels)} pixels for {len(world_xy)} world points")
+    if len(pixels) < 2:
+        raise ValueError(f"the lab calibration needs at least 2 known points, got {len(pixels)}")
+    centre = (image_size[1] / 2, image_size[0] / 2)
+    a = (pixels[:, 1] - centre[0]) + 1j * (pixels[:, 0] - centre[1])
+    b = world_xy[:, 0] + 1j * world_xy[:, 1]
+    ac, bc = a - a.mean(), b - b.mean()
+    if np.abs(ac).max() < 1.0:
+        raise ValueError("the lab calibration's known points must be apart in the image")
+    z = (bc * np.conj(ac)).sum() / (np.abs(ac) ** 2).sum()
+    t = b.mean() - z * a.mean()
+    return LabCalibration(float(1.0 / abs(z)), float(np.angle(z)), (float(t.real), float(t.imag)),
+                          centre)
+
+
+# ---- Finding the calibration targets in images ----
+
+def find_markers(rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Red marker blobs: (top-face centroids, whole-blob centroids), each N x 2 pixels."""
+    hsv = cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2HSV)
+    mask = np.zeros(hsv.shape[:2], np.uint8)
+    for lo, hi in MARKER_HSV:
+        mask |= cv2.inRange(hsv, np.array(lo, np.uint8), np.array(hi, np.uint8))
+    (blobs,) = measure_blobs([mask], hsv[:, :, 2])
+    return np.array([t.mean for t in blobs.top]).reshape(-1, 2), blobs.mean.reshape(-1, 2)
+
+
+def board_object_points() -> np.ndarray:
+    """The inner corners in the board frame (origin at the plate's top centre), in the
+    row-major order cv2.findChessboardCorners returns them."""
+    cols, rows = BOARD_CORNERS
+    i, j = np.meshgrid(np.arange(cols), np.arange(rows))
+    pts = np.stack([(i.ravel() - (cols - 1) / 2) * BOARD_SQUARE,
+                    (j.ravel() - (rows - 1) / 2) * BOARD_SQUARE, np.zeros(i.size)], 1)
+    return pts.astype(np.float32)
+
+
+def find_board(rgb: np.ndarray) -> np.ndarray | None:
+    """Sub-pixel inner corners (N x 2) of the checkerboard, or None if it is not found."""
+    gray = cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2GRAY)
+    ok, corners = cv2.findChessboardCorners(
+        gray, BOARD_CORNERS, flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)
+    if not ok:
+        return None
+    criteria = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_MAX_ITER, 50, 1e-4)
+    corners = cv2.cornerSubPix(gray, corners, (5, 5), (-1, -1), criteria)
+    return corners.reshape(-1, 2)
+
+
+# ---- The two calibrations ----
+
+@dataclass
+class CalibrationReport:
+    """What a calibration measured (no simulator truth in here)."""
+
+    kind: str
+    views_used: int = 0
+    views_total: int = 0
+    intrinsics_rms_px: float = math.nan
+    markers_used: int = 0
+    markers_rms_px: float = math.nan
+
+
+def calibrate_intrinsics(images: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, float, int]:
+    """K, distortion (k1 k2 p1 p2 k3), RMS reprojection error (px) and views used, from
+    checkerboard images. Views whose corners fit much worse than the others (a corner
+    found on the wrong edge) are dropped and the calibration is solved again."""
+    if not images:
+        raise ValueError("no calibration images")
+    h, w = images[0].shape[:2]
+    views = [c.astype(np.float32).reshape(-1, 1, 2) for c in (find_board(im) for im in images)
+             if c is not None]
+    obj = board_object_points()
+    while True:
+        if len(views) < 4:
+            raise ValueError(f"the checkerboard was found in {len(views)} of {len(images)} "
+                             "images; at least 4 are needed")
+        # k3 fixed at 0: a webcam's lens needs k1, k2 (and tangential terms); a free k3
+        # only fits the noise.
+        rms, K, dist, rvecs, tvecs = cv2.calibrateCamera(
+            [obj] * len(views), views, (w, h), None, None, flags=cv2.CALIB_FIX_K3)
+        per_view = np.array([
+            np.sqrt(np.mean(np.sum((cv2.projectPoints(obj, r, t, K, dist)[0] - v) ** 2, 2)))
+            for v, r, t in zip(views, rvecs, tvecs)])
+        worst = int(np.argmax(per_view))
+        if per_view[worst] <= max(3.0 * np.median(per_view), 0.1):
+            return K, dist.ravel()[:5], float(rms), len(views)
+        del views[worst]
+
+
+def _match(observed: np.ndarray, predicted: np.ndarray, max_px: float) -> list[tuple[int, int]]:
+    """Pairs (observed index, known index), nearest first, each used once."""
+    d = np.linalg.norm(observed[:, None, :] - predicted[None, :, :], axis=2)
+    pairs, used_o, used_p = [], set(), set()
+    for o, p in sorted(itertools.product(range(len(observed)), range(len(predicted))),
+                       key=lambda op: d[op]):
+        if o in used_o or p in used_p or d[o, p] > max_px:
+            continue
+        pairs.append((o, p))
+        used_o.add(o)
+        used_p.add(p)
+    return pairs
+
+
+def marker_points(scenario: Scenario) -> np.ndarray:
+    """The markers' top-face centres in the world (N x 3)."""
+    return np.array([[x, y, lab.BLOCK] for x, y in scenario.markers], dtype=np.float64)
+
+
+def nominal_camera(scenario: Scenario, K: np.ndarray | None = None) -> CameraModel:
+    """The camera as mounted on paper (the scenario's nominal pose, no tilt, no lens): the
+    rough guess used only to tell which marker is which."""
+    from drake_bridge.scenario import camera_fx
+    from drake_bridge.station.world import pose_to_transform
+
+    c = scenario.camera
+    if K is None:
+        f = camera_fx(c)
+        K = np.array([[f, 0, c.width / 2 - 0.5], [0, f, c.height / 2 - 0.5], [0, 0, 1]])
+    return CameraModel(K, np.zeros(5), pose_to_transform(c.pose).GetAsMatrix4())
+
+
+def calibrate_extrinsics(marker_image: np.ndarray, scenario: Scenario, K: np.ndarray,
+                         distortion: np.ndarray) -> tuple[CameraModel, int, float]:
+    """X_WC from the table markers by solvePnP; returns (camera, markers used, RMS px)."""
+    tops, _ = find_markers(marker_image)
+    known = marker_points(scenario)
+    predicted = nominal_camera(scenario, K).project(known)
+    pairs = _match(tops, predicted, max_px=60.0)
+    if len(pairs) < 4:
+        raise ValueError(f"found {len(pairs)} of the {len(known)} table markers where they "
+                         "should be; at least 4 are needed for the camera pose")
+    obj = known[[p for _, p in pairs]]
+    img = tops[[o for o, _ in pairs]]
+    ok, rvec, tvec = cv2.solvePnP(obj, img, K, distortion, flags=cv2.SOLVEPNP_IPPE)
+    if not ok:
+        raise ValueError("solvePnP found no camera pose from the table markers")
+    rvec, tvec = cv2.solvePnPRefineLM(obj, img, K, distortion, rvec, tvec)
+    R_CW, _ = cv2.Rodrigues(rvec)
+    X_CW = np.eye(4)
+    X_CW[:3, :3], X_CW[:3, 3] = R_CW, tvec.ravel()
+    camera = CameraModel(K, np.asarray(distortion, np.float64), np.linalg.inv(X_CW))
+    rms = float(np.sqrt(np.mean(np.sum((camera.project(obj) - img) ** 2, axis=1))))
+    return camera, len(pairs), rms
+
+
+def calibrate_lab(marker_image: np.ndarray, scenario: Scenario) -> tuple[LabCalibration, int, float]:
+    """The lab's model fitted on the markers' blob centroids and known positions (the
+    markers' tops are at the block-top height: the lab's fixed z)."""
+    _, blobs = find_markers(marker_image)
+    known = marker_points(scenario)
+    pairs = _match(blobs, nominal_camera(scenario).project(known), max_px=60.0)
+    if len(pairs) < 2:
+        raise ValueError(f"found {len(pairs)} table markers; the lab calibration needs 2")
+    px = blobs[[o for o, _ in pairs]]
+    xy = known[[p for _, p in pairs], :2]
+    h, w = marker_image.shape[:2]
+    calib = fit_lab_calibration(px, xy, (w, h))
+    residual = calib.back_project(px, lab.BLOCK)[:, :2] - xy
+    rms_px = float(np.sqrt(np.mean(np.sum(residual ** 2, axis=1)))) * calib.beta
+    return calib, len(pairs), rms_px
+
+
+@dataclass
+class Calibration:
+    """A calibrated camera (`camera`: CameraModel or LabCalibration) and its report."""
+
+    camera: object
+    report: CalibrationReport = field(default_factory=lambda: CalibrationReport("full"))
+
+
+def calibrate(scenario: Scenario, kind: str = "full") -> Calibration:
+    """Calibrate the scenario's camera from simulated images of its targets."""
+    from drake_bridge.perception.targets import calibration_images
+
+    if kind not in KINDS:
+        raise ValueError(f"calibration must be one of {', '.join(KINDS)}; got {kind!r}")
+    boards, marker_image = calibration_images(scenario, with_boards=(kind == "full"))
+    if kind == "lab":
+        calib, used, rms = calibrate_lab(marker_image, scenario)
+        return Calibration(calib, CalibrationReport("lab", markers_used=used, markers_rms_px=rms))
+    K, dist, rms_i, views = calibrate_intrinsics(boards)
+    camera, used, rms_e = calibrate_extrinsics(marker_image, scenario, K, dist)
+    return Calibration(camera, CalibrationReport("full", views, len(boards), rms_i, used, rms_e))
+
+
+# ---- Files ----
+
+def save_calibration(calibration: Calibration, path: str | Path) -> Path:
+    cam = calibration.camera
+    if isinstance(cam, LabCalibration):
+        data = {"kind": "lab", "beta": cam.beta, "theta": cam.theta, "t": list(cam.t),
+                "centre": list(cam.centre)}
+    else:
+        data = {"kind": "full", "K": np.asarray(cam.K).tolist(),
+                "distortion": np.asarray(cam.distortion).tolist(),
+                "X_WC": np.asarray(cam.X_WC).tolist()}
+    data["report"] = {k: (None if isinstance(v, float) and math.isnan(v) else v)
+                      for k, v in asdict(calibration.report).items()}  # JSON has no NaN
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data, indent=2))
+    return path
+
+
+def load_calibration(path: str | Path) -> Calibration:
+    """A calibration written by save_calibration; ValueError naming what is wrong."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except OSError as e:
+        raise ValueError(f"cannot read calibration file {path}: {e.strerror}") from None
+    except json.JSONDecodeError as e:
+        raise ValueError(f"calibration file {path} is not JSON: {e}") from None
+    kind = data.get("kind") if isinstance(data, dict) else None
+    try:
+        if kind == "lab":
+            camera = LabCalibration(float(data["beta"]), float(data["theta"]),
+                                    tuple(map(float, data["t"])), tuple(map(float, data["centre"])))
+        elif kind == "full":
+            K, X = np.array(data["K"], float), np.array(data["X_WC"], float)
+            dist = np.array(data["distortion"], float)
+            if K.shape != (3, 3) or X.shape != (4, 4) or dist.shape != (5,):
+                raise ValueError("K must be 3 x 3, X_WC 4 x 4 and distortion 5 numbers")
+            camera = CameraModel(K, dist, X)
+        else:
+            raise ValueError(f"'kind' must be one of {', '.join(KINDS)}, got {kind!r}")
+        report = CalibrationReport(**{k: (math.nan if v is None else v) for k, v in
+                                      data.get("report", {"kind": kind}).items()})
+    except (KeyError, TypeError) as e:
+        raise ValueError(f"calibration file {path}: missing or bad field {e}") from None
+    except ValueError as e:
+        raise ValueError(f"calibration file {path}: {e}") from None
+    return Calibration(camera, report)
+
+
+def _scenario_key(scenario: Scenario, kind: str) -> str:
+    here = Path(__file__).parent
+    code = b"".join((here / f).read_bytes() for f in ("calibration.py", "targets.py"))
+    setup = json.dumps({"camera": asdict(scenario.camera), "markers": scenario.markers,
+                        "kind": kind}, sort_keys=True)
+    return hashlib.sha256(setup.encode() + code).hexdigest()[:20]
+
+
+def calibration_for(scenario: Scenario, kind: str = "full", use_cache: bool = True) -> Calibration:
+    """The scenario's calibration: from the user's cache if this camera was calibrated
+    before with this code, else calibrated now (a second or two) and cached."""
+    from drake_bridge.paths import cache_dir
+
+    path = cache_dir() / f"calibration-{_scenario_key(scenario, kind)}.json"
+    if use_cache and path.is_file():
+        try:
+            return load_calibration(path)
+        except ValueError:
+            pass  # an unreadable cache entry is recomputed
+    result = calibrate(scenario, kind)
+    if use_cache:
+        try:
+            save_calibration(result, path)
+        except OSError:
+            pass  # no cache, no harm
+    return result

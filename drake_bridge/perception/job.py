@@ -1,0 +1,128 @@
+"""The perceive job: settle a scenario's sticks, take one camera frame, detect, score.
+
+`drake-bridge perceive [--scenario F] [--seed N] [--method lab|robust]
+[--calibration lab|full] [--calibration-file F] --out DIR` writes DIR/detections.json and
+DIR/overlay.png (the camera image with each detected stick's axis and id).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from drake_bridge import lab
+from drake_bridge.perception.calibration import Calibration, calibration_for, load_calibration
+from drake_bridge.perception.detection import DetectedStick, detect_sticks
+from drake_bridge.perception.evaluation import percentiles, score
+from drake_bridge.scenario import Random, Scenario, validate
+
+
+def with_seed(scenario: Scenario, seed: int) -> Scenario:
+    """The scenario with a seeded random layout (its own random settings if it has them,
+    else the defaults) and the lens noise seeded the same."""
+    layout = scenario.sticks if isinstance(scenario.sticks, Random) else Random()
+    camera = dataclasses.replace(scenario.camera,
+                                 lens=dataclasses.replace(scenario.camera.lens, seed=seed))
+    seeded = dataclasses.replace(scenario, sticks=dataclasses.replace(layout, seed=seed),
+                                 camera=camera)
+    validate(seeded)
+    return seeded
+
+
+def settled_frame(scenario: Scenario, settle_s: float = 0.3):
+    """(rgb, true stick poses [(x, y, yaw deg)]) after the sticks settle, arm at home."""
+    from drake_bridge.station import resting_station
+    from drake_bridge.station.placement import stick_xy_yaw
+    from drake_bridge.visualization import rgb_array
+
+    diagram, station, simulator = resting_station(scenario)
+    simulator.AdvanceTo(settle_s)
+    context = simulator.get_context()
+    rgb = rgb_array(diagram.GetOutputPort("rgb_image").Eval(context))
+    plant_context = station.plant.GetMyContextFromRoot(context)
+    return rgb, stick_xy_yaw(station.plant, plant_context, station.models)
+
+
+def draw_overlay(rgb: np.ndarray, sticks: list[DetectedStick], camera) -> np.ndarray:
+    """The image with each stick's axis (yellow end to green end) and its id; unresolved
+    sticks as a red cross with their id."""
+    out = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
+    half = lab.STICK_LENGTH / 2
+    for k, s in enumerate(sticks):
+        centre = np.array([s.x, s.y, s.z + lab.STICK_HEIGHT / 2])
+        (c,) = camera.project(centre[None])
+        c = tuple(int(round(v)) for v in c)
+        if s.resolved and math.isfinite(s.yaw_deg):
+            d = half * np.array([math.cos(math.radians(s.yaw_deg)),
+                                 math.sin(math.radians(s.yaw_deg)), 0.0])
+            a, b = camera.project(np.array([centre - d, centre + d]))
+            a, b = tuple(int(round(v)) for v in a), tuple(int(round(v)) for v in b)
+            cv2.arrowedLine(out, a, b, (255, 255, 255), 2, cv2.LINE_AA, tipLength=0.25)
+            cv2.arrowedLine(out, a, b, (20, 20, 20), 1, cv2.LINE_AA, tipLength=0.25)
+        else:
+            cv2.drawMarker(out, c, (0, 0, 255), cv2.MARKER_TILTED_CROSS, 14, 2)
+        cv2.putText(out, str(k), (c[0] + 8, c[1] - 8), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
+                    (0, 0, 0), 3, cv2.LINE_AA)
+        cv2.putText(out, str(k), (c[0] + 8, c[1] - 8), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
+                    (255, 255, 255), 1, cv2.LINE_AA)
+    return cv2.cvtColor(out, cv2.COLOR_BGR2RGB)
+
+
+@dataclass
+class PerceiveResult:
+    detections_json: Path
+    overlay_png: Path
+    found: int
+    resolved: int
+    truth: int
+    missed: int
+    false: int
+    position_mm_p50_max: tuple[float, float]
+    yaw_deg_p50_max: tuple[float, float]
+
+
+def run_perceive(scenario: Scenario, out_dir: str | Path, method: str = "robust",
+                 calibration: str = "full", calibration_file: str | None = None) -> PerceiveResult:
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    calib: Calibration = load_calibration(calibration_file) if calibration_file \
+        else calibration_for(scenario, calibration)
+    rgb, truth = settled_frame(scenario)
+    sticks = detect_sticks(rgb, calib.camera, method)
+    result = score(sticks, truth, full_turn=(method == "robust"))
+    truth_of = {k: j for j, k in enumerate(result.matched) if k >= 0}
+    entries = []
+    for k, s in enumerate(sticks):
+        e = {"id": k, "x": s.x, "y": s.y, "z": s.z,
+             "yaw_deg": s.yaw_deg if math.isfinite(s.yaw_deg) else None,
+             "confidence": s.confidence, "resolved": s.resolved, "note": s.reason}
+        if k in truth_of:
+            j = truth_of[k]
+            e.update(true_stick=j, position_error_mm=result.position_mm[j],
+                     yaw_error_deg=result.yaw_deg[j])
+        entries.append(e)
+    p_pos, p_yaw = percentiles(result.position_mm), percentiles(result.yaw_deg)
+    summary = {
+        "method": method, "calibration": calib.report.kind,
+        "calibration_report": dataclasses.asdict(calib.report),
+        "found": len(sticks), "resolved": sum(s.resolved for s in sticks),
+        "true_sticks": len(truth), "missed": result.missed, "false": result.false,
+        "position_error_mm": {"p50": p_pos[0], "p95": p_pos[1], "max": p_pos[2]},
+        "yaw_error_deg": {"p50": p_yaw[0], "p95": p_yaw[1], "max": p_yaw[2],
+                          "over": "360 deg" if method == "robust" else "180 deg (axis)"},
+    }
+    path = out_dir / "detections.json"
+    path.write_text(json.dumps({"summary": summary, "sticks": entries,
+                                "truth": [{"x": x, "y": y, "yaw_deg": yaw}
+                                          for x, y, yaw in truth]}, indent=2))
+    from drake_bridge.visualization import write_png
+    overlay = write_png(out_dir / "overlay.png", draw_overlay(rgb, sticks, calib.camera))
+    return PerceiveResult(path, overlay, len(sticks), summary["resolved"], len(truth),
+                          len(result.missed), len(result.false), (p_pos[0], p_pos[2]),
+                          (p_yaw[0], p_yaw[2]))

@@ -1,0 +1,57 @@
+"""PerceptionSystem: the camera image in, the detected sticks out, at a fixed rate."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+from pydrake.systems.sensors import ImageRgba8U
+
+from drake_bridge import lab
+from drake_bridge.perception.detection import METHODS, DetectedStick, detect_sticks
+
+
+@dataclass(frozen=True)
+class Detections:
+    """One frame's result: when it was taken (s, NaN before the first frame), its number,
+    and the sticks found (resolved and flagged)."""
+
+    time: float = math.nan
+    frame: int = 0
+    sticks: tuple[DetectedStick, ...] = field(default_factory=tuple)
+
+
+class PerceptionSystem(LeafSystem):
+    """Detects sticks in the camera image, sampled at `rate_hz` (a periodic update), not at
+    every simulation step: rendering and detection cost milliseconds per frame.
+
+    Input ports:
+      rgb_image: ImageRgba8U, the camera image (the station's lens-stage output).
+    Output ports:
+      detections: Detections, the latest frame's result.
+    State (abstract): the latest Detections.
+    Parameters: a calibration (anything with `back_project`, e.g. a CameraModel or a
+    LabCalibration), the assembly method (`robust` | `lab`), the rate.
+    """
+
+    def __init__(self, camera, width: int, height: int, method: str = "robust",
+                 rate_hz: float = 2.0, top_z: float = lab.STICK_HEIGHT):
+        super().__init__()
+        if method not in METHODS:
+            raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+        if not rate_hz > 0:
+            raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
+        self._camera, self._method, self._top_z = camera, method, top_z
+        self.DeclareAbstractInputPort("rgb_image", AbstractValue.Make(ImageRgba8U(width, height)))
+        self._state = self.DeclareAbstractState(AbstractValue.Make(Detections()))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(1.0 / rate_hz, 0.0, self._perceive)
+        self.DeclareStateOutputPort("detections", self._state)
+
+    def _perceive(self, context, state) -> None:
+        rgb = self.get_input_port(0).Eval(context).data[:, :, :3]
+        previous = context.get_abstract_state(self._state).get_value()
+        sticks = detect_sticks(rgb, self._camera, self._method, self._top_z)
+        state.get_mutable_abstract_state(self._state).set_value(
+            Detections(context.get_time(), previous.frame + 1, tuple(sticks)))

@@ -1,0 +1,102 @@
+"""The calibration session in simulation: the table with its markers, a checkerboard held
+in several poses on and above it, and the station's own camera (lens stage included).
+
+This is the environment a user would set up by hand with a printed board; the images are
+all the calibration sees.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.systems.framework import DiagramBuilder
+
+from drake_bridge.paths import model_file
+from drake_bridge.perception.calibration import (
+    BOARD_CORNERS,
+    BOARD_MARGIN,
+    BOARD_SQUARE,
+    BOARD_THICKNESS,
+)
+from drake_bridge.scenario import Scenario
+from drake_bridge.station.camera import add_camera
+from drake_bridge.station.world import add_markers
+
+
+def board_sdf() -> str:
+    """A checkerboard plate: white, with (cols + 1) x (rows + 1) squares, black ones raised
+    0.5 mm (frame at the plate's top centre)."""
+    cols, rows = BOARD_CORNERS
+    nx, ny = cols + 1, rows + 1
+    w, h = nx * BOARD_SQUARE + 2 * BOARD_MARGIN, ny * BOARD_SQUARE + 2 * BOARD_MARGIN
+    visuals = [f"""<visual name="plate"><pose>0 0 {-BOARD_THICKNESS / 2} 0 0 0</pose>
+        <geometry><box><size>{w} {h} {BOARD_THICKNESS}</size></box></geometry>
+        <material><diffuse>0.95 0.95 0.95 1</diffuse></material></visual>"""]
+    for i in range(nx):
+        for j in range(ny):
+            if (i + j) % 2:
+                continue
+            x = (i - (nx - 1) / 2) * BOARD_SQUARE
+            y = (j - (ny - 1) / 2) * BOARD_SQUARE
+            visuals.append(f"""<visual name="square_{i}_{j}"><pose>{x} {y} 0.00025 0 0 0</pose>
+        <geometry><box><size>{BOARD_SQUARE} {BOARD_SQUARE} 0.0005</size></box></geometry>
+        <material><diffuse>0.03 0.03 0.03 1</diffuse></material></visual>""")
+    return f"""<?xml version="1.0"?>
+<sdf version="1.9"><model name="checkerboard"><link name="board">
+  <inertial><mass>0.2</mass></inertial>
+  {''.join(visuals)}
+</link></model></sdf>"""
+
+
+def board_poses(scenario: Scenario) -> list[RigidTransform]:
+    """Board poses spread over the view: on the table and up to 0.3 m above it, tilted up to
+    30 deg about both axes, turned a little (what a calibration guide asks a user to do)."""
+    cx, cy = scenario.camera.pose.translation[:2]
+    poses = []
+    rng = np.random.default_rng(7)
+    # (dx, dy, height): the board's long side along world y, the image's long side.
+    spots = [(0, 0, 0.0), (-0.1, -0.2, 0.05), (0.1, -0.2, 0.1), (-0.1, 0.2, 0.1),
+             (0.1, 0.2, 0.05), (0, 0, 0.3), (-0.08, -0.12, 0.2), (0.08, 0.12, 0.2),
+             (0.08, -0.1, 0.25), (-0.08, 0.1, 0.25), (0, -0.2, 0.15), (0, 0.2, 0.15),
+             (-0.12, 0, 0.1), (0.12, 0, 0.1), (0.05, 0.05, 0.12), (-0.05, -0.05, 0.18)]
+    for k, (dx, dy, z) in enumerate(spots):
+        roll, pitch = (math.radians(v) for v in rng.uniform(-30, 30, 2)) if k else (0.0, 0.0)
+        yaw = math.radians(90 + rng.uniform(-15, 15))
+        poses.append(RigidTransform(RollPitchYaw(roll, pitch, yaw),
+                                    [cx + dx, cy + dy, z + 0.06 * (k > 0) + BOARD_THICKNESS]))
+    return poses
+
+
+def calibration_images(scenario: Scenario, with_boards: bool = True):
+    """(board images, marker image): the camera's view of the board in each of
+    board_poses(), and of the bare table with its markers (the board put away)."""
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
+    parser = Parser(plant)
+    (table,) = parser.AddModels(model_file("lab_table.sdf"))
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("table", table))
+    add_markers(plant, scenario.markers)
+    (board,) = parser.AddModelsFromString(board_sdf(), "sdf")
+    plant.Finalize()
+    _, lens = add_camera(builder, scene_graph, scenario.camera)
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    body = plant.GetBodyByName("board", board)
+
+    def shot(k: int) -> np.ndarray:
+        context.SetTime(0.1 * k)  # a new noise draw per image
+        return lens.GetOutputPort("image").Eval(
+            lens.GetMyContextFromRoot(context)).data[:, :, :3].copy()
+
+    boards = []
+    if with_boards:
+        for k, X_WB in enumerate(board_poses(scenario)):
+            plant.SetFreeBodyPose(plant_context, body, X_WB)
+            boards.append(shot(k + 1))
+    plant.SetFreeBodyPose(plant_context, body, RigidTransform([0.0, 0.0, -5.0]))
+    return boards, shot(0)

@@ -1,0 +1,104 @@
+"""Calibration: the full one recovers the simulator's camera; the lab model fits as the
+report describes; files round-trip; bad files and hidden markers get their messages."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from drake_bridge.perception.calibration import (
+    Calibration,
+    CalibrationReport,
+    LabCalibration,
+    calibrate_extrinsics,
+    fit_lab_calibration,
+    load_calibration,
+    save_calibration,
+)
+from drake_bridge.station.camera import true_camera_model
+
+
+def test_full_calibration_recovers_the_simulators_camera(default_scenario, full_calibration):
+    truth = true_camera_model(default_scenario.camera)   # test-only: the simulator's truth
+    K, K_true = full_calibration.camera.K, truth.K
+    for (i, j) in ((0, 0), (1, 1), (0, 2), (1, 2)):      # fx, fy, cx, cy
+        assert abs(K[i, j] - K_true[i, j]) <= 0.01 * K_true[i, j]
+    X, X_true = full_calibration.camera.X_WC, truth.X_WC
+    assert np.linalg.norm(X[:3, 3] - X_true[:3, 3]) < 0.002
+    cos = (np.trace(X[:3, :3].T @ X_true[:3, :3]) - 1) / 2
+    assert math.degrees(math.acos(min(1.0, cos))) < 0.3
+    # The barrel distortion is found (k1 of the right sign and size).
+    assert full_calibration.camera.distortion[0] == pytest.approx(
+        default_scenario.camera.lens.distortion[0], abs=0.02)
+    r = full_calibration.report
+    assert r.views_used >= 8 and r.intrinsics_rms_px < 0.3 and r.markers_used == 6
+    assert r.markers_rms_px < 0.5
+
+
+def test_lab_model_is_fitted_from_the_markers_with_the_labs_scale(lab_calibration):
+    cam = lab_calibration.camera
+    # LAB_FACTS: students measured beta 740-770 px/m at the block tops (the tilt and
+    # the barrel lens pull a one-scale fit a little below that).
+    assert 715 <= cam.beta <= 770
+    assert abs(math.degrees(cam.theta)) < 5.0
+
+
+def test_lab_fit_recovers_a_planar_model_exactly_from_two_points():
+    truth = LabCalibration(752.0, math.radians(3.0), (0.29, 0.105))
+    xy = np.array([[0.1, -0.2], [0.45, 0.3], [0.2, 0.1]])
+    px = truth.project(np.c_[xy, np.zeros(3)])
+    for n in (2, 3):
+        fit = fit_lab_calibration(px[:n], xy[:n])
+        assert fit.beta == pytest.approx(752.0)
+        assert fit.theta == pytest.approx(math.radians(3.0))
+        assert np.allclose(fit.back_project(px, 0.025)[:, :2], xy)
+
+
+@pytest.mark.parametrize("pixels, world, message", [
+    ([[1, 2]], [[0, 0]], "at least 2 known points"),
+    ([[1, 2], [3, 4]], [[0, 0]], "2 pixels for 1 world points"),
+    ([[1, 2], [1.1, 2]], [[0, 0], [0.1, 0]], "must be apart in the image"),
+])
+def test_lab_fit_bad_input_gets_its_message(pixels, world, message):
+    with pytest.raises(ValueError, match=message):
+        fit_lab_calibration(np.array(pixels, float), np.array(world, float))
+
+
+def test_calibrations_round_trip_through_files(tmp_path, full_calibration, lab_calibration):
+    for calib in (full_calibration, lab_calibration):
+        path = save_calibration(calib, tmp_path / f"{calib.report.kind}.json")
+        loaded = load_calibration(path)
+        assert json.dumps(loaded.report.__dict__) == json.dumps(calib.report.__dict__)
+        px = np.array([[100.0, 80.0], [500.0, 400.0]])
+        assert np.allclose(loaded.camera.back_project(px, 0.025),
+                           calib.camera.back_project(px, 0.025))
+
+
+@pytest.mark.parametrize("content, message", [
+    (None, "cannot read calibration file"),
+    ("{not json", "is not JSON"),
+    (json.dumps({"kind": "fisheye"}), "'kind' must be one of lab, full"),
+    (json.dumps({"kind": "full", "K": [[1, 0], [0, 1]], "distortion": [0] * 5,
+                 "X_WC": np.eye(4).tolist()}), "K must be 3 x 3"),
+    (json.dumps({"kind": "lab", "theta": 0, "t": [0, 0], "centre": [240, 320]}),
+     "missing or bad field 'beta'"),
+])
+def test_bad_calibration_files_get_their_messages(tmp_path, content, message):
+    path = tmp_path / "calibration.json"
+    if content is not None:
+        path.write_text(content)
+    with pytest.raises(ValueError, match=message):
+        load_calibration(path)
+
+
+def test_hidden_markers_give_a_clear_error(default_scenario, full_calibration):
+    blank = np.full((480, 640, 3), 200, np.uint8)
+    cam = full_calibration.camera
+    with pytest.raises(ValueError, match="found 0 of the 6 table markers"):
+        calibrate_extrinsics(blank, default_scenario, cam.K, cam.distortion)
+
+
+def test_report_defaults_say_what_was_not_measured():
+    r = Calibration(LabCalibration(750.0, 0.0, (0.0, 0.0)), CalibrationReport("lab")).report
+    assert math.isnan(r.intrinsics_rms_px) and r.views_used == 0
