@@ -6,9 +6,11 @@ Two ways to assemble sticks from block centroids:
            nearest yellow and green within 44-52 mm of each other, else yaw 0; the yaw by
            the report's arcsin formulas as written (a ratio above 1 gives no yaw).
   `robust` blocks assigned to sticks jointly (no block used twice, best-fitting triples
-           first), the stick axis fitted through its centroids, the full 360-degree yaw
-           (yellow end to green end), a confidence from the fit, and sticks that could not
-           be resolved flagged, never guessed.
+           first), the stick axis fitted on its top faces, the centre at the purple block,
+           the full 360-degree yaw (yellow end to green end), a confidence from the fit; a
+           purple block with one fitting end only (an end hidden or merged on a stack) is
+           a stick of confidence 0.5 with the reason given; sticks that cannot be resolved
+           are flagged, never guessed.
 """
 
 from __future__ import annotations
@@ -30,6 +32,9 @@ HSV_RANGES = {
 }
 NEIGHBOUR_MM = (20.0, 28.0)   # purple to yellow or green, the report's window
 ENDS_MM = (44.0, 52.0)        # yellow to green
+# The robust pairing looks a little wider (an end block on a stack can carry a sliver of
+# the stick below); the triple's fit cost decides.
+ROBUST_NEIGHBOUR_MM = (18.0, 32.0)
 
 
 @dataclass(frozen=True)
@@ -163,14 +168,48 @@ def measure_blobs(masks: list[np.ndarray], value: np.ndarray, min_area: int = 30
         top_v = np.bincount(lab_, v * upper, minlength=n) / np.bincount(lab_, upper, minlength=n)
     top = v >= TOP_FACE_FRACTION * top_v[lab_]
     t_count, t_mean, t_cov = _label_moments(lab_, xs, ys, n, top)
-    keep = (count >= min_area) & (count <= max_area) & (elongation <= 2.2) & (fill >= 0.6) \
-        & (t_count > 0)
+    shape_ok = (count >= min_area) & (fill >= 0.6) & (t_count > 0)
+    keep = shape_ok & (count <= max_area) & (elongation < SPLIT_ELONGATION)
+    # Two blocks of one colour end to end (two sticks touching end to end, as the bridge's
+    # top-level sticks do) are one long blob: cut it into round(elongation) squares.
+    split = shape_ok & (count <= 4 * max_area) & (elongation >= SPLIT_ELONGATION) \
+        & (elongation <= 4.5)
     out = []
     for lo, hi in ranges:
         idx = lo + np.nonzero(keep[lo:hi])[0]
-        out.append(Blobs(count[idx], mean[idx],
-                         [TopFace(int(t_count[i]), t_mean[i], t_cov[i]) for i in idx]))
+        counts, means = list(count[idx]), list(mean[idx])
+        faces = [TopFace(int(t_count[i]), t_mean[i], t_cov[i]) for i in idx]
+        for i in lo + np.nonzero(split[lo:hi])[0]:
+            inside = lab_ == i
+            for piece, piece_top in _split_along_axis(pts[inside], top[inside],
+                                                      int(round(elongation[i]))):
+                counts.append(piece.count)
+                means.append(piece.mean)
+                faces.append(piece_top)
+        out.append(Blobs(np.array(counts), np.array(means).reshape(-1, 2), faces))
     return out
+
+
+SPLIT_ELONGATION = 1.75  # a blob this much longer than wide is several blocks in a row
+
+
+def _moments_of(points: np.ndarray) -> TopFace:
+    p = points.astype(np.float64)
+    mean = p.mean(axis=0)
+    d = p - mean
+    return TopFace(len(p), mean, d.T @ d / len(p))
+
+
+def _split_along_axis(points: np.ndarray, top: np.ndarray, n: int):
+    """n equal pieces of a blob along its major axis: (whole piece, its top face) each."""
+    whole = _moments_of(points)
+    axis = np.linalg.eigh(whole.cov)[1][:, 1]
+    s = (points - whole.mean) @ axis
+    edges = np.linspace(s.min(), s.max() + 1e-9, n + 1)
+    for a, b in zip(edges[:-1], edges[1:]):
+        inside = (s >= a) & (s < b)
+        if inside.sum() and (inside & top).sum():
+            yield _moments_of(points[inside]), _moments_of(points[inside & top])
 
 
 def find_blocks(rgb: np.ndarray, camera, top_z: float = lab.STICK_HEIGHT,
@@ -251,19 +290,22 @@ def assemble_lab(blocks: list[Block], top_z: float = lab.STICK_HEIGHT) -> list[D
 
 
 def _triple_cost(Y: Block, P: Block, G: Block) -> float:
-    """How far a yellow-purple-green triple is from a straight 25 mm-spaced stick (mm)."""
+    """How far a yellow-purple-green triple is from a straight stick (mm): the purple block
+    sits midway between the ends. Scale-free, because a stick on a stack, seen on the
+    table-level plane, looks up to 15 % longer (the pairing window bounds the scale)."""
     y, p, g = (np.array(b.xy) * 1000 for b in (Y, P, G))
-    spacing = abs(np.linalg.norm(p - y) - 25.0) + abs(np.linalg.norm(g - p) - 25.0)
-    bend = np.linalg.norm(p - (y + g) / 2)  # the purple block sits midway on a straight stick
-    return spacing + 2.0 * bend
+    unequal = abs(np.linalg.norm(p - y) - np.linalg.norm(g - p))
+    bend = np.linalg.norm(p - (y + g) / 2)
+    return unequal + 2.0 * bend
 
 
 def _poses_from_top_faces(sticks_faces: list[list[TopFace]], camera, top_z: float):
-    """Centres (K x 2, world) and unit axes (K x 2) of K sticks from their blocks' top-face
-    pixels: the pooled mean and covariance of each stick's pixels, carried to the table
-    plane through the local Jacobian of the back-projection. The 75 x 25 mm top is a long
-    rectangle: its principal axis is the stick's axis, fitted on ~1000 pixels rather than
-    on three centroids. One back-projection call for all sticks."""
+    """Unit axes (K x 2, world) of K sticks from their blocks' top-face pixels: the pooled
+    covariance of each stick's pixels, carried to the table plane through the local
+    Jacobian of the back-projection. The 75 x 25 mm top is a long rectangle: its principal
+    axis is the stick's axis, fitted on ~1000 pixels rather than on three centroids. (The
+    centre is the purple block's: on a stack, an end block can pick up a sliver of the
+    stick below, which moves the pooled mean along the axis but not the axis.)"""
     means, covs = [], []
     for faces in sticks_faces:
         n = np.array([f.count for f in faces], dtype=float)
@@ -277,7 +319,7 @@ def _poses_from_top_faces(sticks_faces: list[list[TopFace]], camera, top_z: floa
     pts = camera.back_project(probe, top_z)[:, :2].reshape(3, len(means), 2)
     J = np.stack([pts[1] - pts[0], pts[2] - pts[0]], axis=2)  # d(xy)/d(u, v), K x 2 x 2
     w, v = np.linalg.eigh(J @ np.array(covs) @ J.transpose(0, 2, 1))
-    return pts[0], v[np.arange(len(means)), :, np.argmax(w, axis=1)]
+    return v[np.arange(len(means)), :, np.argmax(w, axis=1)]
 
 
 AXIS_AGREEMENT_DEG = 10.0  # top-face axis vs centroid axis: more apart is not one stick
@@ -290,8 +332,10 @@ def assemble_robust(blocks: list[Block], top_z: float = lab.STICK_HEIGHT,
     idx = {c: [i for i, b in enumerate(blocks) if b.colour == c] for c in HSV_RANGES}
     triples = []
     for p in idx["purple"]:
-        ys = [y for y in idx["yellow"] if NEIGHBOUR_MM[0] <= _mm(blocks[p], blocks[y]) <= NEIGHBOUR_MM[1]]
-        gs = [g for g in idx["green"] if NEIGHBOUR_MM[0] <= _mm(blocks[p], blocks[g]) <= NEIGHBOUR_MM[1]]
+        ys = [y for y in idx["yellow"] if ROBUST_NEIGHBOUR_MM[0] <= _mm(blocks[p], blocks[y])
+              <= ROBUST_NEIGHBOUR_MM[1]]
+        gs = [g for g in idx["green"] if ROBUST_NEIGHBOUR_MM[0] <= _mm(blocks[p], blocks[g])
+              <= ROBUST_NEIGHBOUR_MM[1]]
         for y, g in itertools.product(ys, gs):
             cost = _triple_cost(blocks[y], blocks[p], blocks[g])
             if cost <= max_cost_mm:
@@ -305,13 +349,13 @@ def assemble_robust(blocks: list[Block], top_z: float = lab.STICK_HEIGHT,
     faces = [[blocks[i].top for i in t[1:]] for t in chosen]
     fitted = camera is not None and chosen and all(f is not None for fs in faces for f in fs)
     if fitted:
-        centres, axes = _poses_from_top_faces(faces, camera, top_z)
+        axes = _poses_from_top_faces(faces, camera, top_z)
     sticks = []
     for k, (cost, y, p, g) in enumerate(chosen):
         pts = np.array([blocks[i].xy for i in (y, p, g)])
         line = pts[2] - pts[0]  # the centroids' yellow -> green direction
         if fitted:
-            centre, axis = centres[k], axes[k]
+            centre, axis = pts[1], axes[k]
         else:
             centre = pts.mean(axis=0)
             axis = np.linalg.svd(pts - centre)[2][0]  # principal direction of the centroids
@@ -328,11 +372,28 @@ def assemble_robust(blocks: list[Block], top_z: float = lab.STICK_HEIGHT,
             f"the top faces' axis is {disagree:.0f} deg off the blocks' line (occluded or "
             "touching another stick)"))
     for p in idx["purple"]:
-        if p not in used:
-            P = blocks[p]
-            sticks.append(DetectedStick(P.xy[0], P.xy[1], top_z - lab.STICK_HEIGHT / 2,
-                                        math.nan, 0.0, (p,), False,
-                                        "no yellow and green blocks fit this purple block"))
+        if p in used:
+            continue
+        P = blocks[p]
+        # One end block only: on a stack the other end can merge with a sliver of the stick
+        # below (or be hidden). Purple gives the centre, the end the direction.
+        ends = [(abs(_mm(P, blocks[e]) - 25.0), e, c) for c in ("yellow", "green")
+                for e in idx[c] if e not in used and
+                ROBUST_NEIGHBOUR_MM[0] <= _mm(P, blocks[e]) <= ROBUST_NEIGHBOUR_MM[1]]
+        if ends:
+            _, e, colour = min(ends)
+            used.add(e)
+            d = np.subtract(P.xy, blocks[e].xy) if colour == "yellow" \
+                else np.subtract(blocks[e].xy, P.xy)
+            sticks.append(DetectedStick(
+                P.xy[0], P.xy[1], top_z - lab.STICK_HEIGHT / 2,
+                math.degrees(math.atan2(d[1], d[0])), 0.5,
+                (e, p) if colour == "yellow" else (p, e), True,
+                f"one end block only ({colour}); the other does not fit"))
+            continue
+        sticks.append(DetectedStick(P.xy[0], P.xy[1], top_z - lab.STICK_HEIGHT / 2,
+                                    math.nan, 0.0, (p,), False,
+                                    "no yellow or green block fits this purple block"))
     return sticks
 
 

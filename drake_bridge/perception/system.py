@@ -44,6 +44,7 @@ class PerceptionSystem(LeafSystem):
         if not rate_hz > 0:
             raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
         self._camera, self._method, self._top_z = camera, method, top_z
+        self.method = method
         self.DeclareAbstractInputPort("rgb_image", AbstractValue.Make(ImageRgba8U(width, height)))
         self._state = self.DeclareAbstractState(AbstractValue.Make(Detections()))
         self.DeclarePeriodicUnrestrictedUpdateEvent(1.0 / rate_hz, 0.0, self._perceive)

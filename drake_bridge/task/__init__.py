@@ -1,0 +1,1 @@
+"""The task: what to build and how, in the diagram (planner, re-solve, outcome, build)."""

@@ -1,0 +1,257 @@
+"""The whole lab in one diagram: station, perception, planner, and the outcome recorder.
+
+    report = drake_bridge.build(scenario, "lab")        # or: drake-bridge build --out DIR
+
+`build_diagram` wires the station (plant, scene graph, the overhead camera and its lens
+stage, arm controller, suction cup), the PerceptionSystem, the BridgePlanner and the
+OutcomeRecorder (plus a side camera that only renders the final picture). One
+`Simulator.AdvanceTo` runs the build; a monitor ends it when the planner is done.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, EventStatus
+
+from drake_bridge.design import get_design
+from drake_bridge.design.bridge import BridgeDesign
+from drake_bridge.perception.calibration import Calibration, calibration_for
+from drake_bridge.perception.detection import CameraModel
+from drake_bridge.perception.system import PerceptionSystem
+from drake_bridge.scenario import Scenario
+from drake_bridge.station import add_station, make_planning_plant
+from drake_bridge.station.world import home_q, robot_kinematics
+from drake_bridge.task.outcome import OutcomeRecorder, measure_outcome
+from drake_bridge.task.planner import BridgePlanner, PlannerConfig
+
+PERCEPTION_RATE_HZ = 2.0
+MAX_SIM_TIME_S = 600.0
+
+
+@dataclass
+class BuildOptions:
+    method: str = "robust"            # perception's assembly
+    calibration: str = "full"
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    max_sim_time_s: float = MAX_SIM_TIME_S
+    perception_rate_hz: float = PERCEPTION_RATE_HZ
+
+
+@dataclass
+class BuildHandles:
+    diagram: object
+    station: object
+    perception: PerceptionSystem
+    planner: BridgePlanner
+    recorder: OutcomeRecorder
+    side_camera: object
+    calibration: Calibration
+
+
+def side_camera_pose(design: BridgeDesign) -> RigidTransform:
+    """A camera 0.5 m off the bridge on the +x side, level with its middle, looking at it
+    (image right = world +y, image down = world -z)."""
+    hx, hy = design.home_xy
+    R = RotationMatrix(np.array([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]))
+    return RigidTransform(R, [hx + 0.5, hy, 0.08])
+
+
+def _add_side_camera(builder, scene_graph, design):
+    from pydrake.geometry import ClippingRange, ColorRenderCamera, DepthRange, \
+        DepthRenderCamera, RenderCameraCore
+    from pydrake.systems.sensors import CameraInfo, RgbdSensor
+
+    from drake_bridge.station.camera import RENDERER
+    info = CameraInfo(width=800, height=450, fov_y=0.55)
+    core = RenderCameraCore(RENDERER, info, ClippingRange(0.05, 3.0), RigidTransform())
+    sensor = builder.AddNamedSystem("side_camera", RgbdSensor(
+        scene_graph.world_frame_id(), side_camera_pose(design),
+        ColorRenderCamera(core, False), DepthRenderCamera(core, DepthRange(0.06, 2.9))))
+    builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
+    return sensor
+
+
+def build_diagram(scenario: Scenario, design: BridgeDesign, options: BuildOptions | None = None,
+                  calibration: Calibration | None = None, meshcat=None,
+                  progress=None) -> BuildHandles:
+    options = options or BuildOptions()
+    calibration = calibration or calibration_for(scenario, options.calibration)
+    builder = DiagramBuilder()
+    station = add_station(builder, scenario, meshcat)
+    cam = scenario.camera
+    perception = builder.AddNamedSystem("perception", PerceptionSystem(
+        calibration.camera, cam.width, cam.height, options.method, options.perception_rate_hz))
+    builder.Connect(station.lens.GetOutputPort("image"), perception.get_input_port(0))
+    _, arm_plant, _, _ = make_planning_plant(scenario)
+    centre = calibration.camera.X_WC[:3, 3] if isinstance(calibration.camera, CameraModel) \
+        else None
+    planner = builder.AddNamedSystem("bridge_planner", BridgePlanner(
+        scenario, design, robot_kinematics(scenario), arm_plant, home_q(scenario), centre,
+        options.planner, progress))
+    builder.Connect(perception.GetOutputPort("detections"), planner.GetInputPort("detections"))
+    builder.Connect(station.plant.get_state_output_port(station.models.arm),
+                    planner.GetInputPort("arm_state"))
+    builder.Connect(station.suction.GetOutputPort("holding"), planner.GetInputPort("holding"))
+    builder.Connect(planner.GetOutputPort("trajectory"),
+                    station.controller.GetInputPort("trajectory"))
+    builder.Connect(planner.GetOutputPort("suction_on"),
+                    station.suction.GetInputPort("suction_on"))
+    sticks = [station.plant.GetBodyByName("stick", m).index() for m in station.models.sticks]
+    recorder = builder.AddNamedSystem("outcome_recorder", OutcomeRecorder(sticks))
+    builder.Connect(station.plant.get_body_poses_output_port(), recorder.GetInputPort("body_poses"))
+    builder.Connect(planner.GetOutputPort("status"), recorder.GetInputPort("status"))
+    side = _add_side_camera(builder, station.scene_graph, design)
+    diagram = builder.Build()
+    diagram.set_name("drake_bridge_lab")
+    return BuildHandles(diagram, station, perception, planner, recorder, side, calibration)
+
+
+@dataclass
+class BuildReport:
+    stands: bool
+    levels: int
+    span_mm: float
+    sticks_placed: int
+    sticks_total: int
+    design: str
+    seed: int | None
+    sim_time_s: float
+    wall_time_s: float
+    stop_reason: str
+    events: list[dict]
+    placements: list[dict]
+    predicted_margin_mm: float
+    achieved_margin_mm: float
+    max_move_mm: float
+    calibration: dict
+    perception: str
+    files: dict = field(default_factory=dict)
+
+    def outcome_line(self) -> str:
+        return (f"{'stands' if self.stands else 'does NOT stand'}: {self.levels} levels, span "
+                f"{self.span_mm:.1f} mm, {self.sticks_placed} of {self.sticks_total} sticks "
+                f"placed ({self.design} design, {self.sim_time_s:.1f} s simulated in "
+                f"{self.wall_time_s:.0f} s)")
+
+    def to_json(self) -> str:
+        def clean(v):
+            if isinstance(v, float) and not math.isfinite(v):
+                return None
+            if isinstance(v, dict):
+                return {k: clean(x) for k, x in v.items()}
+            if isinstance(v, (list, tuple)):
+                return [clean(x) for x in v]
+            return v
+        return json.dumps(clean(dataclasses.asdict(self)), indent=2)
+
+
+def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int | None = None,
+              options: BuildOptions | None = None, out_dir: str | Path | None = None,
+              html: bool = False, progress=None) -> BuildReport:
+    """Run the whole build in one simulation; write the report (and figures) to out_dir."""
+    wall0 = time.perf_counter()
+    options = options or BuildOptions()
+    if isinstance(design, str):
+        design = get_design(design)
+    meshcat = None
+    if html:
+        from drake_bridge.visualization import start_meshcat
+        meshcat = start_meshcat()
+    h = build_diagram(scenario, design, options, meshcat=meshcat, progress=progress)
+    simulator = Simulator(h.diagram)
+    context = simulator.get_mutable_context()
+    planner_context = h.planner.GetMyContextFromRoot(context)
+
+    def monitor(root_context):
+        status = h.planner.GetOutputPort("status").Eval(planner_context)
+        if status.phase == "done":
+            return EventStatus.ReachedTermination(h.planner, "the planner is done")
+        return EventStatus.Succeeded()
+
+    simulator.set_monitor(monitor)
+    first_frame = None
+    if out_dir is not None:
+        first_frame = _rgb(h.station.lens.GetOutputPort("image").Eval(
+            h.station.lens.GetMyContextFromRoot(context)))
+    if h.station.meshcat_visualizer is not None:
+        h.station.meshcat_visualizer.StartRecording(set_transforms_while_recording=False)
+    simulator.Initialize()
+    simulator.AdvanceTo(options.max_sim_time_s)
+    status = h.planner.GetOutputPort("status").Eval(planner_context)
+    events = [dataclasses.asdict(e) for e in status.events]
+    stop_reason = status.stop_reason
+    if status.phase != "done":
+        stop_reason = f"time limit: {options.max_sim_time_s:.0f} s simulated, phase {status.phase}"
+        events.append({"time": context.get_time(), "kind": "time_limit", "detail": stop_reason,
+                       "placement": None})
+    plant = h.station.plant
+    plant_context = plant.GetMyContextFromRoot(context)
+    from drake_bridge.station.placement import stick_poses
+    settling = h.recorder.GetOutputPort("settling").Eval(h.recorder.GetMyContextFromRoot(context))
+    outcome = measure_outcome(design, stick_poses(plant, plant_context, h.station.models),
+                              settling, options.planner.friction)
+    records = {r.placement: r for r in status.records}
+    placements = []
+    for po in outcome.placements:
+        r = records.get(po.placement)
+        entry = {"placement": po.placement, "level": po.level,
+                 "design": _pose(po.design), "achieved": _pose(po.achieved),
+                 "error_mm": po.error_mm, "height_error_mm": po.height_error_mm,
+                 "yaw_error_deg": po.yaw_error_deg}
+        if r is not None:
+            x, y, z, yaw = r.target_xyz_yaw
+            entry.update(target=_pose((x, y, z, math.degrees(yaw))), shift_mm=r.shift_mm,
+                         predicted_margin_mm=r.predicted_margin_mm, move=r.kind)
+            if r.measured is not None:
+                m = r.measured
+                entry["camera"] = _pose((m.x, m.y, z, m.yaw_deg))
+        placements.append(entry)
+    report = BuildReport(
+        outcome.stands, outcome.levels, outcome.span_mm, outcome.sticks_placed,
+        outcome.sticks_total, design.name, seed, context.get_time(),
+        time.perf_counter() - wall0, stop_reason, events, placements,
+        outcome.predicted_margin_mm, outcome.achieved_margin_mm, outcome.max_move_mm,
+        dataclasses.asdict(h.calibration.report), options.method)
+    if out_dir is not None:
+        from drake_bridge.task.figures import write_figures
+        report.files = write_figures(Path(out_dir), h, context, design, outcome, first_frame,
+                                     meshcat)
+        report.wall_time_s = time.perf_counter() - wall0
+        (Path(out_dir) / "report.json").write_text(report.to_json())
+        report.files["report"] = str(Path(out_dir) / "report.json")
+    return report
+
+
+def _rgb(image) -> np.ndarray:
+    return np.array(image.data[:, :, :3], dtype=np.uint8, copy=True)
+
+
+def _pose(p):
+    if p is None:
+        return None
+    return {"x": float(p[0]), "y": float(p[1]), "z": float(p[2]), "yaw_deg": float(p[3])}
+
+
+def build(scenario: Scenario | str | None = None, design: BridgeDesign | str = "lab",
+          seed: int | None = None, out_dir: str | Path | None = None,
+          options: BuildOptions | None = None, progress=None) -> BuildReport:
+    """Build a bridge: `scenario` a Scenario, a YAML path or None (the default scenario);
+    `design` a BridgeDesign or 'lab' | 'harmonic' | 'optimal'; `seed` a seeded random
+    layout and lens noise (see drake_bridge.perception.job.with_seed)."""
+    from drake_bridge.scenario import load_scenario
+
+    if not isinstance(scenario, Scenario):
+        scenario = load_scenario(scenario)
+    if seed is not None:
+        from drake_bridge.perception.job import with_seed
+        scenario = with_seed(scenario, seed)
+    return run_build(scenario, design, seed, options, out_dir, progress=progress)

@@ -1,0 +1,451 @@
+"""BridgePlanner: the lab's task as a state machine inside the diagram.
+
+  observe  the arm is at home, out of the camera's view; on the first camera frame taken
+           after it got there: measure where the last stick landed, re-solve the next
+           placement on the measured build (receding.py), choose the nearest detected
+           stick the arm can reach and turn as the rotation rule allows, and plan its
+           pick-rotate-place (top-down, or the diagonal slide-in where a straight descent
+           would pass too close to what is built) followed by the way back home.
+  execute  follow that trajectory; switch the suction on its schedule; check the grip
+           after the pick (nothing held: an empty pick, retried once, then the stick is
+           skipped) and during the carry (lost: a dropped stick).
+  settle   after the last release (or when the build stops): hold home for the settling
+           window the outcome is measured over.
+  done     nothing more to do.
+
+Every fault is an event in the state (time, kind, detail); none raises.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.trajectories import PiecewisePolynomial
+
+from drake_bridge import lab
+from drake_bridge.design.bridge import BridgeDesign
+from drake_bridge.kinematics import UR3Kinematics
+from drake_bridge.motion.primitives import (
+    SUCTION_DWELL,
+    MotionLimits,
+    PlanningError,
+    cartesian_segment,
+    concatenate,
+    rotate_and_move,
+    time_parameterize,
+)
+from drake_bridge.motion.rotation import REPORT_BIAS_DEG, RotationError, plan_rotation
+from drake_bridge.motion.slide_in import SlideInConfig, slide_in_move, top_down_clearance
+from drake_bridge.perception.system import Detections
+from drake_bridge.scenario import Scenario, StickPose
+from drake_bridge.station.arm_controller import hold_trajectory
+from drake_bridge.task.receding import MeasuredStick, NextTarget, next_target, target_pose
+
+SAME_STICK = 0.015       # m: detections this close are the same stick
+BRIDGE_SITE_MARGIN = 0.015  # m around the design's footprint where no stick is picked
+CARRY_UP = 0.20          # m: the cup rises to this height before heading home
+
+
+@dataclass(frozen=True)
+class Event:
+    time: float
+    kind: str
+    detail: str
+    placement: int | None = None
+
+
+@dataclass(frozen=True)
+class PlacementRecord:
+    """One placement as planned and as seen: design, re-solved target, camera measurement."""
+
+    placement: int
+    level: int
+    design_xyz_yaw: tuple[float, float, float, float]
+    target_xyz_yaw: tuple[float, float, float, float]
+    shift_mm: float
+    predicted_margin_mm: float
+    measured: MeasuredStick | None = None
+    kind: str = "top_down"
+
+
+@dataclass(frozen=True)
+class Cycle:
+    """One pick-place in progress."""
+
+    placement: int
+    pick_xy: tuple[float, float]
+    target: NextTarget
+    move_kind: str
+    grip_check_time: float     # the suction has had its dwell: something must be held
+    release_time: float
+    end_time: float            # back home
+    attempt: int
+    aborted: bool = False
+    grip_confirmed: bool = False
+
+
+@dataclass(frozen=True)
+class TaskState:
+    phase: str
+    trajectory: PiecewisePolynomial
+    suction: tuple[tuple[float, bool], ...] = ()
+    ready_time: float = 0.0
+    next_placement: int = 0
+    cycle: Cycle | None = None
+    built: tuple[MeasuredStick, ...] = ()
+    records: tuple[PlacementRecord, ...] = ()
+    attempts: tuple[tuple[tuple[float, float], int], ...] = ()
+    avoid: tuple[tuple[float, float], ...] = ()   # sticks never to pick again
+    reported: tuple[tuple[str, tuple[float, float]], ...] = ()
+    events: tuple[Event, ...] = ()
+    settle_start: float = math.nan
+    done_time: float = math.nan
+    stop_reason: str = ""
+    last_release: float = math.nan
+
+
+@dataclass
+class PlannerConfig:
+    update_period: float = 0.05
+    settle_before_observe: float = 0.2  # s at home before a frame counts
+    settle_window: float = 3.0
+    max_pick_attempts: int = 2
+    limits: MotionLimits = field(default_factory=MotionLimits)
+    slide_in: SlideInConfig = field(default_factory=SlideInConfig)
+    friction: float = 0.0
+    # Tests: placements whose first pick is aimed this far (m) beside the stick: an empty
+    # pick the physics produces (the cup seals on nothing).
+    inject_empty_pick: tuple[int, ...] = ()
+    empty_pick_offset: float = 0.04
+
+
+def _near(a, b, d=SAME_STICK) -> bool:
+    return math.hypot(a[0] - b[0], a[1] - b[1]) < d
+
+
+class BridgePlanner(LeafSystem):
+    """The task planner (see the module docstring).
+
+    Input ports:
+      detections: Detections from the PerceptionSystem.
+      arm_state: [q, v] of the arm (12).
+      holding: the suction cup's held stick index, or -1 (1).
+    Output ports:
+      trajectory: the joint trajectory command (abstract PiecewisePolynomial).
+      suction_on: 1 while the vacuum is commanded on (1).
+      status: the TaskState (abstract): phase, events, placements, settling window.
+    State (abstract): the TaskState, advanced by periodic unrestricted updates.
+    """
+
+    def __init__(self, scenario: Scenario, design: BridgeDesign, kinematics: UR3Kinematics,
+                 arm_plant, q_home, camera_centre=None, config: PlannerConfig | None = None,
+                 progress=None):
+        super().__init__()
+        self._scenario, self._design, self._kin = scenario, design, kinematics
+        self._arm_plant = arm_plant
+        self._q_home = np.asarray(q_home, dtype=float)
+        self._camera_centre = None if camera_centre is None else np.asarray(camera_centre, float)
+        self._cfg = config or PlannerConfig()
+        self._progress = progress
+        self._targets = design.world_targets()
+        ys = [t[1] for t in self._targets]
+        hx = design.home_xy[0]
+        across = BRIDGE_SITE_MARGIN + lab.STICK_WIDTH / 2
+        along = BRIDGE_SITE_MARGIN + lab.STICK_LENGTH / 2
+        self._site = (hx - across, hx + across, min(ys) - along, max(ys) + along)
+
+        self.DeclareAbstractInputPort("detections", AbstractValue.Make(Detections()))
+        self.DeclareVectorInputPort("arm_state", 12)
+        self.DeclareVectorInputPort("holding", 1)
+        initial = TaskState("observe", hold_trajectory(self._q_home),
+                            ready_time=self._cfg.settle_before_observe)
+        self._state = self.DeclareAbstractState(AbstractValue.Make(initial))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self._cfg.update_period, 0.0, self._update)
+        self.DeclareAbstractOutputPort(
+            "trajectory", lambda: AbstractValue.Make(hold_trajectory(self._q_home)),
+            self._calc_trajectory, {self.abstract_state_ticket(self._state)})
+        self.DeclareVectorOutputPort(
+            "suction_on", 1, self._calc_suction,
+            {self.abstract_state_ticket(self._state), self.time_ticket()})
+        self.DeclareStateOutputPort("status", self._state)
+
+    # ---- outputs ----
+
+    def _task(self, context) -> TaskState:
+        return context.get_abstract_state(self._state).get_value()
+
+    def _calc_trajectory(self, context, output) -> None:
+        output.set_value(self._task(context).trajectory)
+
+    def _calc_suction(self, context, output: BasicVector) -> None:
+        t, on = context.get_time(), False
+        for when, value in self._task(context).suction:
+            if when <= t + 1e-9:
+                on = value
+        output.SetAtIndex(0, 1.0 if on else 0.0)
+
+    # ---- the state machine ----
+
+    def _update(self, context, state) -> None:
+        s = self._task(context)
+        t = context.get_time()
+        if s.phase == "observe":
+            detections: Detections = self.get_input_port(0).Eval(context)
+            if t + 1e-9 < s.ready_time or not detections.time >= s.ready_time - 1e-9:
+                return
+            q = self.get_input_port(1).Eval(context)[:6]
+            s = self._observe_and_plan(s, detections, q, t)
+        elif s.phase == "execute":
+            s = self._watch(s, context, t)
+        elif s.phase == "settle" and t >= s.done_time - 1e-9:
+            s = dataclasses.replace(s, phase="done")
+            self._say(f"done at t = {t:.1f} s: {s.stop_reason}")
+        else:
+            return
+        state.get_mutable_abstract_state(self._state).set_value(s)
+
+    def _say(self, text: str) -> None:
+        if self._progress is not None:
+            self._progress(text)
+
+    def _event(self, s: TaskState, t: float, kind: str, detail: str,
+               placement: int | None = None) -> TaskState:
+        self._say(f"t = {t:6.1f} s  {kind}: {detail}")
+        return dataclasses.replace(s, events=s.events + (Event(t, kind, detail, placement),))
+
+    def _report_once(self, s: TaskState, t, kind, xy, detail, placement=None) -> TaskState:
+        key = (kind, (round(xy[0], 2), round(xy[1], 2)))
+        if key in s.reported:
+            return s
+        s = dataclasses.replace(s, reported=s.reported + (key,))
+        return self._event(s, t, kind, detail, placement)
+
+    def _stop(self, s: TaskState, t: float, reason: str) -> TaskState:
+        """Into the settling window: from now (the arm home, after the last release) for
+        settle_window seconds; the outcome is measured over it."""
+        return dataclasses.replace(s, phase="settle", settle_start=t, stop_reason=reason,
+                                   done_time=t + self._cfg.settle_window, cycle=None)
+
+    # -- observe: measure, re-solve, choose, plan --
+
+    def _at_height(self, d, top_z: float) -> tuple[float, float]:
+        """A detection (seen on the block-top plane at table level) moved along its camera
+        ray to the plane z = top_z: where a stick on a stack really is."""
+        if self._camera_centre is None:
+            return d.x, d.y
+        c = self._camera_centre
+        k = (top_z - c[2]) / (lab.STICK_HEIGHT - c[2])
+        return c[0] + k * (d.x - c[0]), c[1] + k * (d.y - c[1])
+
+    def _measure_last(self, s: TaskState, detections: Detections, t: float) -> TaskState:
+        c = s.cycle
+        record = s.records[-1]
+        x, y, z, _ = record.target_xyz_yaw
+        top_z = z + lab.STICK_HEIGHT / 2
+        best, nearest = None, math.inf
+        for d in detections.sticks:
+            p = self._at_height(d, top_z)
+            dist = math.hypot(p[0] - x, p[1] - y)
+            if not d.resolved:
+                continue
+            nearest = min(nearest, dist)
+            if dist < 0.02 and (best is None or dist < best[0]):
+                best = (dist, p, d.yaw_deg)
+        if best is None:
+            unresolved = [d.reason for d in detections.sticks if not d.resolved and
+                          math.dist(self._at_height(d, top_z), (x, y)) < 0.03]
+            s = self._event(s, t, "placement_not_seen",
+                            f"placement {c.placement}: no stick seen within 20 mm of its "
+                            f"target after release (nearest {1000 * nearest:.0f} mm; frame at "
+                            f"t = {detections.time:.2f} s"
+                            + (f"; unresolved there: {unresolved[0]}" if unresolved else "")
+                            + ")", c.placement)
+            return self._stop(s, t, f"placement {c.placement} was not where it was put")
+        _, (mx, my), yaw = best
+        m = MeasuredStick(c.placement, record.level, mx, my, yaw)
+        records = s.records[:-1] + (dataclasses.replace(record, measured=m),)
+        self._say(f"t = {t:6.1f} s  placed {c.placement + 1} of {len(self._targets)}: seen "
+                  f"{1000 * (my - y):+.1f} mm along the axis, {1000 * (mx - x):+.1f} mm across")
+        return dataclasses.replace(s, built=s.built + (m,), records=records,
+                                   next_placement=c.placement + 1, cycle=None)
+
+    def _observe_and_plan(self, s: TaskState, detections: Detections, q, t: float) -> TaskState:
+        if s.cycle is not None and not s.cycle.aborted:
+            s = self._measure_last(s, detections, t)
+            if s.phase != "observe":
+                return s
+        s = dataclasses.replace(s, cycle=None)
+        index = s.next_placement
+        if index >= len(self._targets):
+            return self._stop(s, t, "built")
+        target = next_target(self._design, list(s.built), index, self._cfg.friction)
+        if target.collapse_predicted:
+            s = self._event(s, t, "predicted_collapse",
+                            f"placement {index}: the analysis predicts the build falls with "
+                            f"any placement within 3 mm (best margin "
+                            f"{target.predicted_margin_mm:.2f} mm); the build stops", index)
+            return self._stop(s, t, "predicted collapse")
+        if target.shift_mm:
+            s = self._event(s, t, "replanned",
+                            f"placement {index}: shifted {target.shift_mm:+.0f} mm to keep "
+                            f"{target.predicted_margin_mm:.2f} mm margin (design offset: "
+                            f"{target.design_margin_mm:.2f} mm)", index)
+        x, y, z, yaw = target_pose(self._design, target.placement)
+        candidates = []
+        for d in detections.sticks:
+            xy = (d.x, d.y)
+            site = self._site
+            if site[0] <= d.x <= site[1] and site[2] <= d.y <= site[3]:
+                continue  # on the bridge
+            if any(_near(xy, a) for a in s.avoid):
+                continue
+            if not d.resolved:
+                s = self._report_once(s, t, "unresolved_stick", xy,
+                                      f"stick at ({d.x:.3f}, {d.y:.3f}) m not resolved by "
+                                      f"perception ({d.reason}); not picked")
+                continue
+            candidates.append(d)
+        candidates.sort(key=lambda d: math.hypot(d.x - x, d.y - y))
+        for d in candidates:
+            planned, s = self._plan_cycle(s, d, target, index, q, t)
+            if planned is not None:
+                return planned
+        s = self._event(s, t, "no_stick",
+                        f"placement {index}: no detected stick can be picked and placed there",
+                        index)
+        return self._stop(s, t, f"no stick left for placement {index}")
+
+    def _attempts(self, s: TaskState, xy) -> int:
+        return max([n for key, n in s.attempts if _near(key, xy)], default=0)
+
+    def _plan_cycle(self, s: TaskState, d, target: NextTarget, index: int, q, t: float):
+        """(the new state in 'execute', s) if the stick could be planned, else (None, s)."""
+        cfg = self._cfg
+        x, y, z, yaw = target_pose(self._design, target.placement)
+        top_z = z + lab.STICK_HEIGHT / 2
+        stick = StickPose(d.x, d.y, d.yaw_deg)
+        attempt = self._attempts(s, (d.x, d.y)) + 1
+        try:
+            split = plan_rotation(self._kin, (d.x, d.y, lab.STICK_HEIGHT), (x, y, top_z),
+                                  d.yaw_deg, math.degrees(yaw), REPORT_BIAS_DEG, True)
+        except (RotationError, PlanningError) as e:
+            s = self._report_once(s, t, "unreachable_stick", (d.x, d.y),
+                                  f"stick at ({d.x:.3f}, {d.y:.3f}) m: {e}")
+            s = dataclasses.replace(s, avoid=s.avoid + ((d.x, d.y),))
+            return None, s
+        pick = (d.x, d.y)
+        if index in cfg.inject_empty_pick and attempt == 1:
+            a = math.radians(d.yaw_deg)  # beside the stick, across its axis
+            pick = (d.x - cfg.empty_pick_offset * math.sin(a), d.y + cfg.empty_pick_offset * math.cos(a))
+        built_design = BridgeDesign(self._design.name,
+                                    [self._placement_of(m) for m in s.built] + [target.placement],
+                                    self._design.home_xy)
+        try:
+            move, kind, note = None, "top_down", ""
+            if index > 0:
+                clearance = top_down_clearance(self._scenario, self._kin, stick, split,
+                                               built_design, index, cfg.slide_in)
+                if clearance < cfg.slide_in.clearance:
+                    move, note = slide_in_move(self._scenario, self._kin, q,
+                                               StickPose(pick[0], pick[1], d.yaw_deg), split,
+                                               built_design, index, t, cfg.limits, cfg.slide_in)
+                    kind = "slide_in" if move is not None else "top_down"
+            if move is None:
+                move = rotate_and_move(self._kin, self._arm_plant, q, pick, lab.STICK_HEIGHT,
+                                       (x, y), top_z, split, t, cfg.limits,
+                                       name=f"placement_{index}")
+            home = self._way_home(move.waypoints[-1].q, move.end_time)
+        except (RotationError, PlanningError) as e:
+            s = self._report_once(s, t, "plan_failed", (d.x, d.y),
+                                  f"placement {index} with the stick at ({d.x:.3f}, {d.y:.3f})"
+                                  f" m: {e}", index)
+            return None, s
+        if note:
+            s = self._event(s, t, "slide_in" if kind == "slide_in" else "slide_in_fallback",
+                            note, index)
+        on_time = next(when for when, on in move.suction if on)
+        off_time = next(when for when, on in move.suction if not on)
+        cycle = Cycle(index, pick, target, kind, on_time + SUCTION_DWELL, off_time,
+                      home.end_time(), attempt)
+        design_pose = self._targets[index]
+        record = PlacementRecord(index, target.placement.level, tuple(design_pose),
+                                 (x, y, z, yaw), target.shift_mm, target.predicted_margin_mm,
+                                 None, kind)
+        trajectory = concatenate([move.trajectory, home])
+        self._say(f"t = {t:6.1f} s  placement {index + 1} of {len(self._targets)}: stick at "
+                  f"({d.x:.3f}, {d.y:.3f}) m, turn {split.turn_deg:+.0f} deg, {kind}"
+                  + (f" (attempt {attempt})" if attempt > 1 else ""))
+        attempts = tuple((k, n) for k, n in s.attempts if not _near(k, (d.x, d.y))) + \
+            (((d.x, d.y), attempt),)
+        return dataclasses.replace(s, phase="execute", trajectory=trajectory,
+                                   suction=tuple(move.suction), cycle=cycle,
+                                   records=s.records + (record,), attempts=attempts), s
+
+    def _placement_of(self, m: MeasuredStick):
+        from drake_bridge.task.receding import measured_placements
+        return measured_placements(self._design, [m])[0]
+
+    def _way_home(self, q_from, t0: float) -> PiecewisePolynomial:
+        """Up to CARRY_UP, then in joint space to home (out of the camera's view)."""
+        X = self._kin.fk(q_from)
+        pieces = []
+        t = t0
+        if X[2, 3] < CARRY_UP:
+            X_up = X.copy()
+            X_up[2, 3] = CARRY_UP
+            Q = cartesian_segment(self._kin, X, X_up, q_from)
+            pieces.append(time_parameterize(self._arm_plant, Q, self._cfg.limits, t))
+            q_from, t = Q[-1], pieces[-1].end_time()
+        pieces.append(time_parameterize(self._arm_plant, np.linspace(q_from, self._q_home, 25),
+                                        self._cfg.limits, t))
+        return concatenate(pieces)
+
+    # -- execute: watch the grip, abort on a fault --
+
+    def _watch(self, s: TaskState, context, t: float) -> TaskState:
+        c = s.cycle
+        holding = self.get_input_port(2).Eval(context)[0] >= 0
+        if c.grip_check_time <= t < c.release_time:
+            if holding and not c.grip_confirmed:
+                return dataclasses.replace(s, cycle=dataclasses.replace(c, grip_confirmed=True))
+            if not holding and not c.grip_confirmed:
+                attempts = self._attempts(s, c.pick_xy)
+                s = self._event(s, t, "empty_pick",
+                                f"placement {c.placement}: the cup holds nothing after the pick "
+                                f"at ({c.pick_xy[0]:.3f}, {c.pick_xy[1]:.3f}) m (attempt "
+                                f"{attempts})", c.placement)
+                if attempts >= self._cfg.max_pick_attempts:
+                    s = self._event(s, t, "skipped_stick",
+                                    f"stick at ({c.pick_xy[0]:.3f}, {c.pick_xy[1]:.3f}) m: "
+                                    f"{attempts} empty picks; not tried again", c.placement)
+                    s = dataclasses.replace(s, avoid=s.avoid + (c.pick_xy,))
+                return self._abort(s, context, t)
+            if not holding and c.grip_confirmed:
+                s = self._event(s, t, "dropped",
+                                f"placement {c.placement}: the stick was lost during the carry",
+                                c.placement)
+                return self._abort(s, context, t)
+        if t >= c.release_time and not s.last_release >= c.release_time:
+            s = dataclasses.replace(s, last_release=c.release_time)
+        if t >= c.end_time - 1e-9:
+            return dataclasses.replace(s, phase="observe",
+                                       ready_time=t + self._cfg.settle_before_observe)
+        return s
+
+    def _abort(self, s: TaskState, context, t: float) -> TaskState:
+        """Suction off, up and home; the placement is tried again from a new frame."""
+        q = self.get_input_port(1).Eval(context)[:6]
+        try:
+            home = self._way_home(q, t)
+        except PlanningError:
+            home = time_parameterize(self._arm_plant, np.linspace(q, self._q_home, 25),
+                                     self._cfg.limits, t)
+        cycle = dataclasses.replace(s.cycle, aborted=True, end_time=home.end_time())
+        return dataclasses.replace(
+            s, trajectory=home, suction=((t, False),), cycle=cycle, records=s.records[:-1],
+            phase="observe", ready_time=home.end_time() + self._cfg.settle_before_observe)
