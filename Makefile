@@ -17,8 +17,10 @@ $(INSTALLED): pyproject.toml
 	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[test]'
 	@touch $@
 
+# The main job: the whole lab on the default scenario with the lab's design; the last
+# line printed is the outcome (stands, levels, span).
 demo: $(INSTALLED)
-	$(VENV)/bin/drake-bridge snapshot --out $(OUT)/demo --html
+	$(VENV)/bin/drake-bridge build --design lab --out $(OUT)/demo --html
 
 test: $(INSTALLED)
 	$(PY) -m pytest -q
@@ -32,6 +34,8 @@ bench: $(INSTALLED)
 	$(PY) benchmarks/simulation.py
 	$(PY) benchmarks/design.py
 	$(PY) benchmarks/planning.py
+	$(PY) benchmarks/perception.py
+	$(PY) benchmarks/build.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 import traceback
 
 from drake_bridge.scenario import ScenarioError, load_scenario
@@ -111,6 +112,57 @@ def _calibrate(args) -> int:
     return 0
 
 
+def _design_name(name: str) -> str:
+    from drake_bridge.design import DESIGNS
+
+    if name not in DESIGNS:
+        raise UsageError(f"--design must be one of {', '.join(DESIGNS)}; got {name!r}")
+    return name
+
+
+def _build(args) -> int:
+    from drake_bridge.task.build import build
+
+    design = _design_name(args.design)
+    if args.html and not args.out:
+        raise UsageError("--html needs --out (the folder replay.html is written to)")
+    if args.seed is not None and args.seed < 0:
+        raise UsageError(f"--seed must be >= 0, got {args.seed}")
+    scenario = load_scenario(args.scenario)
+    t0 = time.perf_counter()
+
+    def progress(line: str) -> None:
+        print(f"build [{time.perf_counter() - t0:5.0f} s wall] {line}", flush=True)
+
+    report = build(scenario, design, args.seed, args.out, args.html, progress=progress)
+    print(f"build: {report.outcome_line()}")
+    if args.out:
+        print(f"build: wrote {', '.join(sorted(report.files.values()))}")
+    return 0
+
+
+def _campaign(args) -> int:
+    from drake_bridge.task.campaign import run_campaign
+
+    designs = [_design_name(d) for d in args.design]
+    if args.trials < 1:
+        raise UsageError(f"--trials must be >= 1, got {args.trials}")
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers must be >= 1, got {args.workers}")
+    load_scenario(args.scenario)  # a bad scenario is reported before any worker starts
+    data = run_campaign(args.trials, designs, args.workers, args.out, args.scenario,
+                        args.first_seed)
+    for name, s in data["designs"].items():
+        median = s["span_mm"]["median"]
+        print(f"campaign: {name}: {s['stood']}/{s['trials']} built and standing "
+              f"({100 * s['success_rate']:.0f} %), median span "
+              + (f"{median:.1f} mm" if median is not None else "-")
+              + "".join(f"; {k} x{v['count']} (seeds {v['seeds'][:5]})"
+                        for k, v in s["failures"].items()))
+    print(f"campaign: wrote {args.out}/campaign.json and {args.out}/campaign.png")
+    return 0
+
+
 class UsageError(ValueError):
     """A bad option value: reported like a bad scenario (one line, exit 2)."""
 
@@ -157,6 +209,26 @@ def make_parser() -> argparse.ArgumentParser:
     cal.add_argument("--out", required=True, help="calibration file to write (JSON)")
     cal.set_defaults(run=_calibrate)
 
+    bld = sub.add_parser("build", help="the whole lab: perceive, plan, pick, stack, measure")
+    bld.add_argument("--scenario", default=None, help="scenario YAML (default: built-in)")
+    bld.add_argument("--seed", type=int, default=None,
+                     help="a seeded random stick layout and lens noise (default: the "
+                          "scenario's layout)")
+    bld.add_argument("--design", default="lab", help="lab | harmonic | optimal (default lab)")
+    bld.add_argument("--out", default=None, help="output folder (report.json and pictures)")
+    bld.add_argument("--html", action="store_true", help="also write the Meshcat replay")
+    bld.set_defaults(run=_build)
+
+    cam = sub.add_parser("campaign", help="many seeded builds across processes")
+    cam.add_argument("--trials", type=int, required=True, help="seeds per design")
+    cam.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    cam.add_argument("--design", action="append", default=None,
+                     help="a design to run (repeat for several; default lab)")
+    cam.add_argument("--scenario", default=None, help="scenario YAML (default: built-in)")
+    cam.add_argument("--first-seed", type=int, default=0, help="seed of the first trial")
+    cam.add_argument("--out", default="out/campaign", help="output folder")
+    cam.set_defaults(run=_campaign)
+
     gold = sub.add_parser("golden", help="compare the default build's plan with the goldens")
     gold.add_argument("--update", action="store_true", help="rewrite the golden files")
     gold.add_argument("--dir", default=None, help="golden folder (default tests/golden)")
@@ -167,6 +239,8 @@ def make_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = make_parser()
     args = parser.parse_args(argv)
+    if getattr(args, "command", None) == "campaign" and args.design is None:
+        args.design = ["lab"]
     try:
         return args.run(args)
     except (ScenarioError, UsageError) as e:

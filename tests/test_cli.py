@@ -132,3 +132,21 @@ def test_perceive_bad_options_get_one_line_errors(tmp_path):
         result = run_cli("perceive", *args, "--out", str(tmp_path / "out"))
         assert result.returncode == 2, result.stderr
         assert message in result.stderr and "Traceback" not in result.stderr
+
+
+def test_build_bad_options_get_one_line_errors(tmp_path):
+    for args, message in ((["--design", "arch"], "--design must be one of harmonic, lab, optimal"),
+                          (["--seed", "-2"], "--seed must be >= 0"),
+                          (["--html"], "--html needs --out")):
+        result = run_cli("build", *args)
+        assert result.returncode == 2, result.stderr
+        assert message in result.stderr and "Traceback" not in result.stderr
+
+
+def test_campaign_bad_options_get_one_line_errors(tmp_path):
+    for args, message in ((["--trials", "0"], "--trials must be >= 1"),
+                          (["--trials", "2", "--workers", "0"], "--workers must be >= 1"),
+                          (["--trials", "2", "--design", "tower"], "--design must be one of")):
+        result = run_cli("campaign", *args, "--out", str(tmp_path))
+        assert result.returncode == 2, result.stderr
+        assert message in result.stderr and "Traceback" not in result.stderr

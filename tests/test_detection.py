@@ -165,3 +165,24 @@ def test_a_stick_whose_top_faces_disagree_with_its_blocks_is_flagged():
     smeared = Block("purple", (0, 0), 300, (0.0, 0.0), _face(0, 0, [[52, 0], [0, 4000]]))
     (flagged,) = assemble_robust([line[0], smeared, line[2]], camera=_Millimetres())
     assert not flagged.resolved and "off the blocks' line" in flagged.reason
+
+
+def test_a_purple_block_with_one_fitting_end_is_a_stick_of_lower_confidence():
+    # The yellow end merged with something and sits 35 mm away: green alone gives the axis.
+    blocks = [B("yellow", -35, 0), B("purple", 0, 0), B("green", 0, 25)]
+    (stick,) = [s for s in assemble_robust(blocks) if 1 in s.blocks]
+    assert stick.resolved and stick.confidence == 0.5 and "one end block only" in stick.reason
+    assert stick.yaw_deg == pytest.approx(90.0) and (stick.x, stick.y) == (0.0, 0.0)
+
+
+def test_two_same_colour_blocks_end_to_end_are_split():
+    """The bridge's level-5 sticks touch end to end: same-coloured ends make one blob."""
+    from drake_bridge.perception.detection import measure_blobs
+
+    mask = np.zeros((60, 80), np.uint8)
+    mask[20:40, 20:60] = 255                      # two 20 px squares, touching
+    value = np.full(mask.shape, 200, np.uint8)
+    (blobs,) = measure_blobs([mask], value, min_area=30)
+    assert len(blobs.top) == 2
+    centres = sorted(f.mean[0] for f in blobs.top)
+    assert centres == pytest.approx([29.5, 49.5], abs=0.6)

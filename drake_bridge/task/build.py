@@ -11,7 +11,6 @@ OutcomeRecorder (plus a side camera that only renders the final picture). One
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import time
 from dataclasses import dataclass, field
@@ -143,15 +142,8 @@ class BuildReport:
                 f"{self.wall_time_s:.0f} s)")
 
     def to_json(self) -> str:
-        def clean(v):
-            if isinstance(v, float) and not math.isfinite(v):
-                return None
-            if isinstance(v, dict):
-                return {k: clean(x) for k, x in v.items()}
-            if isinstance(v, (list, tuple)):
-                return [clean(x) for x in v]
-            return v
-        return json.dumps(clean(dataclasses.asdict(self)), indent=2)
+        from drake_bridge.jsonio import dumps
+        return dumps(dataclasses.asdict(self))
 
 
 def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int | None = None,
@@ -242,7 +234,7 @@ def _pose(p):
 
 
 def build(scenario: Scenario | str | None = None, design: BridgeDesign | str = "lab",
-          seed: int | None = None, out_dir: str | Path | None = None,
+          seed: int | None = None, out_dir: str | Path | None = None, html: bool = False,
           options: BuildOptions | None = None, progress=None) -> BuildReport:
     """Build a bridge: `scenario` a Scenario, a YAML path or None (the default scenario);
     `design` a BridgeDesign or 'lab' | 'harmonic' | 'optimal'; `seed` a seeded random
@@ -254,4 +246,6 @@ def build(scenario: Scenario | str | None = None, design: BridgeDesign | str = "
     if seed is not None:
         from drake_bridge.perception.job import with_seed
         scenario = with_seed(scenario, seed)
-    return run_build(scenario, design, seed, options, out_dir, progress=progress)
+    if html and out_dir is None:
+        raise ValueError("html=True needs an out_dir to write replay.html to")
+    return run_build(scenario, design, seed, options, out_dir, html, progress)

@@ -153,7 +153,7 @@ def measure_outcome(design: BridgeDesign, stick_poses: list[RigidTransform],
     moves = np.array(settling.max_move_m) if settling.max_move_m else np.zeros(0)
     placed_moves = [moves[po.stick] for po in placed] if len(moves) else []
     max_move = 1000 * max(placed_moves, default=math.nan) if placed_moves else math.nan
-    window_ok = bool(placed_moves) and max_move <= MOVE_LIMIT_MM
+    window_ok = bool(placed_moves) and bool(max_move <= MOVE_LIMIT_MM)
     stands = bool(placed) and window_ok and not fallen
     levels = 0
     for level in range(1, design.levels + 1):

@@ -1,0 +1,65 @@
+"""The whole default build: wall time, real-time factor, and where the time goes.
+
+    python benchmarks/build.py [--design lab|harmonic|optimal]
+
+Runs `drake_bridge.build` on the default scenario and prints the simulated time, the wall
+time, their ratio (the real-time factor, > 1 is faster than real time), and the wall time
+spent planning (the BridgePlanner's updates), perceiving (rendering + detection) and
+simulating (the rest). Targets (lab design, 11 sticks): faster than real time overall and
+under 2 minutes of wall time on this 2-core machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from drake_bridge.perception.system import PerceptionSystem
+from drake_bridge.task.build import build
+from drake_bridge.task.planner import BridgePlanner
+
+SPENT = {"planning": 0.0, "perception": 0.0}
+
+
+def timed(cls, name: str, key: str) -> None:
+    original = getattr(cls, name)
+
+    def wrapper(self, *args):
+        t = time.perf_counter()
+        try:
+            return original(self, *args)
+        finally:
+            SPENT[key] += time.perf_counter() - t
+    setattr(cls, name, wrapper)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--design", default="lab")
+    args = parser.parse_args()
+    # The calibration and the design are cached per user: warm them outside the timing.
+    from drake_bridge.design import get_design
+    from drake_bridge.perception.calibration import calibration_for
+    from drake_bridge.scenario import load_scenario
+    scenario = load_scenario()
+    calibration_for(scenario, "full")
+    design = get_design(args.design)
+
+    timed(BridgePlanner, "_update", "planning")
+    timed(PerceptionSystem, "_perceive", "perception")
+    t0 = time.perf_counter()
+    report = build(scenario, design)
+    wall = time.perf_counter() - t0
+    rest = wall - SPENT["planning"] - SPENT["perception"]
+    print(report.outcome_line())
+    print(f"simulated {report.sim_time_s:.1f} s in {wall:.1f} s wall: real-time factor "
+          f"{report.sim_time_s / wall:.2f}")
+    print(f"wall time: planning {SPENT['planning']:.1f} s, perception "
+          f"{SPENT['perception']:.1f} s, simulation and the rest {rest:.1f} s "
+          f"(simulation alone at {report.sim_time_s / rest:.2f}x real time)")
+    ok = report.sim_time_s / wall > 1.0 and wall < 120.0
+    print(f"targets (faster than real time, under 120 s wall): {'met' if ok else 'NOT met'}")
+
+
+if __name__ == "__main__":
+    main()

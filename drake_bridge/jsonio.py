@@ -1,0 +1,28 @@
+"""JSON for reports: NaN and infinities become null (JSON has neither), numpy to Python."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+
+
+def json_ready(value):
+    if isinstance(value, dict):
+        return {str(k): json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_ready(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return json_ready(value.tolist())
+    if isinstance(value, (np.floating, float)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
+
+
+def dumps(value) -> str:
+    return json.dumps(json_ready(value), indent=2)

@@ -1,0 +1,53 @@
+"""The whole lab in one diagram: it builds, short builds place within 3 mm, and the
+full builds stand (slow)."""
+
+import pytest
+
+from drake_bridge.design import get_design
+from drake_bridge.design.bridge import BridgeDesign
+from drake_bridge.task.build import build, build_diagram
+
+
+def first(design_name: str, n: int) -> BridgeDesign:
+    d = get_design(design_name)
+    return BridgeDesign(d.name, d.placements[:n], d.home_xy)
+
+
+def test_the_diagram_builds_from_the_default_scenario(default_scenario, full_calibration):
+    h = build_diagram(default_scenario, get_design("lab"), calibration=full_calibration)
+    names = {h.diagram.GetSubsystemByName(n).get_name() for n in
+             ("perception", "bridge_planner", "outcome_recorder", "arm_controller",
+              "suction_cup", "camera_lens", "side_camera")}
+    assert len(names) == 7
+    assert h.planner.GetInputPort("detections").HasValue(
+        h.planner.GetMyContextFromRoot(h.diagram.CreateDefaultContext()))
+
+
+def test_a_short_build_places_both_sticks_within_3_mm(default_scenario, full_calibration,
+                                                     tmp_path):
+    report = build(default_scenario, first("lab", 2), out_dir=tmp_path)
+    assert report.sticks_placed == 2 and report.stands
+    assert all(p["error_mm"] < 3.0 for p in report.placements)
+    assert all(p["camera"] is not None for p in report.placements)   # re-observed
+    for name in ("report.json", "camera.png", "final.png", "summary.png"):
+        assert (tmp_path / name).is_file()
+    assert report.sim_time_s > 15.0 and report.stop_reason == "built"
+
+
+def test_the_same_seed_gives_the_same_run(default_scenario, full_calibration):
+    a = build(default_scenario, first("lab", 1), seed=3)
+    b = build(default_scenario, first("lab", 1), seed=3)
+    assert a.placements == b.placements and a.sim_time_s == b.sim_time_s
+
+
+@pytest.mark.slow
+def test_the_lab_design_stands_with_six_levels():
+    report = build(None, "lab")
+    assert report.stands and report.levels == 6 and report.span_mm >= 235.0, \
+        report.outcome_line()
+
+
+@pytest.mark.slow
+def test_the_optimal_design_stands_with_its_span():
+    report = build(None, "optimal")
+    assert report.stands and report.span_mm >= 283.0, report.outcome_line()

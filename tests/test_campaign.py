@@ -1,0 +1,22 @@
+"""Campaign bookkeeping: what a set of trials adds up to, and its figure."""
+
+from drake_bridge.task.campaign import plot_campaign, summarize
+
+
+def trial(design, seed, span, failure=""):
+    return {"design": design, "seed": seed, "stands": not failure, "levels": 6,
+            "span_mm": span, "sticks_placed": 11, "failure": failure, "sim_time_s": 120.0,
+            "wall_time_s": 110.0}
+
+
+def test_summary_counts_success_spans_and_failure_seeds(tmp_path):
+    trials = [trial("lab", 0, 240.0), trial("lab", 1, 241.0), trial("lab", 2, 0.0, "fell"),
+              trial("lab", 3, 0.0, "empty_pick"), trial("optimal", 0, 327.0)]
+    s = summarize(trials)
+    assert s["lab"]["trials"] == 4 and s["lab"]["stood"] == 2
+    assert s["lab"]["success_rate"] == 0.5 and s["lab"]["span_mm"]["median"] == 240.5
+    assert s["lab"]["failures"] == {"fell": {"count": 1, "seeds": [2]},
+                                    "empty_pick": {"count": 1, "seeds": [3]}}
+    assert s["optimal"]["success_rate"] == 1.0
+    path = plot_campaign(tmp_path / "campaign.png", s)
+    assert path.stat().st_size > 10_000

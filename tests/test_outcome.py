@@ -1,0 +1,56 @@
+"""The measured outcome, on stick poses with known answers."""
+
+import math
+
+import pytest
+from pydrake.math import RigidTransform, RotationMatrix
+
+from drake_bridge.design import get_design
+from drake_bridge.task.outcome import Settling, measure_outcome
+
+
+def poses_at_design(design, dy_mm=0.0):
+    return [RigidTransform(RotationMatrix.MakeZRotation(yaw), [x, y + dy_mm / 1000, z])
+            for x, y, z, yaw in design.world_targets()]
+
+
+def still(n):
+    return Settling(10.0, tuple((0.0, 0.0, 0.0) for _ in range(n)), tuple(0.0 for _ in range(n)), 13.0)
+
+
+def test_a_bridge_at_its_design_stands_with_its_levels_and_span():
+    design = get_design("lab")
+    poses = poses_at_design(design)
+    o = measure_outcome(design, poses, still(len(poses)))
+    assert o.stands and o.levels == 6 and o.sticks_placed == 11
+    assert o.span_mm == pytest.approx(design.span_mm(), abs=1e-6)    # 241 mm for the lab's
+    assert max(p.error_mm for p in o.placements) < 1e-6
+    assert o.achieved_margin_mm == pytest.approx(o.predicted_margin_mm, abs=0.05)
+    assert o.settle_window_s == pytest.approx(3.0)
+
+
+def test_a_stick_that_moved_in_the_window_means_it_does_not_stand():
+    design = get_design("lab")
+    poses = poses_at_design(design)
+    moved = still(len(poses))
+    moved = Settling(moved.start_time, moved.reference,
+                     tuple(0.0025 if k == 10 else 0.0 for k in range(len(poses))), 13.0)
+    o = measure_outcome(design, poses, moved)
+    assert not o.stands and o.max_move_mm == pytest.approx(2.5) and o.levels == 0
+
+
+def test_a_fallen_top_stick_on_the_table_is_found():
+    design = get_design("lab")
+    poses = poses_at_design(design)
+    x, y, _, _ = design.world_targets()[-1]
+    poses[-1] = RigidTransform(RotationMatrix.MakeZRotation(0.3), [x, y, 0.0125])  # on the table
+    o = measure_outcome(design, poses, still(len(poses)))
+    assert not o.stands and o.fallen == [10]
+    assert o.sticks_placed == 10 and o.placements[-1].achieved is None
+
+
+def test_errors_are_measured_against_the_design():
+    design = get_design("lab")
+    o = measure_outcome(design, poses_at_design(design, dy_mm=1.5), still(11))
+    assert all(p.error_mm == pytest.approx(1.5) for p in o.placements)
+    assert not math.isnan(o.achieved_margin_mm)

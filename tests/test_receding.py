@@ -1,0 +1,37 @@
+"""The receding-horizon re-solve: keep the design, shift only to keep the margin."""
+
+from drake_bridge.design import get_design
+from drake_bridge.task.receding import MeasuredStick, next_target, target_pose
+
+
+def as_built(design, errors_mm):
+    """The first len(errors_mm) placements, measured that far along the axis off design."""
+    out = []
+    for i, e in enumerate(errors_mm):
+        x, y, _, _ = target_pose(design, design.placements[i])
+        out.append(MeasuredStick(i, design.placements[i].level, x, y + e / 1000, 90.0))
+    return out
+
+
+def test_a_build_on_design_keeps_the_design():
+    design = get_design("lab")
+    t = next_target(design, as_built(design, [0.0] * 4), 4)
+    assert t.shift_mm == 0.0 and t.placement == design.placements[4]
+    assert t.predicted_margin_mm > 5.0
+
+
+def test_a_measured_error_that_eats_the_margin_is_answered_by_a_shift():
+    design = get_design("lab")
+    # A level-2 stick landed 12 mm outward: with its designed offset the level-3 stick on
+    # it would leave half a millimetre of margin; a 2 mm shift restores the required 1 mm.
+    t = next_target(design, as_built(design, [0.0, 0.0, 12.0, 0.0]), 4)
+    assert t.design_margin_mm < 1.0
+    assert t.shift_mm == 2.0 and t.predicted_margin_mm >= 1.0
+
+
+def test_a_hopeless_build_is_a_predicted_collapse():
+    design = get_design("lab")
+    # Both level-2 sticks 18 mm out over the edge of level 1: nothing within 3 mm saves
+    # the level-3 placements.
+    t = next_target(design, as_built(design, [0.0, 0.0, 18.0, -18.0]), 4)
+    assert t.collapse_predicted and t.predicted_margin_mm < 0
