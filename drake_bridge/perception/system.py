@@ -29,6 +29,8 @@ class PerceptionSystem(LeafSystem):
 
     Input ports:
       rgb_image: ImageRgba8U, the camera image (the station's lens-stage output).
+      enabled: optional (1); when connected and < 0.5 no frame is taken (the image is not
+        even rendered): a planner switches perception on only when it looks.
     Output ports:
       detections: Detections, the latest frame's result.
     State (abstract): the latest Detections.
@@ -46,11 +48,14 @@ class PerceptionSystem(LeafSystem):
         self._camera, self._method, self._top_z = camera, method, top_z
         self.method = method
         self.DeclareAbstractInputPort("rgb_image", AbstractValue.Make(ImageRgba8U(width, height)))
+        self._enabled = self.DeclareVectorInputPort("enabled", 1)
         self._state = self.DeclareAbstractState(AbstractValue.Make(Detections()))
         self.DeclarePeriodicUnrestrictedUpdateEvent(1.0 / rate_hz, 0.0, self._perceive)
         self.DeclareStateOutputPort("detections", self._state)
 
     def _perceive(self, context, state) -> None:
+        if self._enabled.HasValue(context) and self._enabled.Eval(context)[0] < 0.5:
+            return
         rgb = self.get_input_port(0).Eval(context).data[:, :, :3]
         previous = context.get_abstract_state(self._state).get_value()
         sticks = detect_sticks(rgb, self._camera, self._method, self._top_z)

@@ -32,7 +32,7 @@ from drake_bridge.station.world import home_q, robot_kinematics
 from drake_bridge.task.outcome import OutcomeRecorder, measure_outcome
 from drake_bridge.task.planner import BridgePlanner, PlannerConfig
 
-PERCEPTION_RATE_HZ = 2.0
+PERCEPTION_RATE_HZ = 4.0  # while the planner looks; no frames otherwise
 MAX_SIM_TIME_S = 600.0
 
 
@@ -97,6 +97,7 @@ def build_diagram(scenario: Scenario, design: BridgeDesign, options: BuildOption
         scenario, design, robot_kinematics(scenario), arm_plant, home_q(scenario), centre,
         options.planner, progress))
     builder.Connect(perception.GetOutputPort("detections"), planner.GetInputPort("detections"))
+    builder.Connect(planner.GetOutputPort("perceive"), perception.GetInputPort("enabled"))
     builder.Connect(station.plant.get_state_output_port(station.models.arm),
                     planner.GetInputPort("arm_state"))
     builder.Connect(station.suction.GetOutputPort("holding"), planner.GetInputPort("holding"))

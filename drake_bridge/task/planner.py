@@ -138,6 +138,8 @@ class BridgePlanner(LeafSystem):
     Output ports:
       trajectory: the joint trajectory command (abstract PiecewisePolynomial).
       suction_on: 1 while the vacuum is commanded on (1).
+      perceive: 1 while the planner is looking (observe phase), for the perception's
+        `enabled` input: frames are rendered only then (1).
       status: the TaskState (abstract): phase, events, placements, settling window.
     State (abstract): the TaskState, advanced by periodic unrestricted updates.
     """
@@ -172,6 +174,10 @@ class BridgePlanner(LeafSystem):
         self.DeclareVectorOutputPort(
             "suction_on", 1, self._calc_suction,
             {self.abstract_state_ticket(self._state), self.time_ticket()})
+        self.DeclareVectorOutputPort(
+            "perceive", 1, lambda context, out: out.SetAtIndex(
+                0, 1.0 if self._task(context).phase == "observe" else 0.0),
+            {self.abstract_state_ticket(self._state)})
         self.DeclareStateOutputPort("status", self._state)
 
     # ---- outputs ----
