@@ -66,19 +66,12 @@ def _golden(args) -> int:
 
 def _perceive(args) -> int:
     from drake_bridge.perception.detection import METHODS
-    from drake_bridge.perception.calibration import KINDS
-    from drake_bridge.perception.job import run_perceive, with_seed
+    from drake_bridge.perception.job import run_perceive
 
     if args.method not in METHODS:
         raise UsageError(f"--method must be one of {', '.join(METHODS)}; got {args.method!r}")
-    if args.calibration not in KINDS:
-        raise UsageError(f"--calibration must be one of {', '.join(KINDS)}; "
-                         f"got {args.calibration!r}")
-    scenario = load_scenario(args.scenario)
-    if args.seed is not None:
-        if args.seed < 0:
-            raise UsageError(f"--seed must be >= 0, got {args.seed}")
-        scenario = with_seed(scenario, args.seed)
+    _calibration_kind(args.calibration)
+    scenario = _scenario_of(args)
     try:
         r = run_perceive(scenario, args.out, args.method, args.calibration,
                          args.calibration_file)
@@ -93,12 +86,9 @@ def _perceive(args) -> int:
 
 
 def _calibrate(args) -> int:
-    from drake_bridge.perception.calibration import KINDS, calibrate, save_calibration
+    from drake_bridge.perception.calibration import calibrate, save_calibration
 
-    if args.calibration not in KINDS:
-        raise UsageError(f"--calibration must be one of {', '.join(KINDS)}; "
-                         f"got {args.calibration!r}")
-    result = calibrate(load_scenario(args.scenario), args.calibration)
+    result = calibrate(load_scenario(args.scenario), _calibration_kind(args.calibration))
     path = save_calibration(result, args.out)
     r = result.report
     if r.kind == "full":
@@ -121,20 +111,18 @@ def _design_name(name: str) -> str:
 
 
 def _build(args) -> int:
-    from drake_bridge.task.build import build
+    from drake_bridge.task.build import run_build
 
     design = _design_name(args.design)
     if args.html and not args.out:
         raise UsageError("--html needs --out (the folder replay.html is written to)")
-    if args.seed is not None and args.seed < 0:
-        raise UsageError(f"--seed must be >= 0, got {args.seed}")
-    scenario = load_scenario(args.scenario)
+    scenario = _scenario_of(args)
     t0 = time.perf_counter()
 
     def progress(line: str) -> None:
         print(f"build [{time.perf_counter() - t0:5.0f} s wall] {line}", flush=True)
 
-    report = build(scenario, design, args.seed, args.out, args.html, progress=progress)
+    report = run_build(scenario, design, args.seed, None, args.out, args.html, progress)
     print(f"build: {report.outcome_line()}")
     if args.out:
         print(f"build: wrote {', '.join(sorted(report.files.values()))}")
@@ -167,6 +155,34 @@ class UsageError(ValueError):
     """A bad option value: reported like a bad scenario (one line, exit 2)."""
 
 
+def _scenario_options(parser, seed: bool = False) -> None:
+    parser.add_argument("--scenario", default=None,
+                        help="scenario YAML (default: the built-in default scenario)")
+    if seed:
+        parser.add_argument("--seed", type=int, default=None,
+                            help="a seeded random stick layout and lens noise instead of the "
+                                 "scenario's layout (the same seed gives the same run)")
+
+
+def _scenario_of(args):
+    """The scenario of --scenario, with --seed's random layout if given."""
+    scenario = load_scenario(args.scenario)
+    if getattr(args, "seed", None) is not None:
+        if args.seed < 0:
+            raise UsageError(f"--seed must be >= 0, got {args.seed}")
+        from drake_bridge.perception.job import with_seed
+        scenario = with_seed(scenario, args.seed)
+    return scenario
+
+
+def _calibration_kind(kind: str) -> str:
+    from drake_bridge.perception.calibration import KINDS
+
+    if kind not in KINDS:
+        raise UsageError(f"--calibration must be one of {', '.join(KINDS)}; got {kind!r}")
+    return kind
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="drake-bridge", description=__doc__.splitlines()[0])
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
@@ -192,10 +208,7 @@ def make_parser() -> argparse.ArgumentParser:
     des.set_defaults(run=_design)
 
     per = sub.add_parser("perceive", help="detect the sticks in one camera frame")
-    per.add_argument("--scenario", default=None, help="scenario YAML (default: built-in)")
-    per.add_argument("--seed", type=int, default=None,
-                     help="a seeded random stick layout (and lens noise) instead of the "
-                          "scenario's layout")
+    _scenario_options(per, seed=True)
     per.add_argument("--method", default="robust", help="robust | lab (default robust)")
     per.add_argument("--calibration", default="full", help="full | lab (default full)")
     per.add_argument("--calibration-file", default=None,
@@ -204,16 +217,13 @@ def make_parser() -> argparse.ArgumentParser:
     per.set_defaults(run=_perceive)
 
     cal = sub.add_parser("calibrate", help="calibrate the scenario's camera, save to a file")
-    cal.add_argument("--scenario", default=None, help="scenario YAML (default: built-in)")
+    _scenario_options(cal)
     cal.add_argument("--calibration", default="full", help="full | lab (default full)")
     cal.add_argument("--out", required=True, help="calibration file to write (JSON)")
     cal.set_defaults(run=_calibrate)
 
     bld = sub.add_parser("build", help="the whole lab: perceive, plan, pick, stack, measure")
-    bld.add_argument("--scenario", default=None, help="scenario YAML (default: built-in)")
-    bld.add_argument("--seed", type=int, default=None,
-                     help="a seeded random stick layout and lens noise (default: the "
-                          "scenario's layout)")
+    _scenario_options(bld, seed=True)
     bld.add_argument("--design", default="lab", help="lab | harmonic | optimal (default lab)")
     bld.add_argument("--out", default=None, help="output folder (report.json and pictures)")
     bld.add_argument("--html", action="store_true", help="also write the Meshcat replay")
@@ -224,7 +234,7 @@ def make_parser() -> argparse.ArgumentParser:
     cam.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     cam.add_argument("--design", action="append", default=None,
                      help="a design to run (repeat for several; default lab)")
-    cam.add_argument("--scenario", default=None, help="scenario YAML (default: built-in)")
+    _scenario_options(cam)
     cam.add_argument("--first-seed", type=int, default=0, help="seed of the first trial")
     cam.add_argument("--out", default="out/campaign", help="output folder")
     cam.set_defaults(run=_campaign)
