@@ -510,8 +510,10 @@ def validate(s: Scenario) -> None:
 
 def _sample_random_layout(rnd: Random, s: Scenario, max_tries: int = 20000) -> list[StickPose]:
     """Rejection-sample `count` sticks: inside the region, clear of keep-outs and the base
-    plate, `min_gap` apart, and reachable top-down by the arm at some yaw."""
+    plate, `min_gap` apart, and reachable top-down by the arm at some yaw (not too close
+    to its base)."""
     from drake_bridge.kinematics import UR3Kinematics, top_down_pose
+    from drake_bridge.motion.reachability import MIN_PICK_RADIUS, base_radius
     from drake_bridge.station.world import robot_kinematics
     kin: UR3Kinematics = robot_kinematics(s)
     rng = np.random.default_rng(rnd.seed)
@@ -531,6 +533,8 @@ def _sample_random_layout(rnd: Random, s: Scenario, max_tries: int = 20000) -> l
         if any(_overlaps_box(corners, _marker_box(m, MARKER_CLEARANCE)) for m in s.markers):
             continue
         if any(footprint_gap(p, cand) < rnd.min_gap for p in poses):
+            continue
+        if base_radius(kin, cand.x, cand.y) < MIN_PICK_RADIUS:
             continue
         X = np.array([top_down_pose(cand.x, cand.y, lab.STICK_HEIGHT, a) for a in yaws])
         if not kin.ik_batch(X)[1].any():

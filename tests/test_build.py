@@ -28,7 +28,9 @@ def test_a_short_build_places_both_sticks_within_3_mm(default_scenario, full_cal
     report = build(default_scenario, first("lab", 2), out_dir=tmp_path)
     assert report.sticks_placed == 2 and report.stands
     assert all(p["error_mm"] < 3.0 for p in report.placements)
-    assert all(p["camera"] is not None for p in report.placements)   # re-observed
+    for p in report.placements:                  # re-observed: the arm and the camera agree
+        assert abs(p["camera"]["y"] - p["released"]["y"]) < 0.002
+        assert abs(p["released"]["z"] - p["design"]["z"]) < 0.003
     for name in ("report.json", "camera.png", "final.png", "summary.png"):
         assert (tmp_path / name).is_file()
     assert report.sim_time_s > 15.0 and report.stop_reason == "built"

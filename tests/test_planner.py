@@ -51,3 +51,19 @@ sticks: !Explicit
     report = build(scenario, one_placement())
     assert "no_stick" in kinds(report) and report.sticks_placed == 0
     assert not report.stands and report.stop_reason == "no stick left for placement 0"
+
+
+def test_a_stick_that_twice_holds_nothing_is_skipped_for_another(full_calibration):
+    scenario = load_scenario_text("""
+sticks: !Explicit
+  poses:
+    - {x: 0.13, y: 0.46, yaw_deg: -20}
+    - {x: 0.06, y: -0.18, yaw_deg: 10}
+""")
+    options = BuildOptions(planner=PlannerConfig(inject_empty_pick=(0,),
+                                                 inject_empty_pick_count=2))
+    report = build(scenario, one_placement(), options=options)
+    assert kinds(report).count("empty_pick") == 2
+    (skipped,) = [e for e in report.events if e["kind"] == "skipped_stick"]
+    assert re.search(r"stick at \(0\.13\d, 0\.46\d\) m: 2 empty picks", skipped["detail"])
+    assert report.sticks_placed == 1 and report.stands       # with the other stick

@@ -24,3 +24,17 @@ def test_reach_near_the_edge_is_partial(default_scenario):
     edge = top_down_reach(kin, "probe", 0.40, 0.15, 0.025)
     centre = top_down_reach(kin, "probe", 0.20, 0.15, 0.025)
     assert 0 < len(edge.yaws_deg) < len(centre.yaws_deg) == 24
+
+
+def test_a_stick_close_to_the_base_is_out_of_reach_and_never_sampled(default_scenario):
+    from drake_bridge.motion.reachability import MIN_PICK_RADIUS, base_radius, top_down_reach
+    from drake_bridge.scenario import load_scenario_text
+    from drake_bridge.station.world import robot_kinematics
+
+    kin = robot_kinematics(default_scenario)
+    assert base_radius(kin, 0.06, 0.20) < MIN_PICK_RADIUS       # 0.216 m: the arm folds
+    assert not top_down_reach(kin, "near", 0.06, 0.20, 0.025).reachable
+    assert top_down_reach(kin, "ok", 0.09, 0.20, 0.025).reachable
+    for seed in range(5):
+        s = load_scenario_text(f"sticks: !Random {{seed: {seed}, count: 11}}\n")
+        assert min(base_radius(kin, p.x, p.y) for p in s.stick_poses()) >= MIN_PICK_RADIUS

@@ -256,8 +256,17 @@ def pick_and_carry(builder: MoveBuilder, pick_xy, pick_top_z: float, split: Rota
     builder.switch_suction(True)
     carry_z = max(X_above_pick[2, 3], X_approach[2, 3] + APPROACH_HEIGHT)
     approach_xy = X_approach[:2, 3]
-    builder.line(tip_pose(*pick_xy, carry_z, split.pick_yaw_deg), "lifted")
-    builder.line(tip_pose(*approach_xy, carry_z, split.place_yaw_deg), "above_place")
+    X_lifted = tip_pose(*pick_xy, carry_z, split.pick_yaw_deg)
+    X_above_place = tip_pose(*approach_xy, carry_z, split.place_yaw_deg)
+    try:
+        lift = cartesian_segment(kin, builder.kin.fk(builder.q), X_lifted, builder.q)
+    except PlanningError:
+        # A far stick cannot be raised to the carry height where it lies (the arm's reach
+        # shrinks with height): rise 5 cm, then climb toward the bridge on the diagonal.
+        builder.line(X_above_pick, "lifted")
+    else:
+        builder.path(lift, "lifted", X_lifted)
+    builder.line(X_above_place, "above_place")
     builder.line(X_approach, approach_label)
 
 

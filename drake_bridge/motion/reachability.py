@@ -34,9 +34,23 @@ class Reach:
                 f"joint limits at any cup yaw")
 
 
+# Closer than this (horizontally) to the base axis, a top-down pick folds the arm onto its
+# own base: measured, a stick at 0.216 m gave an empty pick and then a diverging
+# simulation; 0.245 m and beyond pick cleanly.
+MIN_PICK_RADIUS = 0.235
+
+
+def base_radius(kin: UR3Kinematics, x: float, y: float) -> float:
+    """Horizontal distance (m) of (x, y) from the arm's base axis."""
+    return float(math.hypot(x - kin.X_WB[0, 3], y - kin.X_WB[1, 3]))
+
+
 def top_down_reach(kin: UR3Kinematics, name: str, x: float, y: float, top_z: float) -> Reach:
     """The cup yaws (every 15 deg) at which both the pose at the stick top and the pose
-    5 cm above it have IK solutions within the joint limits (joint-6 window included)."""
+    5 cm above it have IK solutions within the joint limits (joint-6 window included);
+    none within MIN_PICK_RADIUS of the base axis."""
+    if base_radius(kin, x, y) < MIN_PICK_RADIUS:
+        return Reach(name, x, y, top_z, ())
     yaws = np.arange(-180.0, 180.0, 15.0)
     X_at = np.array([top_down_pose(x, y, top_z + HOVER, math.radians(a)) for a in yaws])
     X_up = np.array([top_down_pose(x, y, top_z + HOVER + APPROACH_HEIGHT, math.radians(a))

@@ -178,11 +178,19 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
     if h.station.meshcat_visualizer is not None:
         h.station.meshcat_visualizer.StartRecording(set_transforms_while_recording=False)
     simulator.Initialize()
-    simulator.AdvanceTo(options.max_sim_time_s)
+    failure = None
+    try:
+        simulator.AdvanceTo(options.max_sim_time_s)
+    except RuntimeError as e:  # the physics diverged: report it, keep what was built
+        failure = f"the simulation failed at t = {context.get_time():.2f} s: {e}"
     status = h.planner.GetOutputPort("status").Eval(planner_context)
     events = [dataclasses.asdict(e) for e in status.events]
     stop_reason = status.stop_reason
-    if status.phase != "done":
+    if failure is not None:
+        stop_reason = failure
+        events.append({"time": context.get_time(), "kind": "simulation_failed",
+                       "detail": failure, "placement": None})
+    elif status.phase != "done":
         stop_reason = f"time limit: {options.max_sim_time_s:.0f} s simulated, phase {status.phase}"
         events.append({"time": context.get_time(), "kind": "time_limit", "detail": stop_reason,
                        "placement": None})
@@ -204,6 +212,8 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
             x, y, z, yaw = r.target_xyz_yaw
             entry.update(target=_pose((x, y, z, math.degrees(yaw))), shift_mm=r.shift_mm,
                          predicted_margin_mm=r.predicted_margin_mm, move=r.kind)
+            if r.released_xyz_yaw is not None:
+                entry["released"] = _pose(r.released_xyz_yaw)   # cup yaw, as held
             if r.measured is not None:
                 m = r.measured
                 entry["camera"] = _pose((m.x, m.y, z, m.yaw_deg))

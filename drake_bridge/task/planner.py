@@ -31,6 +31,7 @@ from drake_bridge import lab
 from drake_bridge.design.bridge import BridgeDesign
 from drake_bridge.kinematics import UR3Kinematics
 from drake_bridge.motion.primitives import (
+    HOVER,
     SUCTION_DWELL,
     MotionLimits,
     PlanningError,
@@ -39,6 +40,7 @@ from drake_bridge.motion.primitives import (
     rotate_and_move,
     time_parameterize,
 )
+from drake_bridge.motion.reachability import MIN_PICK_RADIUS, base_radius
 from drake_bridge.motion.rotation import REPORT_BIAS_DEG, RotationError, plan_rotation
 from drake_bridge.motion.slide_in import SlideInConfig, slide_in_move, top_down_clearance
 from drake_bridge.perception.system import Detections
@@ -61,7 +63,9 @@ class Event:
 
 @dataclass(frozen=True)
 class PlacementRecord:
-    """One placement as planned and as seen: design, re-solved target, camera measurement."""
+    """One placement as planned and as seen: design, re-solved target, where the arm held
+    it at release (the arm's measured joints through the kinematics, the stick centred
+    under the cup as picked), and where the camera then saw it."""
 
     placement: int
     level: int
@@ -71,6 +75,7 @@ class PlacementRecord:
     predicted_margin_mm: float
     measured: MeasuredStick | None = None
     kind: str = "top_down"
+    released_xyz_yaw: tuple[float, float, float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -78,7 +83,8 @@ class Cycle:
     """One pick-place in progress."""
 
     placement: int
-    pick_xy: tuple[float, float]
+    stick_xy: tuple[float, float]    # where the camera saw the stick
+    pick_xy: tuple[float, float]     # where the cup went down (the same, unless injected)
     target: NextTarget
     move_kind: str
     grip_check_time: float     # the suction has had its dwell: something must be held
@@ -118,9 +124,10 @@ class PlannerConfig:
     limits: MotionLimits = field(default_factory=MotionLimits)
     slide_in: SlideInConfig = field(default_factory=SlideInConfig)
     friction: float = 0.0
-    # Tests: placements whose first pick is aimed this far (m) beside the stick: an empty
-    # pick the physics produces (the cup seals on nothing).
+    # Tests: placements whose first `inject_empty_pick_count` picks are aimed this far (m)
+    # beside the stick: empty picks the physics produces (the cup seals on nothing).
     inject_empty_pick: tuple[int, ...] = ()
+    inject_empty_pick_count: int = 1
     empty_pick_offset: float = 0.04
 
 
@@ -305,9 +312,8 @@ class BridgePlanner(LeafSystem):
         candidates = []
         for d in detections.sticks:
             xy = (d.x, d.y)
-            site = self._site
-            if site[0] <= d.x <= site[1] and site[2] <= d.y <= site[3]:
-                continue  # on the bridge
+            if self._on_bridge(d, s):
+                continue
             if any(_near(xy, a) for a in s.avoid):
                 continue
             if not d.resolved:
@@ -326,6 +332,16 @@ class BridgePlanner(LeafSystem):
                         index)
         return self._stop(s, t, f"no stick left for placement {index}")
 
+    def _on_bridge(self, d, s: TaskState) -> bool:
+        """Whether a detection is part of what is built: inside the bridge's footprint, or,
+        carried along its camera ray to a built level's height, on a built stick (a stick
+        on a stack is seen off the footprint on the table-level plane)."""
+        site = self._site
+        if site[0] <= d.x <= site[1] and site[2] <= d.y <= site[3]:
+            return True
+        return any(math.dist(self._at_height(d, m.level * lab.STICK_HEIGHT), (m.x, m.y))
+                   < SAME_STICK + 0.005 for m in s.built)
+
     def _attempts(self, s: TaskState, xy) -> int:
         return max([n for key, n in s.attempts if _near(key, xy)], default=0)
 
@@ -336,6 +352,13 @@ class BridgePlanner(LeafSystem):
         top_z = z + lab.STICK_HEIGHT / 2
         stick = StickPose(d.x, d.y, d.yaw_deg)
         attempt = self._attempts(s, (d.x, d.y)) + 1
+        r = base_radius(self._kin, d.x, d.y)
+        if r < MIN_PICK_RADIUS:
+            s = self._report_once(s, t, "unreachable_stick", (d.x, d.y),
+                                  f"stick at ({d.x:.3f}, {d.y:.3f}) m is {r:.3f} m from the "
+                                  f"arm's base axis (< {MIN_PICK_RADIUS} m: a top-down pick "
+                                  "there folds the arm onto its base)")
+            return None, dataclasses.replace(s, avoid=s.avoid + ((d.x, d.y),))
         try:
             split = plan_rotation(self._kin, (d.x, d.y, lab.STICK_HEIGHT), (x, y, top_z),
                                   d.yaw_deg, math.degrees(yaw), REPORT_BIAS_DEG, True)
@@ -345,7 +368,8 @@ class BridgePlanner(LeafSystem):
             s = dataclasses.replace(s, avoid=s.avoid + ((d.x, d.y),))
             return None, s
         pick = (d.x, d.y)
-        if index in cfg.inject_empty_pick and attempt == 1:
+        empty_so_far = sum(e.kind == "empty_pick" and e.placement == index for e in s.events)
+        if index in cfg.inject_empty_pick and empty_so_far < cfg.inject_empty_pick_count:
             a = math.radians(d.yaw_deg)  # beside the stick, across its axis
             pick = (d.x - cfg.empty_pick_offset * math.sin(a), d.y + cfg.empty_pick_offset * math.cos(a))
         built_design = BridgeDesign(self._design.name,
@@ -376,8 +400,8 @@ class BridgePlanner(LeafSystem):
                             note, index)
         on_time = next(when for when, on in move.suction if on)
         off_time = next(when for when, on in move.suction if not on)
-        cycle = Cycle(index, pick, target, kind, on_time + SUCTION_DWELL, off_time,
-                      home.end_time(), attempt)
+        cycle = Cycle(index, (d.x, d.y), pick, target, kind, on_time + SUCTION_DWELL,
+                      off_time, home.end_time(), attempt)
         design_pose = self._targets[index]
         record = PlacementRecord(index, target.placement.level, tuple(design_pose),
                                  (x, y, z, yaw), target.shift_mm, target.predicted_margin_mm,
@@ -420,16 +444,17 @@ class BridgePlanner(LeafSystem):
             if holding and not c.grip_confirmed:
                 return dataclasses.replace(s, cycle=dataclasses.replace(c, grip_confirmed=True))
             if not holding and not c.grip_confirmed:
-                attempts = self._attempts(s, c.pick_xy)
+                attempts = self._attempts(s, c.stick_xy)
                 s = self._event(s, t, "empty_pick",
                                 f"placement {c.placement}: the cup holds nothing after the pick "
-                                f"at ({c.pick_xy[0]:.3f}, {c.pick_xy[1]:.3f}) m (attempt "
+                                f"at ({c.pick_xy[0]:.3f}, {c.pick_xy[1]:.3f}) m of the stick at "
+                                f"({c.stick_xy[0]:.3f}, {c.stick_xy[1]:.3f}) m (attempt "
                                 f"{attempts})", c.placement)
                 if attempts >= self._cfg.max_pick_attempts:
                     s = self._event(s, t, "skipped_stick",
-                                    f"stick at ({c.pick_xy[0]:.3f}, {c.pick_xy[1]:.3f}) m: "
+                                    f"stick at ({c.stick_xy[0]:.3f}, {c.stick_xy[1]:.3f}) m: "
                                     f"{attempts} empty picks; not tried again", c.placement)
-                    s = dataclasses.replace(s, avoid=s.avoid + (c.pick_xy,))
+                    s = dataclasses.replace(s, avoid=s.avoid + (c.stick_xy,))
                 return self._abort(s, context, t)
             if not holding and c.grip_confirmed:
                 s = self._event(s, t, "dropped",
@@ -437,7 +462,13 @@ class BridgePlanner(LeafSystem):
                                 c.placement)
                 return self._abort(s, context, t)
         if t >= c.release_time and not s.last_release >= c.release_time:
-            s = dataclasses.replace(s, last_release=c.release_time)
+            X = self._kin.fk(self.get_input_port(1).Eval(context)[:6])
+            held = (float(X[0, 3]), float(X[1, 3]),
+                    float(X[2, 3] - HOVER - lab.STICK_HEIGHT / 2),
+                    math.degrees(math.atan2(X[1, 0], X[0, 0])))
+            records = s.records[:-1] + (dataclasses.replace(s.records[-1],
+                                                            released_xyz_yaw=held),)
+            s = dataclasses.replace(s, last_release=c.release_time, records=records)
         if t >= c.end_time - 1e-9:
             return dataclasses.replace(s, phase="observe",
                                        ready_time=t + self._cfg.settle_before_observe)
