@@ -35,3 +35,14 @@ def test_a_hopeless_build_is_a_predicted_collapse():
     # the level-3 placements.
     t = next_target(design, as_built(design, [0.0, 0.0, 18.0, -18.0]), 4)
     assert t.collapse_predicted and t.predicted_margin_mm < 0
+
+
+def test_touching_sticks_measured_into_each_other_are_touching():
+    from drake_bridge.design.bridge import BridgeDesign, Placement
+    from drake_bridge.task.receding import measured_placements
+
+    design = BridgeDesign("pair", [Placement(1, -37.5), Placement(1, 37.5)])
+    hx, hy = design.home_xy
+    built = [MeasuredStick(0, 1, hx, hy - 0.0372, 90.0), MeasuredStick(1, 1, hx, hy + 0.0372, 90.0)]
+    a, b = measured_placements(design, built)
+    assert b.y_mm - a.y_mm == 75.0 and a.y_mm == -b.y_mm

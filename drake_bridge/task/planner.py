@@ -359,12 +359,11 @@ class BridgePlanner(LeafSystem):
                                   f"arm's base axis (< {MIN_PICK_RADIUS} m: a top-down pick "
                                   "there folds the arm onto its base)")
             return None, dataclasses.replace(s, avoid=s.avoid + ((d.x, d.y),))
-        try:
-            split = plan_rotation(self._kin, (d.x, d.y, lab.STICK_HEIGHT), (x, y, top_z),
-                                  d.yaw_deg, math.degrees(yaw), REPORT_BIAS_DEG, True)
-        except (RotationError, PlanningError) as e:
+        splits = self._splits(d, (x, y, top_z), math.degrees(yaw))
+        if not splits:
             s = self._report_once(s, t, "unreachable_stick", (d.x, d.y),
-                                  f"stick at ({d.x:.3f}, {d.y:.3f}) m: {e}")
+                                  f"stick at ({d.x:.3f}, {d.y:.3f}) m: no pick/place split "
+                                  "turns it onto the placement within the joint limits")
             s = dataclasses.replace(s, avoid=s.avoid + ((d.x, d.y),))
             return None, s
         pick = (d.x, d.y)
@@ -375,25 +374,30 @@ class BridgePlanner(LeafSystem):
         built_design = BridgeDesign(self._design.name,
                                     [self._placement_of(m) for m in s.built] + [target.placement],
                                     self._design.home_xy)
-        try:
-            move, kind, note = None, "top_down", ""
-            if index > 0:
-                clearance = top_down_clearance(self._scenario, self._kin, stick, split,
-                                               built_design, index, cfg.slide_in)
-                if clearance < cfg.slide_in.clearance:
-                    move, note = slide_in_move(self._scenario, self._kin, q,
-                                               StickPose(pick[0], pick[1], d.yaw_deg), split,
-                                               built_design, index, t, cfg.limits, cfg.slide_in)
-                    kind = "slide_in" if move is not None else "top_down"
-            if move is None:
-                move = rotate_and_move(self._kin, self._arm_plant, q, pick, lab.STICK_HEIGHT,
-                                       (x, y), top_z, split, t, cfg.limits,
-                                       name=f"placement_{index}")
-            home = self._way_home(move.waypoints[-1].q, move.end_time)
-        except (RotationError, PlanningError) as e:
+        errors = []
+        for split in splits:  # the rule's split first; then the stick turned end for end
+            try:
+                move, kind, note = None, "top_down", ""
+                if index > 0:
+                    clearance = top_down_clearance(self._scenario, self._kin, stick, split,
+                                                   built_design, index, cfg.slide_in)
+                    if clearance < cfg.slide_in.clearance:
+                        move, note = slide_in_move(
+                            self._scenario, self._kin, q, StickPose(pick[0], pick[1], d.yaw_deg),
+                            split, built_design, index, t, cfg.limits, cfg.slide_in)
+                        kind = "slide_in" if move is not None else "top_down"
+                if move is None:
+                    move = rotate_and_move(self._kin, self._arm_plant, q, pick,
+                                           lab.STICK_HEIGHT, (x, y), top_z, split, t,
+                                           cfg.limits, name=f"placement_{index}")
+                home = self._way_home(move.waypoints[-1].q, move.end_time)
+                break
+            except (RotationError, PlanningError) as e:
+                errors.append(str(e))
+        else:
             s = self._report_once(s, t, "plan_failed", (d.x, d.y),
                                   f"placement {index} with the stick at ({d.x:.3f}, {d.y:.3f})"
-                                  f" m: {e}", index)
+                                  f" m: {'; '.join(errors)}", index)
             return None, s
         if note:
             s = self._event(s, t, "slide_in" if kind == "slide_in" else "slide_in_fallback",
@@ -415,6 +419,23 @@ class BridgePlanner(LeafSystem):
         return dataclasses.replace(s, phase="execute", trajectory=trajectory,
                                    suction=tuple(move.suction), cycle=cycle,
                                    records=s.records + (record,), attempts=attempts), s
+
+    def _splits(self, d, place_xyz, target_yaw_deg: float):
+        """Rotation splits to try: the report's rule (either end first), then each end
+        first on its own (a sequence can fail on an IK branch the other avoids)."""
+        pick_xyz = (d.x, d.y, lab.STICK_HEIGHT)
+        out = []
+        for yaw, symmetric in ((target_yaw_deg, True), (target_yaw_deg, False),
+                               (target_yaw_deg + 180.0, False)):
+            try:
+                split = plan_rotation(self._kin, pick_xyz, place_xyz, d.yaw_deg, yaw,
+                                      REPORT_BIAS_DEG, symmetric)
+            except (RotationError, PlanningError):
+                continue
+            if all(abs(split.pick_yaw_deg - o.pick_yaw_deg) > 1e-6 or
+                   abs(split.place_yaw_deg - o.place_yaw_deg) > 1e-6 for o in out):
+                out.append(split)
+        return out
 
     def _placement_of(self, m: MeasuredStick):
         from drake_bridge.task.receding import measured_placements

@@ -15,11 +15,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from drake_bridge.design.bridge import BridgeDesign, Placement
+from drake_bridge.design.bridge import STICK_MM, BridgeDesign, Placement
 from drake_bridge.design.stability import build_margin
 
 SHIFTS_MM = (0.0, -1.0, 1.0, -2.0, 2.0, -3.0, 3.0)  # smallest first
 REQUIRED_MARGIN_MM = 1.0  # what the camera's error (< 1 mm) can take away
+MEASURED_OVERLAP_MM = 2.0  # an overlap this small between measured sticks is touching
 
 
 @dataclass(frozen=True)
@@ -34,10 +35,24 @@ class MeasuredStick:
 
 
 def measured_placements(design: BridgeDesign, built: list[MeasuredStick]) -> list[Placement]:
-    """The built sticks as placements of the design's 2-D model (offset along the axis)."""
+    """The built sticks as placements of the design's 2-D model (offset along the axis).
+
+    Two sticks of one level measured a fraction of a millimetre into each other (the
+    camera's error on sticks that touch end to end) are moved apart to touching: solid
+    sticks cannot overlap, and the 2-D model rejects overlaps."""
     hy = design.home_xy[1]
-    return [Placement(b.level, 1000 * (b.y - hy), design.placements[b.placement].yaw_deg)
-            for b in built]
+    out = [Placement(b.level, 1000 * (b.y - hy), design.placements[b.placement].yaw_deg)
+           for b in built]
+    for i, a in enumerate(out):
+        for j in range(i):
+            b = out[j]
+            overlap = STICK_MM - abs(a.y_mm - b.y_mm)
+            if a.level == b.level and 0 < overlap <= MEASURED_OVERLAP_MM:
+                sign = 1.0 if a.y_mm >= b.y_mm else -1.0
+                out[i] = Placement(a.level, a.y_mm + sign * overlap / 2, a.yaw_deg)
+                out[j] = Placement(b.level, b.y_mm - sign * overlap / 2, b.yaw_deg)
+                a = out[i]
+    return out
 
 
 @dataclass(frozen=True)
