@@ -53,3 +53,11 @@ def test_the_lab_design_stands_with_six_levels():
 def test_the_optimal_design_stands_with_its_span():
     report = build(None, "optimal")
     assert report.stands and report.span_mm >= 283.0, report.outcome_line()
+
+
+def test_a_build_writes_a_self_contained_meshcat_replay(default_scenario, full_calibration,
+                                                        tmp_path, allow_meshcat):
+    report = build(default_scenario, first("lab", 1), out_dir=tmp_path, html=True)
+    html = (tmp_path / "replay.html").read_text()
+    assert report.files["replay"].endswith("replay.html")
+    assert 'src="http' not in html and len(html) > 1_000_000
