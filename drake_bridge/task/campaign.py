@@ -73,9 +73,11 @@ def plot_campaign(path: Path, summary: dict) -> Path:
     import matplotlib.pyplot as plt
 
     fig, (hist, bars) = plt.subplots(1, 2, figsize=(11, 4))
+    spans = [v for s in summary.values() for v in s["span_mm"]["values"]]
+    bins = np.arange(min(spans, default=230) - 2, max(spans, default=330) + 3, 2.0)
     for design, s in summary.items():
         if s["span_mm"]["values"]:
-            hist.hist(s["span_mm"]["values"], bins=15, alpha=0.6, label=design)
+            hist.hist(s["span_mm"]["values"], bins=bins, alpha=0.6, label=design)
     hist.axvline(232, color="k", ls="--", lw=1, label="the real lab (232 mm)")
     hist.set_xlabel("span of bridges that stand (mm)")
     hist.set_ylabel("builds")
