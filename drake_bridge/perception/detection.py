@@ -299,7 +299,7 @@ def _triple_cost(Y: Block, P: Block, G: Block) -> float:
     return unequal + 2.0 * bend
 
 
-def _poses_from_top_faces(sticks_faces: list[list[TopFace]], camera, top_z: float):
+def _axes_from_top_faces(sticks_faces: list[list[TopFace]], camera, top_z: float):
     """Unit axes (K x 2, world) of K sticks from their blocks' top-face pixels: the pooled
     covariance of each stick's pixels, carried to the table plane through the local
     Jacobian of the back-projection. The 75 x 25 mm top is a long rectangle: its principal
@@ -349,7 +349,7 @@ def assemble_robust(blocks: list[Block], top_z: float = lab.STICK_HEIGHT,
     faces = [[blocks[i].top for i in t[1:]] for t in chosen]
     fitted = camera is not None and chosen and all(f is not None for fs in faces for f in fs)
     if fitted:
-        axes = _poses_from_top_faces(faces, camera, top_z)
+        axes = _axes_from_top_faces(faces, camera, top_z)
     sticks = []
     for k, (cost, y, p, g) in enumerate(chosen):
         pts = np.array([blocks[i].xy for i in (y, p, g)])

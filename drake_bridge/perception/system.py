@@ -45,8 +45,8 @@ class PerceptionSystem(LeafSystem):
             raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
         if not rate_hz > 0:
             raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
-        self._camera, self._method, self._top_z = camera, method, top_z
-        self.method = method
+        self._camera, self._top_z = camera, top_z
+        self.method = method  # the assembly, public: the build's first picture uses it
         self.DeclareAbstractInputPort("rgb_image", AbstractValue.Make(ImageRgba8U(width, height)))
         self._enabled = self.DeclareVectorInputPort("enabled", 1)
         self._state = self.DeclareAbstractState(AbstractValue.Make(Detections()))
@@ -58,6 +58,6 @@ class PerceptionSystem(LeafSystem):
             return
         rgb = self.get_input_port(0).Eval(context).data[:, :, :3]
         previous = context.get_abstract_state(self._state).get_value()
-        sticks = detect_sticks(rgb, self._camera, self._method, self._top_z)
+        sticks = detect_sticks(rgb, self._camera, self.method, self._top_z)
         state.get_mutable_abstract_state(self._state).set_value(
             Detections(context.get_time(), previous.frame + 1, tuple(sticks)))

@@ -31,6 +31,7 @@ from drake_bridge.station import add_station, make_planning_plant
 from drake_bridge.station.world import home_q, robot_kinematics
 from drake_bridge.task.outcome import OutcomeRecorder, measure_outcome
 from drake_bridge.task.planner import BridgePlanner, PlannerConfig
+from drake_bridge.visualization import rgb_array
 
 PERCEPTION_RATE_HZ = 4.0  # while the planner looks; no frames otherwise
 MAX_SIM_TIME_S = 600.0
@@ -173,7 +174,7 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
     simulator.set_monitor(monitor)
     first_frame = None
     if out_dir is not None:
-        first_frame = _rgb(h.station.lens.GetOutputPort("image").Eval(
+        first_frame = rgb_array(h.station.lens.GetOutputPort("image").Eval(
             h.station.lens.GetMyContextFromRoot(context)))
     if h.station.meshcat_visualizer is not None:
         h.station.meshcat_visualizer.StartRecording(set_transforms_while_recording=False)
@@ -232,10 +233,6 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
         (Path(out_dir) / "report.json").write_text(report.to_json())
         report.files["report"] = str(Path(out_dir) / "report.json")
     return report
-
-
-def _rgb(image) -> np.ndarray:
-    return np.array(image.data[:, :, :3], dtype=np.uint8, copy=True)
 
 
 def _pose(p):

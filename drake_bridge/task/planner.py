@@ -46,7 +46,13 @@ from drake_bridge.motion.slide_in import SlideInConfig, slide_in_move, top_down_
 from drake_bridge.perception.system import Detections
 from drake_bridge.scenario import Scenario, StickPose
 from drake_bridge.station.arm_controller import hold_trajectory
-from drake_bridge.task.receding import MeasuredStick, NextTarget, next_target, target_pose
+from drake_bridge.task.receding import (
+    MeasuredStick,
+    NextTarget,
+    measured_placements,
+    next_target,
+    target_pose,
+)
 
 SAME_STICK = 0.015       # m: detections this close are the same stick
 BRIDGE_SITE_MARGIN = 0.015  # m around the design's footprint where no stick is picked
@@ -85,12 +91,9 @@ class Cycle:
     placement: int
     stick_xy: tuple[float, float]    # where the camera saw the stick
     pick_xy: tuple[float, float]     # where the cup went down (the same, unless injected)
-    target: NextTarget
-    move_kind: str
     grip_check_time: float     # the suction has had its dwell: something must be held
     release_time: float
     end_time: float            # back home
-    attempt: int
     aborted: bool = False
     grip_confirmed: bool = False
 
@@ -372,7 +375,8 @@ class BridgePlanner(LeafSystem):
             a = math.radians(d.yaw_deg)  # beside the stick, across its axis
             pick = (d.x - cfg.empty_pick_offset * math.sin(a), d.y + cfg.empty_pick_offset * math.cos(a))
         built_design = BridgeDesign(self._design.name,
-                                    [self._placement_of(m) for m in s.built] + [target.placement],
+                                    measured_placements(self._design, list(s.built))
+                                    + [target.placement],
                                     self._design.home_xy)
         errors = []
         for split in splits:  # the rule's split first; then the stick turned end for end
@@ -404,8 +408,8 @@ class BridgePlanner(LeafSystem):
                             note, index)
         on_time = next(when for when, on in move.suction if on)
         off_time = next(when for when, on in move.suction if not on)
-        cycle = Cycle(index, (d.x, d.y), pick, target, kind, on_time + SUCTION_DWELL,
-                      off_time, home.end_time(), attempt)
+        cycle = Cycle(index, (d.x, d.y), pick, on_time + SUCTION_DWELL, off_time,
+                      home.end_time())
         design_pose = self._targets[index]
         record = PlacementRecord(index, target.placement.level, tuple(design_pose),
                                  (x, y, z, yaw), target.shift_mm, target.predicted_margin_mm,
@@ -436,10 +440,6 @@ class BridgePlanner(LeafSystem):
                    abs(split.place_yaw_deg - o.place_yaw_deg) > 1e-6 for o in out):
                 out.append(split)
         return out
-
-    def _placement_of(self, m: MeasuredStick):
-        from drake_bridge.task.receding import measured_placements
-        return measured_placements(self._design, [m])[0]
 
     def _way_home(self, q_from, t0: float) -> PiecewisePolynomial:
         """Up to CARRY_UP, then in joint space to home (out of the camera's view)."""
