@@ -1,6 +1,7 @@
 """The planner's state machine on its faults: an empty pick (injected through the physics:
 the cup is aimed beside the stick) and a stick out of reach."""
 
+import dataclasses
 import re
 
 from drake_bridge.design import get_design
@@ -67,3 +68,68 @@ sticks: !Explicit
     (skipped,) = [e for e in report.events if e["kind"] == "skipped_stick"]
     assert re.search(r"stick at \(0\.13\d, 0\.46\d\) m: 2 empty picks", skipped["detail"])
     assert report.sticks_placed == 1 and report.stands       # with the other stick
+
+
+def test_a_pick_that_would_fold_the_arm_into_itself_is_made_on_the_other_split(
+        full_calibration):
+    # Seed 0's stick near the base: the rule's split folds the wrist into the shoulder (the
+    # arm stops short and seals 11 mm off centre); the planner turns the stick the other way.
+    scenario = load_scenario_text("""
+sticks: !Explicit
+  poses:
+    - {x: 0.0710, y: 0.2494, yaw_deg: 53.0}
+""")
+    report = build(scenario, one_placement())
+    assert "off_centre_grip" not in kinds(report) and "plan_failed" not in kinds(report)
+    assert report.sticks_placed == 1 and report.placements[0]["error_mm"] < 3.0
+
+
+def _planner_state(default_scenario, detections_xy):
+    """A planner whose last placement (4: level 3 of the +y tower, y = 0.328 m) was released
+    at its target over placements 0 and 2 (levels 1 and 2: 0.343 and 0.338 m), with one
+    frame of detections (no camera parallax: the planner is given no camera centre)."""
+    from drake_bridge.perception.detection import DetectedStick
+    from drake_bridge.perception.system import Detections
+    from drake_bridge.station import make_planning_plant
+    from drake_bridge.station.world import home_q, robot_kinematics
+    from drake_bridge.task.planner import BridgePlanner, Cycle, PlacementRecord, TaskState
+    from drake_bridge.task.receding import MeasuredStick
+    from drake_bridge.station.arm_controller import hold_trajectory
+
+    design = get_design("lab")
+    _, plant, _, _ = make_planning_plant(default_scenario)
+    q_home = home_q(default_scenario)
+    planner = BridgePlanner(default_scenario, design, robot_kinematics(default_scenario),
+                            plant, q_home)
+    x, y, z, yaw = design.world_targets()[4]
+    record = PlacementRecord(4, 3, (x, y, z, yaw), (x, y, z, yaw), 0.0, 9.0,
+                             released_xyz_yaw=(x, y, z, 90.0))
+    built = (MeasuredStick(0, 1, 0.27, 0.343, 90.0), MeasuredStick(2, 2, 0.27, 0.338, 90.0))
+    state = TaskState("observe", hold_trajectory(q_home), next_placement=4,
+                      cycle=Cycle(4, (0.1, 0.3), (0.1, 0.3), 1.0, 2.0, 3.0),
+                      built=built, records=(record,))
+    frame = Detections(10.0, 1, tuple(DetectedStick(px, py, 0.025, 90.0, 0.9)
+                                      for px, py in detections_xy))
+    return planner, state, frame
+
+
+def test_a_stick_seen_where_it_was_released_is_measured(default_scenario):
+    planner, state, frame = _planner_state(default_scenario, [(0.2705, 0.3285)])
+    s = planner._measure_last(state, frame, 10.0)
+    assert s.next_placement == 5 and s.built[-1].placement == 4
+    assert abs(s.built[-1].y - 0.3285) < 1e-9 and s.records[-1].measured is not None
+
+
+def test_a_stick_that_fell_off_the_tower_is_placed_again_once(default_scenario):
+    # Nothing where the stick was released; the level-2 stick is seen whole where it was
+    # built (measured in a seeded build: the cup had sealed 11 mm off centre, the stick fell
+    # off, and the uncovered stick below was taken for it, 12 mm off).
+    planner, state, frame = _planner_state(default_scenario, [(0.27, 0.338)])
+    s = planner._measure_last(state, frame, 10.0)
+    assert [e.kind for e in s.events] == ["placement_fell"]
+    assert s.phase == "observe" and s.next_placement == 4 and s.records == ()
+    assert len(s.built) == 2 and s.cycle is None
+    again = planner._measure_last(
+        dataclasses.replace(s, cycle=state.cycle, records=state.records), frame, 20.0)
+    assert [e.kind for e in again.events][-1] == "placement_not_seen"
+    assert again.phase == "settle"

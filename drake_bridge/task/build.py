@@ -23,6 +23,7 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus
 
 from drake_bridge.design import get_design
 from drake_bridge.design.bridge import BridgeDesign
+from drake_bridge.motion.arm_clearance import ArmClearance
 from drake_bridge.perception.calibration import Calibration, calibration_for
 from drake_bridge.perception.detection import CameraModel
 from drake_bridge.perception.system import PerceptionSystem
@@ -91,12 +92,12 @@ def build_diagram(scenario: Scenario, design: BridgeDesign, options: BuildOption
     perception = builder.AddNamedSystem("perception", PerceptionSystem(
         calibration.camera, cam.width, cam.height, options.method, options.perception_rate_hz))
     builder.Connect(station.lens.GetOutputPort("image"), perception.get_input_port(0))
-    _, arm_plant, _, _ = make_planning_plant(scenario)
+    planning_diagram, arm_plant, _, planning_models = make_planning_plant(scenario)
     centre = calibration.camera.X_WC[:3, 3] if isinstance(calibration.camera, CameraModel) \
         else None
     planner = builder.AddNamedSystem("bridge_planner", BridgePlanner(
         scenario, design, robot_kinematics(scenario), arm_plant, home_q(scenario), centre,
-        options.planner, progress))
+        options.planner, progress, ArmClearance(planning_diagram, arm_plant, planning_models)))
     builder.Connect(perception.GetOutputPort("detections"), planner.GetInputPort("detections"))
     builder.Connect(planner.GetOutputPort("perceive"), perception.GetInputPort("enabled"))
     builder.Connect(station.plant.get_state_output_port(station.models.arm),

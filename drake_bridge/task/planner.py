@@ -57,6 +57,9 @@ from drake_bridge.task.receding import (
 SAME_STICK = 0.015       # m: detections this close are the same stick
 BRIDGE_SITE_MARGIN = 0.015  # m around the design's footprint where no stick is picked
 CARRY_UP = 0.20          # m: the cup rises to this height before heading home
+OFF_CENTRE = 0.003       # m: a seal farther than this from the stick is let go
+RELEASE_GATE = 0.006     # m: the placed stick is seen this close to where it was released
+BUILT_SEEN = 0.003       # m: a detection this close to a built stick is that stick
 
 
 @dataclass(frozen=True)
@@ -156,7 +159,7 @@ class BridgePlanner(LeafSystem):
 
     def __init__(self, scenario: Scenario, design: BridgeDesign, kinematics: UR3Kinematics,
                  arm_plant, q_home, camera_centre=None, config: PlannerConfig | None = None,
-                 progress=None):
+                 progress=None, arm_clearance=None):
         super().__init__()
         self._scenario, self._design, self._kin = scenario, design, kinematics
         self._arm_plant = arm_plant
@@ -164,6 +167,7 @@ class BridgePlanner(LeafSystem):
         self._camera_centre = None if camera_centre is None else np.asarray(camera_centre, float)
         self._cfg = config or PlannerConfig()
         self._progress = progress
+        self._arm_clearance = arm_clearance  # an ArmClearance: every planned motion is checked
         self._targets = design.world_targets()
         ys = [t[1] for t in self._targets]
         hx = design.home_xy[0]
@@ -259,25 +263,46 @@ class BridgePlanner(LeafSystem):
         return c[0] + k * (d.x - c[0]), c[1] + k * (d.y - c[1])
 
     def _measure_last(self, s: TaskState, detections: Detections, t: float) -> TaskState:
+        """Where the last stick landed: the resolved detection nearest to where the arm
+        released it (within RELEASE_GATE). None there, but the stick below seen whole
+        where it was built: the new one fell off, and the placement is tried again (once).
+        (Position alone cannot tell a stick from the one below it when the level's offset
+        equals the camera's parallax over one level, ~8 mm at the default camera; the
+        release pose decides: a stick seen where it was released is the new one.)"""
         c = s.cycle
         record = s.records[-1]
         x, y, z, _ = record.target_xyz_yaw
+        ref = record.released_xyz_yaw[:2] if record.released_xyz_yaw is not None else (x, y)
         top_z = z + lab.STICK_HEIGHT / 2
         best, nearest = None, math.inf
         for d in detections.sticks:
             p = self._at_height(d, top_z)
-            dist = math.hypot(p[0] - x, p[1] - y)
+            dist = math.hypot(p[0] - ref[0], p[1] - ref[1])
             if not d.resolved:
                 continue
             nearest = min(nearest, dist)
-            if dist < 0.02 and (best is None or dist < best[0]):
+            if dist < RELEASE_GATE and (best is None or dist < best[0]):
                 best = (dist, p, d.yaw_deg)
         if best is None:
+            below = [d for d in detections.sticks if d.resolved and
+                     math.dist(self._at_height(d, top_z), (x, y)) < 0.03 and
+                     self._built_seen(d, s) < BUILT_SEEN]
+            lost_before = sum(e.kind == "placement_fell" and e.placement == c.placement
+                              for e in s.events)
+            if below and lost_before < 1:
+                s = self._event(s, t, "placement_fell",
+                                f"placement {c.placement}: no stick seen within "
+                                f"{1000 * RELEASE_GATE:.0f} mm of its release (nearest "
+                                f"{1000 * nearest:.0f} mm), and the stick below is seen whole "
+                                "where it was built: the new one fell off; the placement is "
+                                "tried again", c.placement)
+                return dataclasses.replace(s, records=s.records[:-1], cycle=None)
             unresolved = [d.reason for d in detections.sticks if not d.resolved and
                           math.dist(self._at_height(d, top_z), (x, y)) < 0.03]
             s = self._event(s, t, "placement_not_seen",
-                            f"placement {c.placement}: no stick seen within 20 mm of its "
-                            f"target after release (nearest {1000 * nearest:.0f} mm; frame at "
+                            f"placement {c.placement}: no stick seen within "
+                            f"{1000 * RELEASE_GATE:.0f} mm of where it was released "
+                            f"(nearest {1000 * nearest:.0f} mm; frame at "
                             f"t = {detections.time:.2f} s"
                             + (f"; unresolved there: {unresolved[0]}" if unresolved else "")
                             + ")", c.placement)
@@ -335,6 +360,12 @@ class BridgePlanner(LeafSystem):
                         index)
         return self._stop(s, t, f"no stick left for placement {index}")
 
+    def _built_seen(self, d, s: TaskState) -> float:
+        """How far (m) a detection is from the nearest built stick, carried along its camera
+        ray to that stick's top."""
+        return min((math.dist(self._at_height(d, m.level * lab.STICK_HEIGHT), (m.x, m.y))
+                    for m in s.built), default=math.inf)
+
     def _on_bridge(self, d, s: TaskState) -> bool:
         """Whether a detection is part of what is built: inside the bridge's footprint, or,
         carried along its camera ray to a built level's height, on a built stick (a stick
@@ -342,8 +373,7 @@ class BridgePlanner(LeafSystem):
         site = self._site
         if site[0] <= d.x <= site[1] and site[2] <= d.y <= site[3]:
             return True
-        return any(math.dist(self._at_height(d, m.level * lab.STICK_HEIGHT), (m.x, m.y))
-                   < SAME_STICK + 0.005 for m in s.built)
+        return self._built_seen(d, s) < SAME_STICK + 0.005
 
     def _attempts(self, s: TaskState, xy) -> int:
         return max([n for key, n in s.attempts if _near(key, xy)], default=0)
@@ -395,6 +425,12 @@ class BridgePlanner(LeafSystem):
                                            lab.STICK_HEIGHT, (x, y), top_z, split, t,
                                            cfg.limits, name=f"placement_{index}")
                 home = self._way_home(move.waypoints[-1].q, move.end_time)
+                trajectory = concatenate([move.trajectory, home])
+                if self._arm_clearance is not None:
+                    hit = self._arm_clearance.check(trajectory)
+                    if hit is not None:
+                        raise PlanningError(f"split turning {split.turn_deg:+.0f} deg: "
+                                            + hit.describe())
                 break
             except (RotationError, PlanningError) as e:
                 errors.append(str(e))
@@ -414,7 +450,6 @@ class BridgePlanner(LeafSystem):
         record = PlacementRecord(index, target.placement.level, tuple(design_pose),
                                  (x, y, z, yaw), target.shift_mm, target.predicted_margin_mm,
                                  None, kind)
-        trajectory = concatenate([move.trajectory, home])
         self._say(f"t = {t:6.1f} s  placement {index + 1} of {len(self._targets)}: stick at "
                   f"({d.x:.3f}, {d.y:.3f}) m, turn {split.turn_deg:+.0f} deg, {kind}"
                   + (f" (attempt {attempt})" if attempt > 1 else ""))
@@ -463,6 +498,18 @@ class BridgePlanner(LeafSystem):
         holding = self.get_input_port(2).Eval(context)[0] >= 0
         if c.grip_check_time <= t < c.release_time:
             if holding and not c.grip_confirmed:
+                X = self._kin.fk(self.get_input_port(1).Eval(context)[:6])
+                off = math.hypot(X[0, 3] - c.pick_xy[0], X[1, 3] - c.pick_xy[1])
+                if off > OFF_CENTRE:  # the arm did not get where it was sent
+                    attempts = self._attempts(s, c.stick_xy)
+                    s = self._event(s, t, "off_centre_grip",
+                                    f"placement {c.placement}: the cup sealed {1000 * off:.0f} mm"
+                                    f" from where it was sent, at ({X[0, 3]:.3f}, {X[1, 3]:.3f})"
+                                    f" m (attempt {attempts}); released where it lies",
+                                    c.placement)
+                    if attempts >= self._cfg.max_pick_attempts:
+                        s = self._skip(s, t, c, f"{attempts} picks that did not reach it")
+                    return self._abort(s, context, t)
                 return dataclasses.replace(s, cycle=dataclasses.replace(c, grip_confirmed=True))
             if not holding and not c.grip_confirmed:
                 attempts = self._attempts(s, c.stick_xy)
@@ -472,10 +519,7 @@ class BridgePlanner(LeafSystem):
                                 f"({c.stick_xy[0]:.3f}, {c.stick_xy[1]:.3f}) m (attempt "
                                 f"{attempts})", c.placement)
                 if attempts >= self._cfg.max_pick_attempts:
-                    s = self._event(s, t, "skipped_stick",
-                                    f"stick at ({c.stick_xy[0]:.3f}, {c.stick_xy[1]:.3f}) m: "
-                                    f"{attempts} empty picks; not tried again", c.placement)
-                    s = dataclasses.replace(s, avoid=s.avoid + (c.stick_xy,))
+                    s = self._skip(s, t, c, f"{attempts} empty picks")
                 return self._abort(s, context, t)
             if not holding and c.grip_confirmed:
                 s = self._event(s, t, "dropped",
@@ -494,6 +538,11 @@ class BridgePlanner(LeafSystem):
             return dataclasses.replace(s, phase="observe",
                                        ready_time=t + self._cfg.settle_before_observe)
         return s
+
+    def _skip(self, s: TaskState, t: float, c: Cycle, why: str) -> TaskState:
+        s = self._event(s, t, "skipped_stick", f"stick at ({c.stick_xy[0]:.3f}, "
+                        f"{c.stick_xy[1]:.3f}) m: {why}; not tried again", c.placement)
+        return dataclasses.replace(s, avoid=s.avoid + (c.stick_xy,))
 
     def _abort(self, s: TaskState, context, t: float) -> TaskState:
         """Suction off, up and home; the placement is tried again from a new frame."""
