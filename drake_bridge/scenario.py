@@ -149,6 +149,11 @@ class Suction:
     stiffness: float = 2000.0
     damping_ratio: float = 1.0
     max_force: float = 5.0
+    # s for the vacuum to decay after switch-off: the hold weakens linearly to nothing, so
+    # a stick set on supports of slightly different heights settles onto them instead of
+    # being dropped onto the lower one (measured: an instant release of the optimal
+    # bridge's top stick tipped it 0.7 deg and started its towers creeping inward).
+    release_time: float = 0.2
 
 
 def _default_markers() -> list[list[float]]:
@@ -339,6 +344,14 @@ def _overlaps_box(corners: np.ndarray, box) -> bool:
                 and corners[:, 1].max() > y0 and corners[:, 1].min() < y1)
 
 
+def stick_fits(pose: StickPose, markers) -> bool:
+    """Whether a flat stick lies on the table and keeps MARKER_CLEARANCE from every
+    calibration marker."""
+    corners = stick_corners(pose.x, pose.y, math.radians(pose.yaw_deg))
+    return _inside_box(corners, lab.TABLE_BOUNDS) and not any(
+        _overlaps_box(corners, _marker_box(m, MARKER_CLEARANCE)) for m in markers)
+
+
 def marker_corners(m) -> np.ndarray:
     h = lab.BLOCK / 2
     return np.array([[m[0] - h, m[1] - h], [m[0] + h, m[1] + h]])
@@ -470,6 +483,7 @@ def validate(s: Scenario) -> None:
     _in_range(u.stiffness, 10.0, 1e5, "suction.stiffness", " N/m")
     _in_range(u.damping_ratio, 0.05, 5.0, "suction.damping_ratio")
     _in_range(u.max_force, 0.05, 1000.0, "suction.max_force", " N")
+    _in_range(u.release_time, 0.0, 0.25, "suction.release_time", " s")  # < the 0.3 s dwell
     # The hold spring is applied explicitly once per step: keep it well inside the stable
     # range (omega * dt < 2 and 2 zeta omega dt < 2) for the lightest body it holds.
     omega = math.sqrt(u.stiffness / lab.STICK_MASS)

@@ -53,6 +53,8 @@ def test_partial_scenario_keeps_defaults():
     ("robot: {joint6_window_deg: [100, 50]}\n", "'robot.joint6_window_deg[1]'"),
     ("robot: {home_q_deg: [0, 0, 0]}\n", "'robot.home_q_deg' needs 6 numbers, got 3"),
     ("suction: {stiffness: 50000}\n", "the suction hold is unstable"),
+    ("suction: {release_time: 0.5}\n",
+     "'suction.release_time' = 0.5 s is out of range [0, 0.25] s"),
     ("camera: [1, 2]\n", "'camera' must be a mapping"),
     ("physics: {time_step: 0.003\n", "not valid YAML"),
 ])

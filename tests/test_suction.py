@@ -30,6 +30,8 @@ def test_pick_carry_place(default_scenario):
     worst, _ = carry_error(run, 0, phases["grasp"] + 0.3, phases["carry_end"] + 1.0)
     assert worst < 0.0005
     run.simulator.AdvanceTo(phases["release"] + 0.1)
+    assert run.holding() == 0    # the vacuum is still decaying
+    run.simulator.AdvanceTo(phases["release"] + default_scenario.suction.release_time + 0.02)
     assert run.holding() == -1
     run.simulator.AdvanceTo(phases["end"])
     placed = run.stick_pose(0).translation()
@@ -75,3 +77,13 @@ def test_hold_that_needs_too_much_force_lets_go(default_scenario):
     assert lost >= 1
     # Dropped: it is back on the table, not with the cup.
     assert run.stick_pose(0).translation()[2] < 0.02
+
+
+def test_with_no_decay_the_cup_lets_go_at_once(default_scenario):
+    scenario = copy.deepcopy(default_scenario)
+    scenario.suction.release_time = 0.0
+    run, phases = pick_carry_place(scenario, 0, 0.0, 0.3)
+    run.simulator.AdvanceTo(phases["release"] - 0.05)
+    assert run.holding() == 0
+    run.simulator.AdvanceTo(phases["release"] + 0.01)
+    assert run.holding() == -1

@@ -4,6 +4,8 @@ A real cup holds a part wherever it sealed: an off-centre grasp stays off-centre
 hold is a stiff spring-damper (force and torque) between the cup and the stick at the
 relative pose captured when suction switches on, applied to both bodies as external
 wrenches; nothing is teleported, and a hold that needs more than `max_force` lets go.
+At switch-off the vacuum decays: the hold weakens linearly to nothing over `release_time`,
+so the stick settles onto what it is set on.
 """
 
 from __future__ import annotations
@@ -22,8 +24,8 @@ from drake_bridge import lab
 from drake_bridge.scenario import Suction
 
 # Discrete state layout.
-_HELD, _QUAT, _POS, _DROPS = 0, slice(1, 5), slice(5, 8), 8
-_STATE_SIZE = 9
+_HELD, _QUAT, _POS, _DROPS, _OFF = 0, slice(1, 5), slice(5, 8), 8, 9
+_STATE_SIZE = 10
 NOT_HOLDING = -1
 
 
@@ -39,7 +41,8 @@ class SuctionCup(LeafSystem):
       holding: 1-vector, the index k of the held stick (stick_k), or -1.
       lost_grips: 1-vector, how many holds broke because they needed more than max_force.
     State (discrete, updated every `period`): held index, the captured X_CS (quaternion,
-    position), and how many times the hold was lost.
+    position), how many times the hold was lost, and when the vacuum was switched off
+    (NaN while it is on): the held index stays until the decay is over.
     """
 
     def __init__(self, plant: MultibodyPlant, cup_body_name: str, X_CT: RigidTransform,
@@ -65,6 +68,7 @@ class SuctionCup(LeafSystem):
         initial = np.zeros(_STATE_SIZE)
         initial[_HELD] = NOT_HOLDING
         initial[_QUAT] = [1, 0, 0, 0]
+        initial[_OFF] = math.nan
         self._state = self.DeclareDiscreteState(initial)
         self.DeclareVectorInputPort("suction_on", 1)
         self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
@@ -73,7 +77,8 @@ class SuctionCup(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareAbstractOutputPort(
             "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
-            self._calc_forces, {self.xd_ticket(), self.all_input_ports_ticket()})
+            self._calc_forces,
+            {self.xd_ticket(), self.all_input_ports_ticket(), self.time_ticket()})
         self.DeclareVectorOutputPort("holding", 1, self._calc_holding, {self.xd_ticket()})
         self.DeclareVectorOutputPort("lost_grips", 1, self._calc_drops, {self.xd_ticket()})
 
@@ -107,8 +112,10 @@ class SuctionCup(LeafSystem):
                 best, best_gap = k, gap
         return best
 
-    def _hold_wrench(self, k: int, X_CS: RigidTransform, poses, velocities):
-        """(force, torque) on stick k, in world, at its origin."""
+    def _hold_wrench(self, k: int, X_CS: RigidTransform, poses, velocities,
+                     strength: float = 1.0):
+        """(force, torque) on stick k, in world, at its origin; `strength` scales the
+        stiffness (the vacuum decaying), the damping keeps its ratio."""
         X_WC = poses[int(self._cup)]
         V_WC = velocities[int(self._cup)]
         X_WS = poses[int(self._sticks[k])]
@@ -117,15 +124,15 @@ class SuctionCup(LeafSystem):
         p_target = X_WS_target.translation()
         w_C, v_C = V_WC.rotational(), V_WC.translational()
         v_target = v_C + np.cross(w_C, p_target - X_WC.translation())
-        k_lin = self._config.stiffness
+        k_lin = self._config.stiffness * strength
         c_lin = 2 * self._config.damping_ratio * math.sqrt(k_lin * self._mass[k])
         force = k_lin * (p_target - X_WS.translation()) + c_lin * (v_target - V_WS.translational())
         R_err = X_WS_target.rotation().multiply(X_WS.rotation().inverse())
         aa = R_err.ToAngleAxis()
         e_W = aa.axis() * aa.angle()
         R = X_WS.rotation().matrix()
-        K_W = R @ np.diag(self._K_rot[k]) @ R.T
-        C_W = R @ np.diag(self._C_rot[k]) @ R.T
+        K_W = R @ np.diag(self._K_rot[k]) @ R.T * strength
+        C_W = R @ np.diag(self._C_rot[k]) @ R.T * math.sqrt(strength)
         torque = K_W @ e_W + C_W @ (w_C - V_WS.rotational())
         return force, torque
 
@@ -154,7 +161,13 @@ class SuctionCup(LeafSystem):
                 x[_QUAT] = X_CS_new.rotation().ToQuaternion().wxyz()
                 x[_POS] = X_CS_new.translation()
         elif not on:
-            x[_HELD] = NOT_HOLDING
+            t = context.get_time()
+            if math.isnan(x[_OFF]):
+                x[_OFF] = t
+            if t - x[_OFF] >= self._config.release_time - 1e-9:
+                x[_HELD], x[_OFF] = NOT_HOLDING, math.nan
+        elif not math.isnan(x[_OFF]):
+            x[_OFF] = math.nan  # switched on again while releasing: the hold is back
         else:
             velocities = self.get_input_port(2).Eval(context)
             force, _ = self._hold_wrench(k, self._grasp(x), poses, velocities)
@@ -171,7 +184,10 @@ class SuctionCup(LeafSystem):
             return
         poses = self.get_input_port(1).Eval(context)
         velocities = self.get_input_port(2).Eval(context)
-        force, torque = self._hold_wrench(k, self._grasp(x), poses, velocities)
+        strength = 1.0
+        if not math.isnan(x[_OFF]) and self._config.release_time > 0:
+            strength = max(0.0, 1.0 - (context.get_time() - x[_OFF]) / self._config.release_time)
+        force, torque = self._hold_wrench(k, self._grasp(x), poses, velocities, strength)
         on_stick = ExternallyAppliedSpatialForce()
         on_stick.body_index = self._sticks[k]
         on_stick.p_BoBq_B = np.zeros(3)

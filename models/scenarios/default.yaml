@@ -36,3 +36,4 @@ suction:
   stiffness: 2000.0
   damping_ratio: 1.0
   max_force: 5.0
+  release_time: 0.2   # s for the vacuum to decay after switch-off
