@@ -133,3 +133,19 @@ def test_a_stick_that_fell_off_the_tower_is_placed_again_once(default_scenario):
         dataclasses.replace(s, cycle=state.cycle, records=state.records), frame, 20.0)
     assert [e.kind for e in again.events][-1] == "placement_not_seen"
     assert again.phase == "settle"
+
+
+def test_a_stick_no_split_can_place_is_turned_where_it_lies_first(full_calibration):
+    # From yaw 90 deg no split turns this stick onto placement 0 within the joint limits
+    # (the IK branch flips on a straight segment); turned where it lies, it places.
+    scenario = load_scenario_text("""
+sticks: !Explicit
+  poses:
+    - {x: 0.3376, y: -0.1395, yaw_deg: 90.0}
+""")
+    report = build(scenario, one_placement())
+    (turn,) = [e for e in report.events if e["kind"] == "turned_stick"]
+    assert re.search(r"stick at \(0\.338, -0\.1[34]\d\) m from its yaw (89|90|91) deg; it is turned "
+                     r"[+-](45|90|135) deg", turn["detail"])
+    assert report.sticks_placed == 1 and report.placements[0]["error_mm"] < 3.0
+    assert report.stands

@@ -5,10 +5,14 @@
            placement on the measured build (receding.py), choose the nearest detected
            stick the arm can reach and turn as the rotation rule allows, and plan its
            pick-rotate-place (top-down, or the diagonal slide-in where a straight descent
-           would pass too close to what is built) followed by the way back home.
+           would pass too close to what is built) followed by the way back home; every
+           motion is checked against the arm running into itself (arm_clearance.py).
+           When no stick places as it lies, one is first turned where it lies.
   execute  follow that trajectory; switch the suction on its schedule; check the grip
            after the pick (nothing held: an empty pick, retried once, then the stick is
-           skipped) and during the carry (lost: a dropped stick).
+           skipped; sealed off centre: let go, the same) and during the carry (lost: a
+           dropped stick). A placed stick is measured near where it was released; gone
+           from there, it fell off and the placement is tried again once.
   settle   after the last release (or when the build stops): hold home for the settling
            window the outcome is measured over.
   done     nothing more to do.
@@ -44,7 +48,7 @@ from drake_bridge.motion.reachability import MIN_PICK_RADIUS, base_radius
 from drake_bridge.motion.rotation import REPORT_BIAS_DEG, RotationError, plan_rotation
 from drake_bridge.motion.slide_in import SlideInConfig, slide_in_move, top_down_clearance
 from drake_bridge.perception.system import Detections
-from drake_bridge.scenario import Scenario, StickPose
+from drake_bridge.scenario import Scenario, StickPose, footprint_gap, stick_fits
 from drake_bridge.station.arm_controller import hold_trajectory
 from drake_bridge.task.receding import (
     MeasuredStick,
@@ -60,6 +64,8 @@ CARRY_UP = 0.20          # m: the cup rises to this height before heading home
 OFF_CENTRE = 0.003       # m: a seal farther than this from the stick is let go
 RELEASE_GATE = 0.006     # m: the placed stick is seen this close to where it was released
 BUILT_SEEN = 0.003       # m: a detection this close to a built stick is that stick
+TURN_STEPS_DEG = (90.0, -90.0, 45.0, -45.0, 135.0, -135.0)  # a stick turned where it lies
+TURN_CLEARANCE = 0.005   # m: a turned stick's footprint keeps this far from the others
 
 
 @dataclass(frozen=True)
@@ -99,6 +105,7 @@ class Cycle:
     end_time: float            # back home
     aborted: bool = False
     grip_confirmed: bool = False
+    kind: str = "place"        # or "turn": the stick is put back down where it lay, turned
 
 
 @dataclass(frozen=True)
@@ -113,6 +120,7 @@ class TaskState:
     records: tuple[PlacementRecord, ...] = ()
     attempts: tuple[tuple[tuple[float, float], int], ...] = ()
     avoid: tuple[tuple[float, float], ...] = ()   # sticks never to pick again
+    turned: tuple[tuple[float, float], ...] = ()  # sticks turned where they lay (once each)
     reported: tuple[tuple[str, tuple[float, float]], ...] = ()
     events: tuple[Event, ...] = ()
     settle_start: float = math.nan
@@ -316,7 +324,7 @@ class BridgePlanner(LeafSystem):
                                    next_placement=c.placement + 1, cycle=None)
 
     def _observe_and_plan(self, s: TaskState, detections: Detections, q, t: float) -> TaskState:
-        if s.cycle is not None and not s.cycle.aborted:
+        if s.cycle is not None and not s.cycle.aborted and s.cycle.kind == "place":
             s = self._measure_last(s, detections, t)
             if s.phase != "observe":
                 return s
@@ -353,6 +361,12 @@ class BridgePlanner(LeafSystem):
         candidates.sort(key=lambda d: math.hypot(d.x - x, d.y - y))
         for d in candidates:
             planned, s = self._plan_cycle(s, d, target, index, q, t)
+            if planned is not None:
+                return planned
+        for d in candidates:  # none places as it lies: turn one where it lies first
+            if any(_near((d.x, d.y), a) for a in s.turned):
+                continue
+            planned, s = self._plan_turn(s, d, target, index, q, t, detections.sticks)
             if planned is not None:
                 return planned
         s = self._event(s, t, "no_stick",
@@ -408,37 +422,14 @@ class BridgePlanner(LeafSystem):
                                     measured_placements(self._design, list(s.built))
                                     + [target.placement],
                                     self._design.home_xy)
-        errors = []
-        for split in splits:  # the rule's split first; then the stick turned end for end
-            try:
-                move, kind, note = None, "top_down", ""
-                if index > 0:
-                    clearance = top_down_clearance(self._scenario, self._kin, stick, split,
-                                                   built_design, index, cfg.slide_in)
-                    if clearance < cfg.slide_in.clearance:
-                        move, note = slide_in_move(
-                            self._scenario, self._kin, q, StickPose(pick[0], pick[1], d.yaw_deg),
-                            split, built_design, index, t, cfg.limits, cfg.slide_in)
-                        kind = "slide_in" if move is not None else "top_down"
-                if move is None:
-                    move = rotate_and_move(self._kin, self._arm_plant, q, pick,
-                                           lab.STICK_HEIGHT, (x, y), top_z, split, t,
-                                           cfg.limits, name=f"placement_{index}")
-                home = self._way_home(move.waypoints[-1].q, move.end_time)
-                trajectory = concatenate([move.trajectory, home])
-                if self._arm_clearance is not None:
-                    hit = self._arm_clearance.check(trajectory)
-                    if hit is not None:
-                        raise PlanningError(f"split turning {split.turn_deg:+.0f} deg: "
-                                            + hit.describe())
-                break
-            except (RotationError, PlanningError) as e:
-                errors.append(str(e))
-        else:
+        found, errors = self._find_move(stick, pick, splits, (x, y, top_z), built_design,
+                                        index, q, t)
+        if found is None:
             s = self._report_once(s, t, "plan_failed", (d.x, d.y),
                                   f"placement {index} with the stick at ({d.x:.3f}, {d.y:.3f})"
                                   f" m: {'; '.join(errors)}", index)
             return None, s
+        move, home, trajectory, kind, note, split = found
         if note:
             s = self._event(s, t, "slide_in" if kind == "slide_in" else "slide_in_fallback",
                             note, index)
@@ -458,6 +449,86 @@ class BridgePlanner(LeafSystem):
         return dataclasses.replace(s, phase="execute", trajectory=trajectory,
                                    suction=tuple(move.suction), cycle=cycle,
                                    records=s.records + (record,), attempts=attempts), s
+
+    def _find_move(self, stick: StickPose, pick, splits, place_xyz, built_design, index: int,
+                   q, t: float, slide_in: bool = True):
+        """The first split whose move (top-down, or the slide-in where a straight descent
+        passes too close to what is built) and way home plan and keep the arm clear:
+        ((move, home, trajectory, kind, note, split), errors), or (None, errors)."""
+        cfg = self._cfg
+        errors = []
+        for split in splits:  # the rule's split first; then the stick turned end for end
+            try:
+                move, kind, note = None, "top_down", ""
+                if index > 0 and slide_in:
+                    clearance = top_down_clearance(self._scenario, self._kin, stick, split,
+                                                   built_design, index, cfg.slide_in)
+                    if clearance < cfg.slide_in.clearance:
+                        move, note = slide_in_move(
+                            self._scenario, self._kin, q,
+                            StickPose(pick[0], pick[1], stick.yaw_deg), split, built_design,
+                            index, t, cfg.limits, cfg.slide_in)
+                        kind = "slide_in" if move is not None else "top_down"
+                if move is None:
+                    move = rotate_and_move(self._kin, self._arm_plant, q, pick,
+                                           lab.STICK_HEIGHT, place_xyz[:2], place_xyz[2], split,
+                                           t, cfg.limits, name=f"placement_{index}")
+                home = self._way_home(move.waypoints[-1].q, move.end_time)
+                trajectory = concatenate([move.trajectory, home])
+                if self._arm_clearance is not None:
+                    hit = self._arm_clearance.check(trajectory)
+                    if hit is not None:
+                        raise PlanningError(f"split turning {split.turn_deg:+.0f} deg: "
+                                            + hit.describe())
+                return (move, home, trajectory, kind, note, split), errors
+            except (RotationError, PlanningError) as e:
+                errors.append(str(e))
+        return None, errors
+
+    def _plan_turn(self, s: TaskState, d, target: NextTarget, index: int, q, t: float,
+                   others):
+        """Turn a stick no split can place where it lies (pick, turn by TURN_STEPS_DEG,
+        put down), when the placement then plans from its new yaw and its turned footprint
+        keeps clear of the other sticks: (the new state in 'execute', s) or (None, s)."""
+        x, y, z, yaw = target_pose(self._design, target.placement)
+        place_xyz = (x, y, z + lab.STICK_HEIGHT / 2)
+        here = (d.x, d.y, lab.STICK_HEIGHT)
+        for delta in TURN_STEPS_DEG:
+            turned = dataclasses.replace(d, yaw_deg=d.yaw_deg + delta)
+            footprint = StickPose(d.x, d.y, turned.yaw_deg)
+            if not stick_fits(footprint, self._scenario.markers) or any(
+                    footprint_gap(footprint, StickPose(o.x, o.y, o.yaw_deg)) < TURN_CLEARANCE
+                    for o in others if o is not d and math.isfinite(o.yaw_deg)):
+                continue
+            if self._find_move(StickPose(d.x, d.y, turned.yaw_deg), (d.x, d.y),
+                               self._splits(turned, place_xyz, math.degrees(yaw)), place_xyz,
+                               self._design, 0, q, t, slide_in=False)[0] is None:
+                continue
+            # Every bias: the rule's own split can turn the cup through a yaw out of reach.
+            splits = []
+            for bias in np.arange(-180.0, 180.0, 30.0):
+                try:
+                    splits.append(plan_rotation(self._kin, here, here, d.yaw_deg,
+                                                turned.yaw_deg, bias, False, biases=[bias]))
+                except (RotationError, PlanningError):
+                    continue
+            found, _ = self._find_move(StickPose(d.x, d.y, d.yaw_deg), (d.x, d.y), splits,
+                                       here, self._design, 0, q, t, slide_in=False)
+            if found is None:
+                continue
+            move, home, trajectory, _, _, _ = found
+            on_time = next(when for when, on in move.suction if on)
+            off_time = next(when for when, on in move.suction if not on)
+            cycle = Cycle(index, (d.x, d.y), (d.x, d.y), on_time + SUCTION_DWELL, off_time,
+                          home.end_time(), kind="turn")
+            s = self._event(s, t, "turned_stick",
+                            f"placement {index}: no split places the stick at ({d.x:.3f}, "
+                            f"{d.y:.3f}) m from its yaw {d.yaw_deg:.0f} deg; it is turned "
+                            f"{delta:+.0f} deg where it lies first", index)
+            return dataclasses.replace(
+                s, phase="execute", trajectory=trajectory, suction=tuple(move.suction),
+                cycle=cycle, turned=s.turned + ((d.x, d.y),)), s
+        return None, s
 
     def _splits(self, d, place_xyz, target_yaw_deg: float):
         """Rotation splits to try: the report's rule (either end first), then each end
@@ -526,7 +597,7 @@ class BridgePlanner(LeafSystem):
                                 f"placement {c.placement}: the stick was lost during the carry",
                                 c.placement)
                 return self._abort(s, context, t)
-        if t >= c.release_time and not s.last_release >= c.release_time:
+        if t >= c.release_time and not s.last_release >= c.release_time and c.kind == "place":
             X = self._kin.fk(self.get_input_port(1).Eval(context)[:6])
             held = (float(X[0, 3]), float(X[1, 3]),
                     float(X[2, 3] - HOVER - lab.STICK_HEIGHT / 2),
@@ -554,5 +625,6 @@ class BridgePlanner(LeafSystem):
                                      self._cfg.limits, t)
         cycle = dataclasses.replace(s.cycle, aborted=True, end_time=home.end_time())
         return dataclasses.replace(
-            s, trajectory=home, suction=((t, False),), cycle=cycle, records=s.records[:-1],
+            s, trajectory=home, suction=((t, False),), cycle=cycle,
+            records=s.records[:-1] if s.cycle.kind == "place" else s.records,
             phase="observe", ready_time=home.end_time() + self._cfg.settle_before_observe)
