@@ -139,7 +139,10 @@ def _campaign(args) -> int:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
     load_scenario(args.scenario)  # a bad scenario is reported before any worker starts
     data = run_campaign(args.trials, designs, args.workers, args.out, args.scenario,
-                        args.first_seed)
+                        args.first_seed, resume=args.resume)
+    if not data["complete"]:
+        print(f"campaign: incomplete: {data['trials_done']} of "
+              f"{args.trials * len(designs)} trials")
     for name, s in data["designs"].items():
         median = s["span_mm"]["median"]
         print(f"campaign: {name}: {s['stood']}/{s['trials']} built and standing "
@@ -237,6 +240,8 @@ def make_parser() -> argparse.ArgumentParser:
     _scenario_options(cam)
     cam.add_argument("--first-seed", type=int, default=0, help="seed of the first trial")
     cam.add_argument("--out", default="out/campaign", help="output folder")
+    cam.add_argument("--resume", action="store_true",
+                     help="keep the trials already in OUT/campaign.json; run the rest")
     cam.set_defaults(run=_campaign)
 
     gold = sub.add_parser("golden", help="compare the default build's plan with the goldens")

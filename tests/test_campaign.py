@@ -20,3 +20,35 @@ def test_summary_counts_success_spans_and_failure_seeds(tmp_path):
     assert s["optimal"]["success_rate"] == 1.0
     path = plot_campaign(tmp_path / "campaign.png", s)
     assert path.stat().st_size > 10_000
+
+
+def first_run(args):
+    design, seed, _ = args
+    return trial(design, seed, 240.0 + seed, "fell" if seed == 1 else "")
+
+
+def second_run(args):
+    return dict(first_run(args), run="second")
+
+
+def test_a_campaign_keeps_every_finished_trial_and_resumes(tmp_path, monkeypatch,
+                                                           full_calibration):
+    import io
+    import json
+
+    from drake_bridge.task import campaign
+
+    monkeypatch.setattr(campaign, "_trial", first_run)  # (the workers are forked)
+    data = campaign.run_campaign(3, ["lab"], 1, tmp_path, stream=io.StringIO())
+    assert data["complete"] and data["trials_done"] == 3
+    assert data["designs"]["lab"]["failures"] == {"fell": {"count": 1, "seeds": [1]}}
+    assert (tmp_path / "campaign.png").is_file()
+    # As if interrupted after two trials: campaign.json holds them, not complete.
+    saved = json.loads((tmp_path / "campaign.json").read_text())
+    saved["trials"] = saved["trials"][:2]
+    (tmp_path / "campaign.json").write_text(json.dumps(saved))
+    monkeypatch.setattr(campaign, "_trial", second_run)
+    data = campaign.run_campaign(3, ["lab"], 1, tmp_path, stream=io.StringIO(), resume=True)
+    assert data["complete"] and [t.get("run") for t in data["trials"]] == [None, None, "second"]
+    on_disk = json.loads((tmp_path / "campaign.json").read_text())
+    assert on_disk["complete"] and on_disk["trials_done"] == 3

@@ -95,13 +95,47 @@ def plot_campaign(path: Path, summary: dict) -> Path:
     return path
 
 
+def _write(out_dir: Path, results: list[dict], trials: int, workers: int, first_seed: int,
+           wall_time_s: float, total_jobs: int) -> dict:
+    """campaign.json as it stands: rewritten after every trial, so an interrupted campaign
+    keeps what it has (`complete` says whether every trial is in)."""
+    results = sorted(results, key=lambda r: (r["design"], r["seed"]))
+    data = {"trials_per_design": trials, "workers": workers, "first_seed": first_seed,
+            "wall_time_s": wall_time_s, "complete": len(results) >= total_jobs,
+            "trials_done": len(results), "designs": summarize(results) if results else {},
+            "trials": results}
+    tmp = out_dir / "campaign.json.tmp"
+    tmp.write_text(dumps(data))
+    tmp.replace(out_dir / "campaign.json")
+    return data
+
+
+def _done_before(out_dir: Path) -> list[dict]:
+    """The trials of an earlier, interrupted run in out_dir (none if there is none)."""
+    import json
+    path = out_dir / "campaign.json"
+    if not path.is_file():
+        return []
+    try:
+        return list(json.loads(path.read_text())["trials"])
+    except (ValueError, KeyError, TypeError):
+        return []
+
+
 def run_campaign(trials: int, designs: list[str], workers: int | None = None,
                  out_dir: str | Path = "out/campaign", scenario_path: str | None = None,
-                 first_seed: int = 0, stream=sys.stdout) -> dict:
+                 first_seed: int = 0, stream=sys.stdout, resume: bool = False) -> dict:
+    """Run the trials; with `resume`, the trials already in out_dir/campaign.json (an
+    interrupted run with the same designs and seeds) are kept and not run again."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     workers = workers or os.cpu_count() or 1
     jobs = [(d, first_seed + k, scenario_path) for d in designs for k in range(trials)]
+    wanted = {(d, seed) for d, seed, _ in jobs}
+    results = [r for r in _done_before(out_dir) if (r["design"], r["seed"]) in wanted] \
+        if resume else []
+    have = {(r["design"], r["seed"]) for r in results}
+    todo = [job for job in jobs if (job[0], job[1]) not in have]
     # The calibration and the optimal design are cached per user: do them once, here.
     from drake_bridge.design import get_design
     from drake_bridge.perception.calibration import calibration_for
@@ -109,23 +143,27 @@ def run_campaign(trials: int, designs: list[str], workers: int | None = None,
     calibration_for(load_scenario(scenario_path), "full")
     for d in designs:
         get_design(d)
-    results = []
     t0 = time.perf_counter()
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(_trial, job) for job in jobs]
-        for done, future in enumerate(as_completed(futures), 1):
+    data = _write(out_dir, results, trials, workers, first_seed, 0.0, len(jobs))
+    pool = ProcessPoolExecutor(max_workers=workers)
+    try:
+        futures = [pool.submit(_trial, job) for job in todo]
+        for future in as_completed(futures):
             results.append(future.result())
             r = results[-1]
+            done = len(results)
+            data = _write(out_dir, results, trials, workers, first_seed,
+                          time.perf_counter() - t0, len(jobs))
             bar = "#" * int(30 * done / len(jobs))
             stream.write(f"\r[{bar:30s}] {done}/{len(jobs)}  {r['design']} seed {r['seed']}: "
                          f"{'stands' if not r['failure'] else r['failure'][:40]:40s}")
             stream.flush()
+    except KeyboardInterrupt:
+        stream.write(f"\ninterrupted: {len(results)} of {len(jobs)} trials kept in "
+                     f"{out_dir / 'campaign.json'} (run again with --resume)")
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
     stream.write("\n")
-    results.sort(key=lambda r: (r["design"], r["seed"]))
-    summary = summarize(results)
-    data = {"trials_per_design": trials, "workers": workers, "first_seed": first_seed,
-            "wall_time_s": time.perf_counter() - t0, "designs": summary, "trials": results}
-    (out_dir / "campaign.json").write_text(dumps(data))
-    plot_campaign(out_dir / "campaign.png", summary)
+    if data["designs"]:
+        plot_campaign(out_dir / "campaign.png", data["designs"])
     return data
-
