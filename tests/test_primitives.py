@@ -67,3 +67,36 @@ def test_unreachable_segment_is_a_planning_error(default_scenario):
     with pytest.raises(PlanningError, match="no IK solution"):
         cartesian_segment(kin, tip_pose(0.3, 0.1, 0.1, 0), tip_pose(0.8, 0.1, 0.1, 0),
                           kin.top_down_ik(0.3, 0.1, 0.1, 0.0)[0])
+
+
+def test_a_timing_that_never_ends_is_a_planning_error(default_scenario, monkeypatch):
+    # Seen in a seeded build (lab, seed 44): TOPPRA returned a timing of infinite duration
+    # for a path that stalls at a knot, and sampling it crashed the whole build.
+    import drake_bridge.motion.primitives as primitives
+    from drake_bridge.motion.primitives import PlanningError, time_parameterize
+    from drake_bridge.station import make_planning_plant
+
+    class Endless:
+        def end_time(self):
+            return math.inf
+
+    class StallingToppra:
+        CalcGridPoints = staticmethod(lambda path, options: np.linspace(0, 1, 5))
+
+        def __init__(self, path, plant, grid):
+            pass
+
+        def AddJointVelocityLimit(self, lo, hi):
+            pass
+
+        def AddJointAccelerationLimit(self, lo, hi):
+            pass
+
+        def SolvePathParameterization(self):
+            return Endless()
+
+    _, plant, _, _ = make_planning_plant(default_scenario)
+    monkeypatch.setattr(primitives, "Toppra", StallingToppra)
+    Q = np.linspace(np.zeros(6), np.full(6, 0.3), 10)
+    with pytest.raises(PlanningError, match="no finite timing"):
+        time_parameterize(plant, Q, MotionLimits(), 0.0)

@@ -121,6 +121,9 @@ def _toppra(path, plant, v, a):
     s_of_t = toppra.SolvePathParameterization()
     if s_of_t is None:
         raise PlanningError("TOPPRA found no timing within the joint limits")
+    if not math.isfinite(s_of_t.end_time()):
+        # Measured (lab seed 44): a path that stalls at a knot gets an infinite duration.
+        raise PlanningError("TOPPRA found no finite timing along the path")
     return s_of_t
 
 
