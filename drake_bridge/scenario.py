@@ -345,11 +345,13 @@ def _overlaps_box(corners: np.ndarray, box) -> bool:
 
 
 def stick_fits(pose: StickPose, markers) -> bool:
-    """Whether a flat stick lies on the table and keeps MARKER_CLEARANCE from every
-    calibration marker."""
+    """Whether a flat stick lies where the scenario's checks allow one: on the table, off
+    the robot's base plate, and MARKER_CLEARANCE from every calibration marker."""
     corners = stick_corners(pose.x, pose.y, math.radians(pose.yaw_deg))
-    return _inside_box(corners, lab.TABLE_BOUNDS) and not any(
-        _overlaps_box(corners, _marker_box(m, MARKER_CLEARANCE)) for m in markers)
+    return (_inside_box(corners, lab.TABLE_BOUNDS)
+            and not _overlaps_box(corners, lab.BASE_PLATE_BOUNDS)
+            and not any(_overlaps_box(corners, _marker_box(m, MARKER_CLEARANCE))
+                        for m in markers))
 
 
 def marker_corners(m) -> np.ndarray:

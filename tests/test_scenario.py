@@ -130,3 +130,14 @@ def test_missing_file_is_a_scenario_error(tmp_path):
 def test_lab_numbers():
     assert lab.STICK_LENGTH == pytest.approx(0.075)
     assert math.isclose(lab.HOME_XY[0], 0.27) and math.isclose(lab.HOME_XY[1], 0.26)
+
+
+def test_stick_fits_where_the_scenario_checks_allow_a_stick(default_scenario):
+    from drake_bridge.scenario import StickPose, stick_fits
+
+    markers = default_scenario.markers
+    assert stick_fits(StickPose(0.20, 0.10, 30.0), markers)
+    assert not stick_fits(StickPose(-0.05, 0.15, 0.0), markers)   # on the base plate
+    assert not stick_fits(StickPose(0.79, 0.0, 0.0), markers)     # off the table
+    m = markers[0]
+    assert not stick_fits(StickPose(m[0] + 0.05, m[1], 0.0), markers)  # on a marker's margin

@@ -13,8 +13,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_bridge.scenario import Scenario
-
 SELF_CLEARANCE = 0.004    # m between two links of the arm (and its cup)
 WORLD_CLEARANCE = 0.0005  # m between the arm and the table, base plate or markers
 CHECK_STEP = 0.05         # s between checked samples of a trajectory
@@ -37,7 +35,8 @@ class Contact:
 
 class ArmClearance:
     """Distance checks of arm configurations on the planner's own plant (the arm, its cup
-    and the static world; no sticks), built from the scenario like the simulation."""
+    and the static world; no sticks): make_planning_plant's, built from the scenario like
+    the simulation."""
 
     def __init__(self, planning_diagram, plant, models, self_clearance: float = SELF_CLEARANCE,
                  world_clearance: float = WORLD_CLEARANCE):
@@ -50,13 +49,6 @@ class ArmClearance:
             set(self._plant.GetBodyIndices(models.cup))
         self._is_arm = lambda body: body.index() in arm_bodies
         self.self_clearance, self.world_clearance = self_clearance, world_clearance
-
-    @staticmethod
-    def for_scenario(scenario: Scenario, **clearances) -> "ArmClearance":
-        from drake_bridge.station import make_planning_plant
-
-        diagram, plant, _, models = make_planning_plant(scenario)
-        return ArmClearance(diagram, plant, models, **clearances)
 
     def violation(self, q, time: float = 0.0) -> Contact | None:
         """The closest pair closer than its clearance at configuration q, or None."""

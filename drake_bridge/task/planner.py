@@ -145,6 +145,15 @@ class PlannerConfig:
     empty_pick_offset: float = 0.04
 
 
+def _cycle(placement: int, stick_xy, pick_xy, move, home, kind: str = "place") -> Cycle:
+    """The cycle of a planned move: the grip is checked after the suction's dwell at the
+    pick, the release is when it switches off, the cycle ends back home."""
+    on_time = next(when for when, on in move.suction if on)
+    off_time = next(when for when, on in move.suction if not on)
+    return Cycle(placement, stick_xy, pick_xy, on_time + SUCTION_DWELL, off_time,
+                 home.end_time(), kind=kind)
+
+
 def _near(a, b, d=SAME_STICK) -> bool:
     return math.hypot(a[0] - b[0], a[1] - b[1]) < d
 
@@ -433,10 +442,7 @@ class BridgePlanner(LeafSystem):
         if note:
             s = self._event(s, t, "slide_in" if kind == "slide_in" else "slide_in_fallback",
                             note, index)
-        on_time = next(when for when, on in move.suction if on)
-        off_time = next(when for when, on in move.suction if not on)
-        cycle = Cycle(index, (d.x, d.y), pick, on_time + SUCTION_DWELL, off_time,
-                      home.end_time())
+        cycle = _cycle(index, (d.x, d.y), pick, move, home)
         design_pose = self._targets[index]
         record = PlacementRecord(index, target.placement.level, tuple(design_pose),
                                  (x, y, z, yaw), target.shift_mm, target.predicted_margin_mm,
@@ -517,10 +523,7 @@ class BridgePlanner(LeafSystem):
             if found is None:
                 continue
             move, home, trajectory, _, _, _ = found
-            on_time = next(when for when, on in move.suction if on)
-            off_time = next(when for when, on in move.suction if not on)
-            cycle = Cycle(index, (d.x, d.y), (d.x, d.y), on_time + SUCTION_DWELL, off_time,
-                          home.end_time(), kind="turn")
+            cycle = _cycle(index, (d.x, d.y), (d.x, d.y), move, home, kind="turn")
             s = self._event(s, t, "turned_stick",
                             f"placement {index}: no split places the stick at ({d.x:.3f}, "
                             f"{d.y:.3f}) m from its yaw {d.yaw_deg:.0f} deg; it is turned "
