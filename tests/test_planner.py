@@ -1,5 +1,6 @@
 """The planner's state machine on its faults: an empty pick (injected through the physics:
-the cup is aimed beside the stick) and a stick out of reach."""
+the cup is aimed beside the stick), a stick dropped during the carry (injected: the vacuum
+is cut halfway), a stick out of reach, and the faults the campaign found."""
 
 import dataclasses
 import re
@@ -27,6 +28,17 @@ def test_an_empty_pick_is_retried_and_reported(default_scenario, full_calibratio
     (event,) = [e for e in report.events if e["kind"] == "empty_pick"]
     assert event["placement"] == 0 and "holds nothing" in event["detail"]
     assert report.sticks_placed == 1 and report.placements[0]["error_mm"] < 3.0
+
+
+def test_a_stick_dropped_during_the_carry_is_reported_and_the_placement_made_again(
+        default_scenario, full_calibration):
+    options = BuildOptions(planner=PlannerConfig(inject_drop=(0,)))
+    report = build(default_scenario, one_placement(), options=options)
+    (dropped,) = [e for e in report.events if e["kind"] == "dropped"]
+    assert dropped["placement"] == 0 and "lost during the carry" in dropped["detail"]
+    assert "empty_pick" not in kinds(report)    # the grip held before the vacuum went
+    assert report.sticks_placed == 1 and report.placements[0]["error_mm"] < 3.0
+    assert report.stands
 
 
 def test_an_unreachable_stick_is_reported_and_another_is_used(full_calibration):

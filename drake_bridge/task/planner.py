@@ -11,7 +11,8 @@
   execute  follow that trajectory; switch the suction on its schedule; check the grip
            after the pick (nothing held: an empty pick, retried once, then the stick is
            skipped; sealed off centre: let go, the same) and during the carry (lost: a
-           dropped stick). A placed stick is measured near where it was released; gone
+           dropped stick, looked for where it fell, even on the bridge's site, where it
+           must not stay). A placed stick is measured near where it was released; gone
            from there, it fell off and the placement is tried again once.
   settle   after the last release (or when the build stops): hold home for the settling
            window the outcome is measured over.
@@ -66,6 +67,7 @@ RELEASE_GATE = 0.006     # m: the placed stick is seen this close to where it wa
 BUILT_SEEN = 0.003       # m: a detection this close to a built stick is that stick
 TURN_STEPS_DEG = (90.0, -90.0, 45.0, -45.0, 135.0, -135.0)  # a stick turned where it lies
 TURN_CLEARANCE = 0.005   # m: a turned stick's footprint keeps this far from the others
+DROP_SEARCH = 0.10       # m: a stick lost in the carry is looked for this far from the cup
 
 
 @dataclass(frozen=True)
@@ -121,6 +123,7 @@ class TaskState:
     attempts: tuple[tuple[tuple[float, float], int], ...] = ()
     avoid: tuple[tuple[float, float], ...] = ()   # sticks never to pick again
     turned: tuple[tuple[float, float], ...] = ()  # sticks turned where they lay (once each)
+    dropped_at: tuple[tuple[float, float], ...] = ()  # where the cup was when a stick was lost
     reported: tuple[tuple[str, tuple[float, float]], ...] = ()
     events: tuple[Event, ...] = ()
     settle_start: float = math.nan
@@ -143,6 +146,9 @@ class PlannerConfig:
     inject_empty_pick: tuple[int, ...] = ()
     inject_empty_pick_count: int = 1
     empty_pick_offset: float = 0.04
+    # Tests: placements whose first carry loses its vacuum halfway (the suction command
+    # drops mid-carry): a dropped stick the physics produces (it falls where it is).
+    inject_drop: tuple[int, ...] = ()
 
 
 def _cycle(placement: int, stick_xy, pick_xy, move, home, kind: str = "place") -> Cycle:
@@ -357,7 +363,7 @@ class BridgePlanner(LeafSystem):
         candidates = []
         for d in detections.sticks:
             xy = (d.x, d.y)
-            if self._on_bridge(d, s):
+            if self._on_bridge(d, s) and not self._lost_on_site(d, s):
                 continue
             if any(_near(xy, a) for a in s.avoid):
                 continue
@@ -397,6 +403,12 @@ class BridgePlanner(LeafSystem):
         if site[0] <= d.x <= site[1] and site[2] <= d.y <= site[3]:
             return True
         return self._built_seen(d, s) < SAME_STICK + 0.005
+
+    def _lost_on_site(self, d, s: TaskState) -> bool:
+        """Whether a detection on the bridge's site is a stick lost from the cup there, not a
+        built one: it must be picked up (it lies where the bridge goes)."""
+        return d.resolved and self._built_seen(d, s) > SAME_STICK + 0.005 and any(
+            math.hypot(d.x - p[0], d.y - p[1]) < DROP_SEARCH for p in s.dropped_at)
 
     def _attempts(self, s: TaskState, xy) -> int:
         return max([n for key, n in s.attempts if _near(key, xy)], default=0)
@@ -443,6 +455,11 @@ class BridgePlanner(LeafSystem):
             s = self._event(s, t, "slide_in" if kind == "slide_in" else "slide_in_fallback",
                             note, index)
         cycle = _cycle(index, (d.x, d.y), pick, move, home)
+        suction = tuple(move.suction)
+        if index in cfg.inject_drop and not any(e.kind == "dropped" and e.placement == index
+                                                for e in s.events):
+            mid_carry = 0.5 * (cycle.grip_check_time + cycle.release_time)
+            suction = tuple(sorted(suction + ((mid_carry, False),)))
         design_pose = self._targets[index]
         record = PlacementRecord(index, target.placement.level, tuple(design_pose),
                                  (x, y, z, yaw), target.shift_mm, target.predicted_margin_mm,
@@ -453,7 +470,7 @@ class BridgePlanner(LeafSystem):
         attempts = tuple((k, n) for k, n in s.attempts if not _near(k, (d.x, d.y))) + \
             (((d.x, d.y), attempt),)
         return dataclasses.replace(s, phase="execute", trajectory=trajectory,
-                                   suction=tuple(move.suction), cycle=cycle,
+                                   suction=suction, cycle=cycle,
                                    records=s.records + (record,), attempts=attempts), s
 
     def _find_move(self, stick: StickPose, pick, splits, place_xyz, built_design, index: int,
@@ -596,9 +613,11 @@ class BridgePlanner(LeafSystem):
                     s = self._skip(s, t, c, f"{attempts} empty picks")
                 return self._abort(s, context, t)
             if not holding and c.grip_confirmed:
+                X = self._kin.fk(self.get_input_port(1).Eval(context)[:6])
                 s = self._event(s, t, "dropped",
-                                f"placement {c.placement}: the stick was lost during the carry",
-                                c.placement)
+                                f"placement {c.placement}: the stick was lost during the carry"
+                                f", the cup at ({X[0, 3]:.3f}, {X[1, 3]:.3f}) m", c.placement)
+                s = dataclasses.replace(s, dropped_at=s.dropped_at + ((X[0, 3], X[1, 3]),))
                 return self._abort(s, context, t)
         if t >= c.release_time and not s.last_release >= c.release_time and c.kind == "place":
             X = self._kin.fk(self.get_input_port(1).Eval(context)[:6])
