@@ -32,6 +32,7 @@ test-slow: $(INSTALLED)
 bench: $(INSTALLED)
 	$(PY) benchmarks/kinematics.py
 	$(PY) benchmarks/simulation.py
+	$(PY) benchmarks/time_step.py
 	$(PY) benchmarks/design.py
 	$(PY) benchmarks/planning.py
 	$(PY) benchmarks/perception.py

@@ -5,8 +5,9 @@
 Runs `drake_bridge.build` on the default scenario and prints the simulated time, the wall
 time, their ratio (the real-time factor, > 1 is faster than real time), and the wall time
 spent planning (the BridgePlanner's updates), perceiving (rendering + detection) and
-simulating (the rest). Targets (lab design, 11 sticks): faster than real time overall and
-under 2 minutes of wall time on this 2-core machine.
+simulating (the rest), and the simulation's speed as a ratio to a baseline run first in
+this process (the default scene at rest). Targets (lab design, 11 sticks): faster than real
+time overall and under 2 minutes of wall time on this 2-core machine.
 """
 
 from __future__ import annotations
@@ -33,6 +34,18 @@ def timed(cls, name: str, key: str) -> None:
     setattr(cls, name, wrapper)
 
 
+def scene_at_rest_rtf(scenario, seconds: float = 3.0) -> float:
+    """The baseline, run in this process: the default scene (arm + sticks lying on the
+    table, nothing commanded), simulated seconds per wall second. The machines here vary
+    by 2x from hour to hour; the build's speed relative to this is what carries over."""
+    from drake_bridge.station import resting_station
+    _, _, simulator = resting_station(scenario)
+    simulator.AdvanceTo(0.3)
+    t = time.perf_counter()
+    simulator.AdvanceTo(0.3 + seconds)
+    return seconds / (time.perf_counter() - t)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--design", default="lab")
@@ -45,6 +58,8 @@ def main() -> None:
     calibration_for(scenario, "full")
     design = get_design(args.design)
 
+    baseline = scene_at_rest_rtf(scenario)
+    print(f"baseline: the default scene at rest runs at {baseline:.2f}x real time")
     timed(BridgePlanner, "_update", "planning")
     timed(PerceptionSystem, "_perceive", "perception")
     t0 = time.perf_counter()
@@ -56,7 +71,8 @@ def main() -> None:
           f"{report.sim_time_s / wall:.2f}")
     print(f"wall time: planning {SPENT['planning']:.1f} s, perception "
           f"{SPENT['perception']:.1f} s, simulation and the rest {rest:.1f} s "
-          f"(simulation alone at {report.sim_time_s / rest:.2f}x real time)")
+          f"(simulation alone at {report.sim_time_s / rest:.2f}x real time, "
+          f"{report.sim_time_s / rest / baseline:.2f} of the scene at rest)")
     ok = report.sim_time_s / wall > 1.0 and wall < 120.0
     print(f"targets (faster than real time, under 120 s wall): {'met' if ok else 'NOT met'}")
 

@@ -131,6 +131,12 @@ class TaskState:
     stop_reason: str = ""
     last_release: float = math.nan
 
+    def __deepcopy__(self, memo):
+        # Never changed once made (frozen, tuples, trajectories only ever replaced), so the
+        # copies Drake makes of the abstract state at every update can share it: deep-
+        # copying the trajectory there cost ~9 % of a build's wall time.
+        return self
+
 
 @dataclass
 class PlannerConfig:

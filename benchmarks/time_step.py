@@ -1,0 +1,60 @@
+"""The physics' time step against the optimal bridge: does the judge's step decide?
+
+    python benchmarks/time_step.py [--seeds N] [--seconds S] [--steps 0.003,0.002,0.001]
+
+The optimal design (2.2 mm margin) is spawned in the Drake simulation without the arm, each
+stick's y and yaw off by uniform errors of +-0.5 mm and +-0.5 deg (what a build achieves),
+and left for S seconds; a bridge stands when no stick moves more than 2 mm. The same N
+perturbations at each time step. (What each step costs: benchmarks/simulation.py.)
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+
+import numpy as np
+
+from drake_bridge.design import get_design
+from drake_bridge.design.bridge import Placement
+from drake_bridge.design.physical_check import simulate_placed
+from drake_bridge.scenario import load_scenario
+
+Y_ERROR_MM = 0.5
+YAW_ERROR_DEG = 0.5
+
+
+def perturbed(design, rng) -> list[Placement]:
+    return [Placement(p.level, p.y_mm + rng.uniform(-Y_ERROR_MM, Y_ERROR_MM),
+                      p.yaw_deg + rng.uniform(-YAW_ERROR_DEG, YAW_ERROR_DEG))
+            for p in design.placements]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=18)
+    parser.add_argument("--seconds", type=float, default=6.0)
+    parser.add_argument("--steps", default="0.003,0.002,0.001")
+    args = parser.parse_args()
+    design = get_design("optimal")
+    steps = [float(s) for s in args.steps.split(",")]
+    print(f"optimal design, {args.seeds} perturbations (y +-{Y_ERROR_MM} mm, yaw "
+          f"+-{YAW_ERROR_DEG} deg), {args.seconds:g} s each")
+    print("| time step | stand | largest move of those standing |")
+    print("| --- | --- | --- |")
+    for step in steps:
+        scenario = copy.deepcopy(load_scenario())
+        scenario.physics.time_step = step
+        rng = np.random.default_rng(0)
+        checks = [simulate_placed(design, perturbed(design, rng), args.seconds, scenario)
+                  for _ in range(args.seeds)]
+        standing = [c.max_motion_mm for c in checks if c.stands]
+        fallen = [k for k, c in enumerate(checks) if not c.stands]
+        print(f"| {1000 * step:g} ms | {len(standing)} / {len(checks)}"
+              + (f" (falls: {fallen})" if fallen else "")
+              + f" | {max(standing, default=float('nan')):.2f} mm |",
+              flush=True)
+
+
+if __name__ == "__main__":
+    main()
