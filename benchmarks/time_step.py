@@ -1,6 +1,7 @@
 """The physics' time step against the optimal bridge: does the judge's step decide?
 
     python benchmarks/time_step.py [--seeds N] [--seconds S] [--steps 0.003,0.002,0.001]
+                                   [--approximations lagged,sap,similar]
 
 The optimal design (2.2 mm margin) is spawned in the Drake simulation without the arm, each
 stick's y and yaw off by uniform errors of +-0.5 mm and +-0.5 deg (what a build achieves),
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import itertools
 
 import numpy as np
 
@@ -35,22 +37,25 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=18)
     parser.add_argument("--seconds", type=float, default=6.0)
     parser.add_argument("--steps", default="0.003,0.002,0.001")
+    parser.add_argument("--approximations", default="lagged",
+                        help="discrete contact approximations, comma-separated")
     args = parser.parse_args()
     design = get_design("optimal")
     steps = [float(s) for s in args.steps.split(",")]
     print(f"optimal design, {args.seeds} perturbations (y +-{Y_ERROR_MM} mm, yaw "
           f"+-{YAW_ERROR_DEG} deg), {args.seconds:g} s each")
-    print("| time step | stand | largest move of those standing |")
-    print("| --- | --- | --- |")
-    for step in steps:
+    print("| approximation | time step | stand | largest move of those standing |")
+    print("| --- | --- | --- | --- |")
+    for approximation, step in itertools.product(args.approximations.split(","), steps):
         scenario = copy.deepcopy(load_scenario())
         scenario.physics.time_step = step
+        scenario.physics.discrete_contact_approximation = approximation
         rng = np.random.default_rng(0)
         checks = [simulate_placed(design, perturbed(design, rng), args.seconds, scenario)
                   for _ in range(args.seeds)]
         standing = [c.max_motion_mm for c in checks if c.stands]
         fallen = [k for k, c in enumerate(checks) if not c.stands]
-        print(f"| {1000 * step:g} ms | {len(standing)} / {len(checks)}"
+        print(f"| {approximation} | {1000 * step:g} ms | {len(standing)} / {len(checks)}"
               + (f" (falls: {fallen})" if fallen else "")
               + f" | {max(standing, default=float('nan')):.2f} mm |",
               flush=True)

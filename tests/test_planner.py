@@ -1,8 +1,11 @@
 """The planner's state machine on its faults: an empty pick (injected through the physics:
 the cup is aimed beside the stick), a stick dropped during the carry (injected: the vacuum
-is cut halfway), a stick out of reach, and the faults the campaign found."""
+is cut halfway), a stick out of reach, and the faults the campaign found; and, on the
+planner's decision alone (no simulation), a failed trajectory solve, a stick perception
+could not resolve and a predicted collapse."""
 
 import dataclasses
+import math
 import re
 
 from drake_bridge.design import get_design
@@ -161,3 +164,62 @@ sticks: !Explicit
                      r"[+-](45|90|135) deg", turn["detail"])
     assert report.sticks_placed == 1 and report.placements[0]["error_mm"] < 3.0
     assert report.stands
+
+
+def _plan_from(default_scenario, design_name, detections, next_placement=0, built=()):
+    """The planner's decision (no simulation) at home with one frame of detections."""
+    from drake_bridge.perception.system import Detections
+    from drake_bridge.station import make_planning_plant
+    from drake_bridge.station.arm_controller import hold_trajectory
+    from drake_bridge.station.world import home_q, robot_kinematics
+    from drake_bridge.task.planner import BridgePlanner, TaskState
+
+    _, plant, _, _ = make_planning_plant(default_scenario)
+    q_home = home_q(default_scenario)
+    planner = BridgePlanner(default_scenario, get_design(design_name),
+                            robot_kinematics(default_scenario), plant, q_home)
+    state = TaskState("observe", hold_trajectory(q_home), next_placement=next_placement,
+                      built=tuple(built))
+    return planner._observe_and_plan(state, Detections(1.0, 1, tuple(detections)), q_home,
+                                     1.0)
+
+
+def test_a_failed_trajectory_solve_is_reported_and_the_stick_turned_first(default_scenario):
+    # Seed 0's stick: every split's pick makes the IK branch flip on a straight segment.
+    from drake_bridge.perception.detection import DetectedStick
+    s = _plan_from(default_scenario, "lab", [DetectedStick(0.3376, -0.1395, 0.0125, 82.45, 1.0)])
+    assert [e.kind for e in s.events] == ["plan_failed", "turned_stick"]
+    assert re.search(r"placement 0 with the stick at \(0\.338, -0\.14\d\) m: .*IK branch "
+                     r"changes along a straight segment", s.events[0].detail)
+    assert s.phase == "execute" and s.cycle.kind == "turn"
+
+
+def test_a_stick_perception_could_not_resolve_is_reported_and_not_picked(default_scenario):
+    from drake_bridge.perception.detection import DetectedStick
+    # The unresolved one lies nearer placement 0; the planner must take the other.
+    unresolved = DetectedStick(0.25, -0.10, 0.0125, math.nan, 0.0, (), False,
+                               "no yellow or green block fits this purple block")
+    usable = DetectedStick(0.06, -0.18, 0.0125, 10.0, 1.0)
+    s = _plan_from(default_scenario, "lab", [unresolved, usable])
+    (event,) = [e for e in s.events if e.kind == "unresolved_stick"]
+    assert event.detail == ("stick at (0.250, -0.100) m not resolved by perception (no "
+                            "yellow or green block fits this purple block); not picked")
+    assert s.phase == "execute" and s.cycle.stick_xy == (0.06, -0.18)
+
+
+def test_a_predicted_collapse_stops_the_build_and_says_so(default_scenario):
+    from drake_bridge.perception.detection import DetectedStick
+    from drake_bridge.task.receding import MeasuredStick, target_pose
+    design = get_design("lab")
+    # Both level-2 sticks 18 mm out over the edge of level 1: no level-3 placement within
+    # 3 mm of design keeps the towers up.
+    built = []
+    for i, e in enumerate([0.0, 0.0, 18.0, -18.0]):
+        x, y, _, _ = target_pose(design, design.placements[i])
+        built.append(MeasuredStick(i, design.placements[i].level, x, y + e / 1000, 90.0))
+    s = _plan_from(default_scenario, "lab", [DetectedStick(0.06, -0.18, 0.0125, 10.0, 1.0)],
+                   next_placement=4, built=built)
+    (event,) = [e for e in s.events if e.kind == "predicted_collapse"]
+    assert event.placement == 4 and "the build stops" in event.detail
+    assert s.phase == "settle" and s.stop_reason == "predicted collapse"
+    assert s.cycle is None                    # nothing more is planned
