@@ -32,6 +32,14 @@ def test_empty_text_gives_the_built_in_defaults():
     assert s == Scenario()
 
 
+def test_the_fine_step_scenario_is_the_default_at_2_ms(default_scenario):
+    from drake_bridge.paths import model_file
+    s = load_scenario(model_file("scenarios/fine_step.yaml"))
+    assert s.physics.time_step == 0.002
+    s.physics.time_step = default_scenario.physics.time_step
+    assert s == default_scenario
+
+
 def test_partial_scenario_keeps_defaults():
     s = load_scenario_text("physics: {time_step: 0.002}\n")
     assert s.physics.time_step == 0.002
