@@ -1,12 +1,12 @@
 """The whole default build: wall time, real-time factor, and where the time goes.
 
-    python benchmarks/build.py [--design lab|harmonic|optimal]
+    python benchmarks/build.py [--design lab|harmonic|optimal] [--scenario F]
 
-Runs `drake_bridge.build` on the default scenario and prints the simulated time, the wall
+Runs `drake_bridge.build` on the default scenario (or F) and prints the simulated time, the wall
 time, their ratio (the real-time factor, > 1 is faster than real time), and the wall time
 spent planning (the BridgePlanner's updates), perceiving (rendering + detection) and
 simulating (the rest), and the simulation's speed as a ratio to a baseline run first in
-this process (the default scene at rest). Targets (lab design, 11 sticks): faster than real
+this process (the default scene at rest, whatever F is: it measures the machine). Targets (lab design, 11 sticks): faster than real
 time overall and under 2 minutes of wall time on this 2-core machine.
 """
 
@@ -49,16 +49,18 @@ def scene_at_rest_rtf(scenario, seconds: float = 3.0) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--design", default="lab")
+    parser.add_argument("--scenario", default=None,
+                        help="scenario YAML (default: the built-in default scenario)")
     args = parser.parse_args()
     # The calibration and the design are cached per user: warm them outside the timing.
     from drake_bridge.design import get_design
     from drake_bridge.perception.calibration import calibration_for
     from drake_bridge.scenario import load_scenario
-    scenario = load_scenario()
+    scenario = load_scenario(args.scenario)
     calibration_for(scenario, "full")
     design = get_design(args.design)
 
-    baseline = scene_at_rest_rtf(scenario)
+    baseline = scene_at_rest_rtf(load_scenario())
     print(f"baseline: the default scene at rest runs at {baseline:.2f}x real time")
     timed(BridgePlanner, "_update", "planning")
     timed(PerceptionSystem, "_perceive", "perception")
@@ -66,6 +68,7 @@ def main() -> None:
     report = build(scenario, design)
     wall = time.perf_counter() - t0
     rest = wall - SPENT["planning"] - SPENT["perception"]
+    print(f"physics time step {1000 * scenario.physics.time_step:g} ms")
     print(report.outcome_line())
     print(f"simulated {report.sim_time_s:.1f} s in {wall:.1f} s wall: real-time factor "
           f"{report.sim_time_s / wall:.2f}")

@@ -166,7 +166,8 @@ sticks: !Explicit
     assert report.stands
 
 
-def _plan_from(default_scenario, design_name, detections, next_placement=0, built=()):
+def _plan_from(default_scenario, design_name, detections, next_placement=0, built=(),
+               turned=()):
     """The planner's decision (no simulation) at home with one frame of detections."""
     from drake_bridge.perception.system import Detections
     from drake_bridge.station import make_planning_plant
@@ -179,7 +180,7 @@ def _plan_from(default_scenario, design_name, detections, next_placement=0, buil
     planner = BridgePlanner(default_scenario, get_design(design_name),
                             robot_kinematics(default_scenario), plant, q_home)
     state = TaskState("observe", hold_trajectory(q_home), next_placement=next_placement,
-                      built=tuple(built))
+                      built=tuple(built), turned=tuple(turned))
     return planner._observe_and_plan(state, Detections(1.0, 1, tuple(detections)), q_home,
                                      1.0)
 
@@ -223,3 +224,27 @@ def test_a_predicted_collapse_stops_the_build_and_says_so(default_scenario):
     assert event.placement == 4 and "the build stops" in event.detail
     assert s.phase == "settle" and s.stop_reason == "predicted collapse"
     assert s.cycle is None                    # nothing more is planned
+
+
+def test_a_turned_stick_that_lands_where_no_split_places_it_is_turned_again_once(
+        default_scenario):
+    # Optimal seed 24 at 2 ms: the last stick, turned +90 deg where it lay, landed at
+    # 177.3 deg, where every split's IK branch flips (177.0 and 178.0 deg plan).
+    from drake_bridge.perception.detection import DetectedStick
+    from drake_bridge.task.receding import MeasuredStick, target_pose
+    design = get_design("optimal")
+    built = []
+    for i in range(10):
+        x, y, _, _ = target_pose(design, design.placements[i])
+        built.append(MeasuredStick(i, design.placements[i].level, x, y, 90.0))
+    seen = [DetectedStick(0.31903, -0.15968, 0.0125, 177.29, 0.76)]
+    once = [(0.31896, -0.15941)]
+    s = _plan_from(default_scenario, "optimal", seen, next_placement=10, built=built,
+                   turned=once)
+    assert [e.kind for e in s.events] == ["plan_failed", "turned_stick"]
+    assert "from its yaw 177 deg" in s.events[1].detail
+    assert s.phase == "execute" and s.cycle.kind == "turn" and len(s.turned) == 2
+    twice = _plan_from(default_scenario, "optimal", seen, next_placement=10, built=built,
+                       turned=once * 2)
+    assert [e.kind for e in twice.events] == ["plan_failed", "no_stick"]
+    assert twice.stop_reason == "no stick left for placement 10"

@@ -67,6 +67,11 @@ RELEASE_GATE = 0.006     # m: the placed stick is seen this close to where it wa
 BUILT_SEEN = 0.003       # m: a detection this close to a built stick is that stick
 TURN_STEPS_DEG = (90.0, -90.0, 45.0, -45.0, 135.0, -135.0)  # a stick turned where it lies
 TURN_CLEARANCE = 0.005   # m: a turned stick's footprint keeps this far from the others
+# A stick may be turned where it lies this many times: the placement is planned from the
+# yaw the turn aims at, and the yaw it lands at can fall in a narrow pocket where the IK
+# branch flips (measured: optimal seed 24 at 2 ms, turned to 177.29 deg, plans from 177.0
+# and 178.0 deg but not from there).
+MAX_TURNS = 2
 DROP_SEARCH = 0.10       # m: a stick lost in the carry is looked for this far from the cup
 
 
@@ -122,7 +127,7 @@ class TaskState:
     records: tuple[PlacementRecord, ...] = ()
     attempts: tuple[tuple[tuple[float, float], int], ...] = ()
     avoid: tuple[tuple[float, float], ...] = ()   # sticks never to pick again
-    turned: tuple[tuple[float, float], ...] = ()  # sticks turned where they lay (once each)
+    turned: tuple[tuple[float, float], ...] = ()  # sticks turned where they lay, once a turn
     dropped_at: tuple[tuple[float, float], ...] = ()  # where the cup was when a stick was lost
     reported: tuple[tuple[str, tuple[float, float]], ...] = ()
     events: tuple[Event, ...] = ()
@@ -385,7 +390,7 @@ class BridgePlanner(LeafSystem):
             if planned is not None:
                 return planned
         for d in candidates:  # none places as it lies: turn one where it lies first
-            if any(_near((d.x, d.y), a) for a in s.turned):
+            if sum(_near((d.x, d.y), a) for a in s.turned) >= MAX_TURNS:
                 continue
             planned, s = self._plan_turn(s, d, target, index, q, t, detections.sticks)
             if planned is not None:
@@ -551,9 +556,12 @@ class BridgePlanner(LeafSystem):
                             f"placement {index}: no split places the stick at ({d.x:.3f}, "
                             f"{d.y:.3f}) m from its yaw {d.yaw_deg:.0f} deg; it is turned "
                             f"{delta:+.0f} deg where it lies first", index)
+            # A failed plan from the new yaw is news: report it again.
+            here_key = ("plan_failed", (round(d.x, 2), round(d.y, 2)))
             return dataclasses.replace(
                 s, phase="execute", trajectory=trajectory, suction=tuple(move.suction),
-                cycle=cycle, turned=s.turned + ((d.x, d.y),)), s
+                cycle=cycle, turned=s.turned + ((d.x, d.y),),
+                reported=tuple(k for k in s.reported if k != here_key)), s
         return None, s
 
     def _splits(self, d, place_xyz, target_yaw_deg: float):
