@@ -2,12 +2,13 @@
 
     python benchmarks/build.py [--design lab|harmonic|optimal] [--scenario F]
 
-Runs `drake_bridge.build` on the default scenario (or F) and prints the simulated time, the wall
-time, their ratio (the real-time factor, > 1 is faster than real time), and the wall time
-spent planning (the BridgePlanner's updates), perceiving (rendering + detection) and
-simulating (the rest), and the simulation's speed as a ratio to a baseline run first in
-this process (the default scene at rest, whatever F is: it measures the machine). Targets (lab design, 11 sticks): faster than real
-time overall and under 2 minutes of wall time on this 2-core machine.
+Runs `drake_bridge.build` on the default scenario (or F) and prints the simulated time,
+the wall time, their ratio (the real-time factor, > 1 is faster than real time), and the
+wall time spent planning (the BridgePlanner's updates), perceiving (rendering + detection)
+and simulating (the rest), and the simulation's speed as a ratio to a baseline run first
+in this process (the default scene at rest, whatever F is: it measures the machine).
+Targets (lab design, 11 sticks): faster than real time overall and under 2 minutes of
+wall time on this 2-core machine.
 """
 
 from __future__ import annotations

@@ -14,6 +14,8 @@ from drake_bridge.scenario import load_scenario_text
 from drake_bridge.task.build import BuildOptions, build
 from drake_bridge.task.planner import PlannerConfig
 
+from planner_helpers import as_built, home_planner
+
 
 def one_placement() -> BridgeDesign:
     d = get_design("lab")
@@ -105,17 +107,12 @@ def _planner_state(default_scenario, detections_xy):
     frame of detections (no camera parallax: the planner is given no camera centre)."""
     from drake_bridge.perception.detection import DetectedStick
     from drake_bridge.perception.system import Detections
-    from drake_bridge.station import make_planning_plant
-    from drake_bridge.station.world import home_q, robot_kinematics
-    from drake_bridge.task.planner import BridgePlanner, Cycle, PlacementRecord, TaskState
+    from drake_bridge.task.planner import Cycle, PlacementRecord, TaskState
     from drake_bridge.task.receding import MeasuredStick
     from drake_bridge.station.arm_controller import hold_trajectory
 
     design = get_design("lab")
-    _, plant, _, _ = make_planning_plant(default_scenario)
-    q_home = home_q(default_scenario)
-    planner = BridgePlanner(default_scenario, design, robot_kinematics(default_scenario),
-                            plant, q_home)
+    planner, q_home = home_planner(default_scenario, design)
     x, y, z, yaw = design.world_targets()[4]
     record = PlacementRecord(4, 3, (x, y, z, yaw), (x, y, z, yaw), 0.0, 9.0,
                              released_xyz_yaw=(x, y, z, 90.0))
@@ -170,15 +167,10 @@ def _plan_from(default_scenario, design_name, detections, next_placement=0, buil
                turned=()):
     """The planner's decision (no simulation) at home with one frame of detections."""
     from drake_bridge.perception.system import Detections
-    from drake_bridge.station import make_planning_plant
     from drake_bridge.station.arm_controller import hold_trajectory
-    from drake_bridge.station.world import home_q, robot_kinematics
-    from drake_bridge.task.planner import BridgePlanner, TaskState
+    from drake_bridge.task.planner import TaskState
 
-    _, plant, _, _ = make_planning_plant(default_scenario)
-    q_home = home_q(default_scenario)
-    planner = BridgePlanner(default_scenario, get_design(design_name),
-                            robot_kinematics(default_scenario), plant, q_home)
+    planner, q_home = home_planner(default_scenario, get_design(design_name))
     state = TaskState("observe", hold_trajectory(q_home), next_placement=next_placement,
                       built=tuple(built), turned=tuple(turned))
     return planner._observe_and_plan(state, Detections(1.0, 1, tuple(detections)), q_home,
@@ -210,14 +202,9 @@ def test_a_stick_perception_could_not_resolve_is_reported_and_not_picked(default
 
 def test_a_predicted_collapse_stops_the_build_and_says_so(default_scenario):
     from drake_bridge.perception.detection import DetectedStick
-    from drake_bridge.task.receding import MeasuredStick, target_pose
-    design = get_design("lab")
     # Both level-2 sticks 18 mm out over the edge of level 1: no level-3 placement within
     # 3 mm of design keeps the towers up.
-    built = []
-    for i, e in enumerate([0.0, 0.0, 18.0, -18.0]):
-        x, y, _, _ = target_pose(design, design.placements[i])
-        built.append(MeasuredStick(i, design.placements[i].level, x, y + e / 1000, 90.0))
+    built = as_built(get_design("lab"), [0.0, 0.0, 18.0, -18.0])
     s = _plan_from(default_scenario, "lab", [DetectedStick(0.06, -0.18, 0.0125, 10.0, 1.0)],
                    next_placement=4, built=built)
     (event,) = [e for e in s.events if e.kind == "predicted_collapse"]
@@ -231,12 +218,7 @@ def test_a_turned_stick_that_lands_where_no_split_places_it_is_turned_again_once
     # Optimal seed 24 at 2 ms: the last stick, turned +90 deg where it lay, landed at
     # 177.3 deg, where every split's IK branch flips (177.0 and 178.0 deg plan).
     from drake_bridge.perception.detection import DetectedStick
-    from drake_bridge.task.receding import MeasuredStick, target_pose
-    design = get_design("optimal")
-    built = []
-    for i in range(10):
-        x, y, _, _ = target_pose(design, design.placements[i])
-        built.append(MeasuredStick(i, design.placements[i].level, x, y, 90.0))
+    built = as_built(get_design("optimal"), [0.0] * 10)
     seen = [DetectedStick(0.31903, -0.15968, 0.0125, 177.29, 0.76)]
     once = [(0.31896, -0.15941)]
     s = _plan_from(default_scenario, "optimal", seen, next_placement=10, built=built,

@@ -1,16 +1,9 @@
 """The receding-horizon re-solve: keep the design, shift only to keep the margin."""
 
 from drake_bridge.design import get_design
-from drake_bridge.task.receding import MeasuredStick, next_target, target_pose
+from drake_bridge.task.receding import MeasuredStick, next_target
 
-
-def as_built(design, errors_mm):
-    """The first len(errors_mm) placements, measured that far along the axis off design."""
-    out = []
-    for i, e in enumerate(errors_mm):
-        x, y, _, _ = target_pose(design, design.placements[i])
-        out.append(MeasuredStick(i, design.placements[i].level, x, y + e / 1000, 90.0))
-    return out
+from planner_helpers import as_built
 
 
 def test_a_build_on_design_keeps_the_design():

@@ -175,6 +175,11 @@ def _near(a, b, d=SAME_STICK) -> bool:
     return math.hypot(a[0] - b[0], a[1] - b[1]) < d
 
 
+def _report_key(kind: str, xy) -> tuple[str, tuple[float, float]]:
+    """What a fault reported once per stick is remembered by: its kind and where (cm)."""
+    return kind, (round(xy[0], 2), round(xy[1], 2))
+
+
 class BridgePlanner(LeafSystem):
     """The task planner (see the module docstring).
 
@@ -273,7 +278,7 @@ class BridgePlanner(LeafSystem):
         return dataclasses.replace(s, events=s.events + (Event(t, kind, detail, placement),))
 
     def _report_once(self, s: TaskState, t, kind, xy, detail, placement=None) -> TaskState:
-        key = (kind, (round(xy[0], 2), round(xy[1], 2)))
+        key = _report_key(kind, xy)
         if key in s.reported:
             return s
         s = dataclasses.replace(s, reported=s.reported + (key,))
@@ -557,7 +562,7 @@ class BridgePlanner(LeafSystem):
                             f"{d.y:.3f}) m from its yaw {d.yaw_deg:.0f} deg; it is turned "
                             f"{delta:+.0f} deg where it lies first", index)
             # A failed plan from the new yaw is news: report it again.
-            here_key = ("plan_failed", (round(d.x, 2), round(d.y, 2)))
+            here_key = _report_key("plan_failed", (d.x, d.y))
             return dataclasses.replace(
                 s, phase="execute", trajectory=trajectory, suction=tuple(move.suction),
                 cycle=cycle, turned=s.turned + ((d.x, d.y),),

@@ -1,0 +1,23 @@
+"""Helpers for tests of the planner's decisions: a planner at home, a build as measured."""
+
+from drake_bridge.task.receding import MeasuredStick, target_pose
+
+
+def as_built(design, errors_mm):
+    """The first len(errors_mm) placements, measured that far along the axis off design."""
+    out = []
+    for i, e in enumerate(errors_mm):
+        x, y, _, _ = target_pose(design, design.placements[i])
+        out.append(MeasuredStick(i, design.placements[i].level, x, y + e / 1000, 90.0))
+    return out
+
+
+def home_planner(scenario, design):
+    """(BridgePlanner, q_home): the build's planner on its own plant, the arm at home."""
+    from drake_bridge.station import make_planning_plant
+    from drake_bridge.station.world import home_q, robot_kinematics
+    from drake_bridge.task.planner import BridgePlanner
+
+    _, plant, _, _ = make_planning_plant(scenario)
+    q_home = home_q(scenario)
+    return BridgePlanner(scenario, design, robot_kinematics(scenario), plant, q_home), q_home
