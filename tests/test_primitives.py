@@ -100,3 +100,62 @@ def test_a_timing_that_never_ends_is_a_planning_error(default_scenario, monkeypa
     Q = np.linspace(np.zeros(6), np.full(6, 0.3), 10)
     with pytest.raises(PlanningError, match="no finite timing"):
         time_parameterize(plant, Q, MotionLimits(), 0.0)
+
+
+def _carry_samples(move, n=400):
+    """Joint samples of the carry: from the grip (after the suction's dwell) to above the
+    placement (the descent onto the stick below is not a carry)."""
+    on = next(t for t, o in move.suction if o)
+    end = next(w.time for w in move.waypoints if w.label == "above_place")
+    ts = np.linspace(on + 0.3, end, n)
+    return move.trajectory.vector_values(ts).T
+
+
+def test_a_carry_over_a_built_stick_too_high_is_refused(default_scenario, planned):
+    from drake_bridge.motion.primitives import CARRY_CLEARANCE, carry_clearance, rotate_and_move
+    from drake_bridge.station import make_planning_plant
+    from drake_bridge.station.world import home_q
+
+    kin, stick, split, move = planned
+    Q = _carry_samples(move)
+    # A built stick right under the middle of the carry, its top 5 mm below the held
+    # stick's underside there (a tower taller than the target's level): refused, named.
+    X_mid = kin.fk(Q[len(Q) // 2])
+    underside = X_mid[2, 3] - 0.001 - 0.025
+    tall = [(X_mid[0, 3], X_mid[1, 3], underside - 0.005 - 0.0125, 0.0)]
+    assert carry_clearance(kin, Q, tall)[0] == pytest.approx(0.005, abs=1e-6)
+    _, plant, _, _ = make_planning_plant(default_scenario)
+    with pytest.raises(PlanningError, match=r"passes 5\.0 mm above the built stick"):
+        rotate_and_move(kin, plant, home_q(default_scenario), (stick.x, stick.y), 0.025,
+                        (0.27, 0.343), 0.05, split, t0=2.0, built=tall)
+    # The same stick 20 mm lower is cleared, and the move is the one planned without it.
+    low = [(tall[0][0], tall[0][1], tall[0][2] - 0.020, 0.0)]
+    cleared = rotate_and_move(kin, plant, home_q(default_scenario), (stick.x, stick.y), 0.025,
+                              (0.27, 0.343), 0.05, split, t0=2.0, built=low)
+    assert carry_clearance(kin, _carry_samples(cleared), low)[0] >= CARRY_CLEARANCE
+    assert cleared.end_time == pytest.approx(move.end_time)
+    # Beside the path, it is not under the carry at all.
+    aside = [(tall[0][0] + 0.2, tall[0][1], tall[0][2], 0.0)]
+    assert carry_clearance(kin, Q, aside) == (math.inf, None)
+
+
+def test_a_far_pick_climbs_clear_of_the_built_towers(default_scenario):
+    """Optimal seed 22 (the README's fall at 2 ms): the stick of placement 8 lies 0.51 m from
+    the base axis, too far to rise to the carry height where it lies; its diagonal climb
+    used to pass over the -y tower with the held stick overlapping it (-1.4 mm in this
+    open-loop plan). Every carry of the plan now clears every built stick."""
+    from drake_bridge.design import get_design
+    from drake_bridge.motion.build_plan import plan_build
+    from drake_bridge.motion.primitives import CARRY_CLEARANCE, carry_clearance
+    from drake_bridge.perception.job import with_seed
+
+    scenario = with_seed(default_scenario, 22)
+    design = get_design("optimal")
+    plan = plan_build(scenario, design)
+    assert len(plan.moves) == 11
+    kin = robot_kinematics(scenario)
+    targets = design.world_targets()
+    climbs = [m for m in plan.moves if "climbed" in [w.label for w in m.waypoints]]
+    assert climbs
+    for a, m in zip(plan.assignments, plan.moves):
+        assert carry_clearance(kin, _carry_samples(m), targets[:a.placement])[0] >= CARRY_CLEARANCE

@@ -85,7 +85,8 @@ def plan_build(scenario: Scenario, design: BridgeDesign, symmetric: bool = True,
                 if move is None:
                     move = rotate_and_move(kin, plant, q, (stick.x, stick.y), lab.STICK_HEIGHT,
                                            (x, y), top_z, split, t, limits,
-                                           name=f"stick_{k}->placement_{i}")
+                                           name=f"stick_{k}->placement_{i}",
+                                           built=targets[:i])
                 planned = (k, split, move)
                 break
             except (RotationError, PlanningError) as e:

@@ -19,12 +19,22 @@ from pydrake.multibody.optimization import CalcGridPointsOptions, Toppra
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.trajectories import PiecewisePolynomial
 
+from drake_bridge import lab
 from drake_bridge.kinematics import UR3Kinematics, top_down_pose
 from drake_bridge.motion.rotation import RotationSplit
 
 APPROACH_HEIGHT = 0.05   # the report's waypoints, 5 cm above pick and place
 HOVER = 0.001            # cup lip above the stick's top face when the suction switches
 SUCTION_DWELL = 0.3      # s at rest while the vacuum builds or releases
+# The held stick's underside keeps this far above every built stick it passes over during
+# the carry. At the carry height it is at least 25 mm above the highest built level (5 cm
+# over the target's top, less the held stick); 10 mm bounds what the check's model leaves
+# out: the arm's tracking error (< 1 mm measured), the cup's sag (0.15 mm) and the built
+# sticks' measured poses (p95 0.45 mm with the default pipeline, 7.6 mm with the lab's).
+CARRY_CLEARANCE = 0.010
+# The held stick's footprint as a disc about the cup axis (half its diagonal): the carry
+# check does not depend on how the stick turns on the way.
+HELD_RADIUS = 0.5 * math.hypot(lab.STICK_LENGTH, lab.STICK_WIDTH)
 
 
 class PlanningError(RuntimeError):
@@ -241,13 +251,61 @@ class MoveBuilder:
                            list(notes))
 
 
+def carry_clearance(kin: UR3Kinematics, Q: np.ndarray, built) -> tuple[float, int | None]:
+    """The smallest height (m) of the held stick's underside above a built stick it passes
+    over along the joint samples Q, and which built stick: (inf, None) if it passes over
+    none. `built` holds (x, y, z, yaw rad) stick centres; the held stick hangs centred
+    under the cup (its top face HOVER below the cup lip), seen as a disc of HELD_RADIUS."""
+    if not len(built) or not len(Q):
+        return math.inf, None
+    B = np.asarray(built, dtype=float)
+    X = np.array([kin.fk(q) for q in Q])
+    p = X[:, :3, 3]
+    underside = p[:, 2] - HOVER - lab.STICK_HEIGHT
+    c, s_ = np.cos(B[:, 3]), np.sin(B[:, 3])
+    dx = p[:, None, 0] - B[None, :, 0]
+    dy = p[:, None, 1] - B[None, :, 1]
+    along = np.abs(c * dx + s_ * dy) - lab.STICK_LENGTH / 2
+    across = np.abs(-s_ * dx + c * dy) - lab.STICK_WIDTH / 2
+    over = np.hypot(np.maximum(along, 0), np.maximum(across, 0)) < HELD_RADIUS
+    gap = np.where(over, underside[:, None] - (B[None, :, 2] + lab.STICK_HEIGHT / 2), np.inf)
+    k = np.unravel_index(np.argmin(gap), gap.shape)
+    return float(gap[k]), (int(k[1]) if math.isfinite(gap[k]) else None)
+
+
+def _check_carry(kin, Q, built, label: str) -> None:
+    gap, k = carry_clearance(kin, Q, built)
+    if gap < CARRY_CLEARANCE:
+        x, y, z, _ = built[k]
+        raise PlanningError(f"the carry ({label}) passes {1000 * gap:.1f} mm above the built "
+                            f"stick at ({x:.3f}, {y:.3f}) m, level {round(z / lab.STICK_HEIGHT + 0.5)}"
+                            f" (needs {1000 * CARRY_CLEARANCE:.0f} mm)")
+
+
+def _climb_points(pick_xy, approach_xy, base_xy):
+    """Directions (unit xy vectors) a far pick may climb in, nearest the way first: toward
+    the placement, toward the base axis, and those swung by 30-90 deg either side."""
+    to_place = np.subtract(approach_xy, pick_xy)
+    to_base = np.subtract(base_xy, pick_xy)
+    out = [to_place / max(np.linalg.norm(to_place), 1e-9)]
+    a0 = math.atan2(to_base[1], to_base[0])
+    for da in (0.0, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0):
+        a = a0 + math.radians(da)
+        out.append(np.array([math.cos(a), math.sin(a)]))
+    return out
+
+
 def pick_and_carry(builder: MoveBuilder, pick_xy, pick_top_z: float, split: RotationSplit,
-                   X_approach: np.ndarray, approach_label: str) -> None:
+                   X_approach: np.ndarray, approach_label: str, built=()) -> None:
     """From rest: over the stick, down, suction on, up, across and down to X_approach.
 
     The carry runs at the height of the higher of the two approach waypoints (5 cm above the
-    pick, 5 cm above X_approach), so the held stick passes 5 cm above everything built so
-    far (towers grow toward the target's level), turning on the way."""
+    pick, 5 cm above X_approach), so the held stick passes well above everything built so
+    far (towers grow toward the target's level), turning on the way. A far stick cannot be
+    raised to that height where it lies (the arm's reach shrinks with height): it rises
+    5 cm, then climbs on a diagonal to the nearest point where the carry height is in reach,
+    in the first direction whose climb keeps the held stick CARRY_CLEARANCE above every
+    built stick (`built`: (x, y, z, yaw rad) centres); the whole carry is checked so."""
     kin = builder.kin
     X_above_pick = tip_pose(*pick_xy, pick_top_z + HOVER + APPROACH_HEIGHT, split.pick_yaw_deg)
     solutions = kin.ik(X_above_pick, builder.q)
@@ -264,24 +322,56 @@ def pick_and_carry(builder: MoveBuilder, pick_xy, pick_top_z: float, split: Rota
     try:
         lift = cartesian_segment(kin, builder.kin.fk(builder.q), X_lifted, builder.q)
     except PlanningError:
-        # A far stick cannot be raised to the carry height where it lies (the arm's reach
-        # shrinks with height): rise 5 cm, then climb toward the bridge on the diagonal.
         builder.line(X_above_pick, "lifted")
+        _climb(builder, pick_xy, carry_z, split, X_above_place, built)
     else:
         builder.path(lift, "lifted", X_lifted)
-    builder.line(X_above_place, "above_place")
+        carry = cartesian_segment(kin, kin.fk(builder.q), X_above_place, builder.q)
+        _check_carry(kin, carry, built, "across")
+        builder.path(carry, "above_place", X_above_place)
     builder.line(X_approach, approach_label)
+
+
+def _climb(builder: MoveBuilder, pick_xy, carry_z: float, split: RotationSplit,
+           X_above_place, built, step: float = 0.01, max_run: float = 0.30) -> None:
+    """From 5 cm above a far pick, a diagonal climb to the carry height and on across to
+    X_above_place, in the first direction that plans and keeps the carry clear."""
+    kin = builder.kin
+    X_from = kin.fk(builder.q)
+    failures = []
+    for u in _climb_points(pick_xy, X_above_place[:2, 3], kin.X_WB[:2, 3]):
+        for run in np.arange(step, max_run + 1e-9, step):
+            X_top = tip_pose(*(np.asarray(pick_xy) + run * u), carry_z, split.pick_yaw_deg)
+            if kin.ik(X_top, builder.q):
+                break
+        else:
+            continue
+        try:
+            climb = cartesian_segment(kin, X_from, X_top, builder.q)
+            _check_carry(kin, climb, built, "climb")
+            carry = cartesian_segment(kin, X_top, X_above_place, climb[-1])
+            _check_carry(kin, carry, built, "across")
+        except PlanningError as e:
+            failures.append(str(e))
+            continue
+        builder.path(climb, "climbed", X_top)
+        builder.path(carry, "above_place", X_above_place)
+        return
+    raise PlanningError("a far pick finds no climb to the carry height that keeps the "
+                        "carry clear" + (f" ({failures[0]})" if failures else ""))
 
 
 def rotate_and_move(kin: UR3Kinematics, plant: MultibodyPlant, q_start, pick_xy,
                     pick_top_z: float, place_xy, place_top_z: float, split: RotationSplit,
                     t0: float = 0.0, limits: MotionLimits = MotionLimits(),
-                    name: str = "move") -> PlannedMove:
+                    name: str = "move", built=()) -> PlannedMove:
     """The report's rotate-and-move, from q_start (the arm at rest) back to rest above the
-    placed stick. Suction switches on at the pick and off at the place."""
+    placed stick. Suction switches on at the pick and off at the place. `built`: the
+    (x, y, z, yaw rad) centres of the sticks already built, which the carry clears."""
     builder = MoveBuilder(kin, plant, limits, q_start, t0)
     pick_and_carry(builder, pick_xy, pick_top_z, split,
-                   tip_pose(*place_xy, place_top_z + HOVER, split.place_yaw_deg), "place")
+                   tip_pose(*place_xy, place_top_z + HOVER, split.place_yaw_deg), "place",
+                   built)
     builder.switch_suction(False)
     builder.line(tip_pose(*place_xy, place_top_z + HOVER + APPROACH_HEIGHT, split.place_yaw_deg),
                  "above_placed")

@@ -263,7 +263,7 @@ def slide_in_move(scenario, kin, q_start, stick, split: RotationSplit, design, i
                                                      grasp_of(stick, split.pick_yaw_deg))
         pick_and_carry(builder, (stick.x, stick.y), lab.STICK_HEIGHT, split,
                        top_down_pose(*start, math.radians(split.place_yaw_deg)),
-                       "diagonal_start")
+                       "diagonal_start", targets[:index])
         diagonal = cartesian_segment(kin, builder.kin.fk(builder.q), X_place, builder.q)
         bspline, clearance, note = solve_slide_in_with_restarts(
             diagram, plant, scene_graph, builder.q, diagonal[-1], start, end,

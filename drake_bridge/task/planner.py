@@ -490,12 +490,15 @@ class BridgePlanner(LeafSystem):
                                    records=s.records + (record,), attempts=attempts), s
 
     def _find_move(self, stick: StickPose, pick, splits, place_xyz, built_design, index: int,
-                   q, t: float, slide_in: bool = True):
+                   q, t: float, slide_in: bool = True, built=None):
         """The first split whose move (top-down, or the slide-in where a straight descent
         passes too close to what is built) and way home plan and keep the arm clear:
-        ((move, home, trajectory, kind, note, split), errors), or (None, errors)."""
+        ((move, home, trajectory, kind, note, split), errors), or (None, errors). The carry
+        clears `built` ((x, y, z, yaw) centres; default: built_design's first `index`)."""
         cfg = self._cfg
         errors = []
+        if built is None:
+            built = built_design.world_targets()[:index]
         for split in splits:  # the rule's split first; then the stick turned end for end
             try:
                 move, kind, note = None, "top_down", ""
@@ -511,7 +514,8 @@ class BridgePlanner(LeafSystem):
                 if move is None:
                     move = rotate_and_move(self._kin, self._arm_plant, q, pick,
                                            lab.STICK_HEIGHT, place_xyz[:2], place_xyz[2], split,
-                                           t, cfg.limits, name=f"placement_{index}")
+                                           t, cfg.limits, name=f"placement_{index}",
+                                           built=built)
                 home = self._way_home(move.waypoints[-1].q, move.end_time)
                 trajectory = concatenate([move.trajectory, home])
                 if self._arm_clearance is not None:
@@ -532,6 +536,8 @@ class BridgePlanner(LeafSystem):
         x, y, z, yaw = target_pose(self._design, target.placement)
         place_xyz = (x, y, z + lab.STICK_HEIGHT / 2)
         here = (d.x, d.y, lab.STICK_HEIGHT)
+        built = BridgeDesign(self._design.name, measured_placements(self._design, list(s.built)),
+                             self._design.home_xy).world_targets()
         for delta in TURN_STEPS_DEG:
             turned = dataclasses.replace(d, yaw_deg=d.yaw_deg + delta)
             footprint = StickPose(d.x, d.y, turned.yaw_deg)
@@ -541,7 +547,7 @@ class BridgePlanner(LeafSystem):
                 continue
             if self._find_move(StickPose(d.x, d.y, turned.yaw_deg), (d.x, d.y),
                                self._splits(turned, place_xyz, math.degrees(yaw)), place_xyz,
-                               self._design, 0, q, t, slide_in=False)[0] is None:
+                               self._design, 0, q, t, slide_in=False, built=built)[0] is None:
                 continue
             # Every bias: the rule's own split can turn the cup through a yaw out of reach.
             splits = []
@@ -552,7 +558,7 @@ class BridgePlanner(LeafSystem):
                 except (RotationError, PlanningError):
                     continue
             found, _ = self._find_move(StickPose(d.x, d.y, d.yaw_deg), (d.x, d.y), splits,
-                                       here, self._design, 0, q, t, slide_in=False)
+                                       here, self._design, 0, q, t, slide_in=False, built=built)
             if found is None:
                 continue
             move, home, trajectory, _, _, _ = found
