@@ -1,7 +1,9 @@
 """The `drake-bridge` command line.
 
-Errors in the input (a bad scenario file, an out-of-range option) print one line naming
-what is wrong and exit 2; nothing prints a traceback unless --debug is given.
+Exit codes: 0 done; 2 bad input (a scenario, option, design or file: one line naming it and
+what is allowed); 3 an internal failure (one line; the traceback with --debug); 130
+interrupted (Ctrl-C or SIGTERM; whatever was finished is kept). Nothing prints a traceback
+unless --debug is given. Outputs are checked before any work starts.
 """
 
 from __future__ import annotations
@@ -11,13 +13,35 @@ import sys
 import time
 import traceback
 
-from drake_bridge.scenario import ScenarioError, load_scenario
+from drake_bridge.errors import DrakeBridgeError, UsageError
+from drake_bridge.outputs import check_out_file, prepare_out_dir
+from drake_bridge.scenario import load_scenario
+
+EXIT_USAGE = 2
+EXIT_INTERNAL = 3
+EXIT_INTERRUPTED = 130
+# Bounds on the options that set how much work a command does (a typo must not ask for
+# gigabytes): each is far above what any study here needs.
+MAX_DESIGN_STICKS = 25      # the optimizer's search grows quickly with the sticks
+MAX_SAMPLES = 100_000       # Monte Carlo samples (200 by default, ~0.1 s each 100)
+MAX_FRICTION = 10.0         # no real contact pair exceeds ~2
+MAX_ERROR_MM = 50.0
+MAX_TRIALS = 10_000         # seeds per design (a 50-seed campaign is ~1 h on 2 cores)
+MAX_SEED = 2**32 - 1
+
+
+def _bounded(value, lo, hi, option: str, unit: str = "") -> None:
+    import math
+    if not (lo <= value <= hi) or (isinstance(value, float) and not math.isfinite(value)):
+        f = "d" if isinstance(value, int) else "g"
+        raise UsageError(f"{option} must be in [{lo:{f}}, {hi:{f}}]{unit}, got {value:{f}}")
 
 
 def _snapshot(args) -> int:
     from drake_bridge.snapshot import run_snapshot
 
     scenario = load_scenario(args.scenario)
+    prepare_out_dir(args.out)
     result = run_snapshot(scenario, args.out, html=args.html)
     print(f"snapshot: wrote {result.camera_png}"
           + (f" and {result.replay_html}" if result.replay_html else "")
@@ -26,24 +50,39 @@ def _snapshot(args) -> int:
 
 
 def _design(args) -> int:
-    import json
-
     from drake_bridge.design.report import design_report, format_report
 
-    try:
-        report = design_report(args.design, args.sticks, args.friction, args.error_mm,
-                               args.samples)
-    except ValueError as e:
-        raise UsageError(str(e)) from None
-    analysis = report.pop("_analysis")
+    _design_name(args.design)
+    _bounded(args.sticks, 3, MAX_DESIGN_STICKS, "--sticks")
+    if args.sticks % 2 == 0:
+        raise UsageError(f"--sticks must be an odd number (two mirrored towers and a top "
+                         f"stick), got {args.sticks}")
+    _bounded(args.samples, 10, MAX_SAMPLES, "--samples")
+    _bounded(args.friction, 0.0, MAX_FRICTION, "--friction")
+    _bounded(args.error_mm, 0.0, MAX_ERROR_MM, "--error-mm", " mm")
+    plot = None
     if args.plot:
+        from pathlib import Path
+
+        from drake_bridge.design.plot import is_design_plot
+        plot = Path(args.plot)
+        if plot.suffix.lower() != ".png":
+            if plot.suffix:
+                raise UsageError(f"--plot {plot} must be a .png file")
+            plot = plot.with_name(plot.name + ".png")
+        check_out_file(plot, "--plot", args.force, ours=is_design_plot)
+    report = design_report(args.design, args.sticks, args.friction, args.error_mm,
+                           args.samples)
+    analysis = report.pop("_analysis")
+    if plot:
         from drake_bridge.design.plot import plot_side_view
-        plot_side_view(analysis.final, args.plot,
+        plot_side_view(analysis.final, plot,
                        f"{report['design']}: span {report['span_mm']:.1f} mm, margin "
                        f"{report['margin_mm']:.2f} mm (binding contacts in red)")
-    print(json.dumps(report, indent=2) if args.json else format_report(report))
-    if args.plot and not args.json:
-        print(f"plot    {args.plot}")
+    from drake_bridge.jsonio import dumps
+    print(dumps(report) if args.json else format_report(report))
+    if plot and not args.json:
+        print(f"plot    {plot}")
     return 0
 
 
@@ -72,11 +111,8 @@ def _perceive(args) -> int:
         raise UsageError(f"--method must be one of {', '.join(METHODS)}; got {args.method!r}")
     _calibration_kind(args.calibration)
     scenario = _scenario_of(args)
-    try:
-        r = run_perceive(scenario, args.out, args.method, args.calibration,
-                         args.calibration_file)
-    except ValueError as e:  # a bad calibration file, a calibration that failed
-        raise UsageError(str(e)) from None
+    prepare_out_dir(args.out)
+    r = run_perceive(scenario, args.out, args.method, args.calibration, args.calibration_file)
     print(f"perceive: {r.resolved} of {r.found} sticks resolved ({r.truth} on the table; "
           f"missed {r.missed}, false {r.false}); position error p50 {r.position_mm_p50_max[0]:.2f}"
           f" / max {r.position_mm_p50_max[1]:.2f} mm, yaw p50 {r.yaw_deg_p50_max[0]:.2f} / max "
@@ -86,10 +122,18 @@ def _perceive(args) -> int:
 
 
 def _calibrate(args) -> int:
-    from drake_bridge.perception.calibration import calibrate, save_calibration
+    from drake_bridge.perception.calibration import (
+        calibrate,
+        is_calibration_file,
+        save_calibration,
+    )
 
-    result = calibrate(load_scenario(args.scenario), _calibration_kind(args.calibration))
-    path = save_calibration(result, args.out)
+    kind = _calibration_kind(args.calibration)
+    scenario = load_scenario(args.scenario)
+    out = check_out_file(args.out, "--out", args.force, ours=is_calibration_file,
+                         protect=[args.scenario])
+    result = calibrate(scenario, kind)
+    path = save_calibration(result, out)
     r = result.report
     if r.kind == "full":
         print(f"calibrate: checkerboard in {r.views_used} of {r.views_total} views, "
@@ -117,6 +161,8 @@ def _build(args) -> int:
     if args.html and not args.out:
         raise UsageError("--html needs --out (the folder replay.html is written to)")
     scenario = _scenario_of(args)
+    if args.out:
+        prepare_out_dir(args.out)
     t0 = time.perf_counter()
 
     def progress(line: str) -> None:
@@ -132,14 +178,15 @@ def _build(args) -> int:
 def _campaign(args) -> int:
     from drake_bridge.task.campaign import run_campaign
 
-    designs = [_design_name(d) for d in args.design]
-    if args.trials < 1:
-        raise UsageError(f"--trials must be >= 1, got {args.trials}")
+    designs = list(dict.fromkeys(_design_name(d) for d in args.design))
+    _bounded(args.trials, 1, MAX_TRIALS, "--trials")
+    _bounded(args.first_seed, 0, MAX_SEED - args.trials + 1, "--first-seed")
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
     load_scenario(args.scenario)  # a bad scenario is reported before any worker starts
+    prepare_out_dir(args.out)
     data = run_campaign(args.trials, designs, args.workers, args.out, args.scenario,
-                        args.first_seed, resume=args.resume)
+                        args.first_seed, resume=args.resume, force=args.force)
     if not data["complete"]:
         print(f"campaign: incomplete: {data['trials_done']} of "
               f"{args.trials * len(designs)} trials")
@@ -152,10 +199,6 @@ def _campaign(args) -> int:
                         for k, v in s["failures"].items()))
     print(f"campaign: wrote {args.out}/campaign.json and {args.out}/campaign.png")
     return 0
-
-
-class UsageError(ValueError):
-    """A bad option value: reported like a bad scenario (one line, exit 2)."""
 
 
 def _scenario_options(parser, seed: bool = False) -> None:
@@ -171,8 +214,7 @@ def _scenario_of(args):
     """The scenario of --scenario, with --seed's random layout if given."""
     scenario = load_scenario(args.scenario)
     if getattr(args, "seed", None) is not None:
-        if args.seed < 0:
-            raise UsageError(f"--seed must be >= 0, got {args.seed}")
+        _bounded(args.seed, 0, MAX_SEED, "--seed")
         from drake_bridge.perception.job import with_seed
         scenario = with_seed(scenario, args.seed)
     return scenario
@@ -208,6 +250,8 @@ def make_parser() -> argparse.ArgumentParser:
     des.add_argument("--samples", type=int, default=200, help="Monte Carlo samples")
     des.add_argument("--json", action="store_true", help="print JSON")
     des.add_argument("--plot", default=None, help="write a side view with contact forces (PNG)")
+    des.add_argument("--force", action="store_true",
+                     help="replace an existing --plot file that this command did not write")
     des.set_defaults(run=_design)
 
     per = sub.add_parser("perceive", help="detect the sticks in one camera frame")
@@ -223,6 +267,8 @@ def make_parser() -> argparse.ArgumentParser:
     _scenario_options(cal)
     cal.add_argument("--calibration", default="full", help="full | lab (default full)")
     cal.add_argument("--out", required=True, help="calibration file to write (JSON)")
+    cal.add_argument("--force", action="store_true",
+                     help="replace an existing --out file that is not a calibration file")
     cal.set_defaults(run=_calibrate)
 
     bld = sub.add_parser("build", help="the whole lab: perceive, plan, pick, stack, measure")
@@ -242,6 +288,8 @@ def make_parser() -> argparse.ArgumentParser:
     cam.add_argument("--out", default="out/campaign", help="output folder")
     cam.add_argument("--resume", action="store_true",
                      help="keep the trials already in OUT/campaign.json; run the rest")
+    cam.add_argument("--force", action="store_true",
+                     help="replace the campaign already in OUT (its campaign.json is lost)")
     cam.set_defaults(run=_campaign)
 
     gold = sub.add_parser("golden", help="compare the default build's plan with the goldens")
@@ -251,27 +299,34 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminate(signum, frame):
+    raise KeyboardInterrupt  # SIGTERM stops a run as Ctrl-C does: what is finished is kept
+
+
 def main(argv: list[str] | None = None) -> int:
+    import signal
     parser = make_parser()
     args = parser.parse_args(argv)
+    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _terminate)
     if getattr(args, "command", None) == "campaign" and args.design is None:
         args.design = ["lab"]
     try:
         return args.run(args)
-    except (ScenarioError, UsageError) as e:
+    except DrakeBridgeError as e:
         print(f"drake-bridge: error: {e}", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     except KeyboardInterrupt:
         print("drake-bridge: interrupted", file=sys.stderr)
-        return 130
-    except Exception as e:  # report, never a bare traceback
+        return EXIT_INTERRUPTED
+    except Exception as e:  # an internal failure: one line, never a bare traceback
         if args.debug:
             traceback.print_exc()
-        print(f"drake-bridge: {args.command} failed: {type(e).__name__}: {e}"
-              + ("" if args.debug else " (rerun with --debug for the traceback)"),
+        message = " ".join(str(e).split())[:300]
+        print(f"drake-bridge: {args.command} failed (internal error): {type(e).__name__}: "
+              f"{message}" + ("" if args.debug else " (rerun with --debug for the traceback)"),
               file=sys.stderr)
-        return 1
-
+        return EXIT_INTERNAL
 
 if __name__ == "__main__":
     sys.exit(main())

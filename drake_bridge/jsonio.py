@@ -21,8 +21,12 @@ def json_ready(value):
         return int(value)
     if isinstance(value, np.bool_):
         return bool(value)
+    if hasattr(value, "__dataclass_fields__"):
+        import dataclasses
+        return json_ready(dataclasses.asdict(value))
     return value
 
 
-def dumps(value) -> str:
-    return json.dumps(json_ready(value), indent=2)
+def dumps(value, indent: int | None = 2) -> str:
+    """Strict JSON (no NaN or Infinity: any strict parser reads it)."""
+    return json.dumps(json_ready(value), indent=indent, allow_nan=False)

@@ -17,6 +17,7 @@ YAML layout (every field optional; defaults are the lab's):
 
 import dataclasses
 import math
+import re
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,10 +27,17 @@ import yaml
 from pydrake.common.yaml import yaml_load_typed
 
 from drake_bridge import lab
+from drake_bridge.errors import ScenarioError, excerpt
 
-
-class ScenarioError(ValueError):
-    """A scenario that cannot be built; the message names the field."""
+# Bounds on what a scenario file may make the loader do (a small file must not expand
+# into gigabytes: YAML aliases, a device file, deep nesting).
+MAX_FILE_BYTES = 1 << 20      # 1 MiB: the default scenario is 2 KB
+MAX_VALUES = 20000            # scalars and collections after alias expansion
+MAX_DEPTH = 20                # nesting levels (the schema has 5)
+MAX_STICKS = 40               # explicit poses or a random count: the table holds ~40
+# YAML 1.2 floats such as 1e-3 (PyYAML's 1.1 resolver reads them as strings; Drake's
+# loader and every other YAML 1.2 reader take them as numbers).
+_FLOAT_RE = re.compile(r"^[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)([eE][-+]?[0-9]+)?$")
 
 
 @dataclass
@@ -180,6 +188,8 @@ class Scenario:
 
 
 CONTACT_SETTINGS = ("corner_spheres", "hydroelastic")
+# The full calibration's solvePnP needs 4 points (the lab's model 2): 4 is the floor.
+MIN_MARKERS = 4
 MARKER_CLEARANCE = 0.01  # sticks keep this far from a calibration marker (m)
 DISCRETE_APPROXIMATIONS = ("lagged", "sap", "similar")
 
@@ -237,6 +247,8 @@ def _check(tp, value, path: str) -> None:
         for key, item in value.items():
             sub = f"{path}.{key}" if path else str(key)
             if key not in hints:
+                name = str(key) if len(str(key)) <= 40 else str(key)[:35] + " ..."
+                sub = f"{path}.{name}" if path else name
                 raise ScenarioError(f"scenario field '{sub}' is unknown; {_type_name(tp)} "
                                     f"has: {', '.join(hints)}")
             _check(hints[key], item, sub)
@@ -249,26 +261,63 @@ def _check(tp, value, path: str) -> None:
             _check(item_type, item, f"{path}[{i}]")
         return
     if tp is float:
+        if isinstance(value, str) and _FLOAT_RE.match(value.strip()):
+            return
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ScenarioError(f"scenario field '{path}' must be a number, got {value!r}")
+            raise ScenarioError(f"scenario field '{path}' must be a number, got "
+                                f"{excerpt(value)}")
         return
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ScenarioError(f"scenario field '{path}' must be an integer, got {value!r}")
+            raise ScenarioError(f"scenario field '{path}' must be an integer, got "
+                                f"{excerpt(value)}")
         return
     if tp is str:
         if not isinstance(value, str):
-            raise ScenarioError(f"scenario field '{path}' must be a string, got {value!r}")
+            raise ScenarioError(f"scenario field '{path}' must be a string, got "
+                                f"{excerpt(value)}")
         return
     raise ScenarioError(f"scenario field '{path}': unsupported type {tp}")
 
 
+def _expanded_size(node, depth: int = 0, memo=None) -> int:
+    """How many values the YAML node graph holds once its aliases are expanded (an alias is
+    the same node object again, so this counts in linear time what expansion would make)."""
+    memo = {} if memo is None else memo
+    if id(node) in memo:
+        return memo[id(node)]
+    if depth > MAX_DEPTH:
+        raise ScenarioError(f"scenario is nested more than {MAX_DEPTH} levels deep")
+    size = 1
+    if isinstance(node, yaml.SequenceNode):
+        size += sum(_expanded_size(n, depth + 1, memo) for n in node.value)
+    elif isinstance(node, yaml.MappingNode):
+        size += sum(_expanded_size(k, depth + 1, memo) + _expanded_size(v, depth + 1, memo)
+                    for k, v in node.value)
+    size = min(size, MAX_VALUES + 1)
+    memo[id(node)] = size
+    return size
+
+
 def load_scenario_text(text: str) -> Scenario:
     """Parse and check a scenario from YAML text."""
+    if len(text) > MAX_FILE_BYTES:
+        raise ScenarioError(f"scenario text is {len(text)} characters; at most "
+                            f"{MAX_FILE_BYTES} are read")
+    loader = _TagKeepingLoader(text)
     try:
-        data = yaml.load(text, Loader=_TagKeepingLoader)
+        node = loader.get_single_node()
+        if node is not None and _expanded_size(node) > MAX_VALUES:
+            raise ScenarioError(f"scenario expands to more than {MAX_VALUES} values (YAML "
+                                "aliases or long lists); a scenario holds a few hundred")
+        data = loader.construct_document(node) if node is not None else None
     except yaml.YAMLError as e:
-        raise ScenarioError(f"scenario is not valid YAML: {e}") from None
+        raise ScenarioError("scenario is not valid YAML: "
+                            + " ".join(str(e).split())[:200]) from None
+    except RecursionError:
+        raise ScenarioError(f"scenario is nested more than {MAX_DEPTH} levels deep") from None
+    finally:
+        loader.dispose()
     if data is None:
         data = {}
     _check(Scenario, data, "")
@@ -279,13 +328,26 @@ def load_scenario_text(text: str) -> Scenario:
 
 
 def load_scenario(path: str | Path | None = None) -> Scenario:
-    """Load a scenario file (default: the shipped models/scenarios/default.yaml)."""
+    """Load a scenario file (default: the shipped models/scenarios/default.yaml); at most
+    MAX_FILE_BYTES, UTF-8 text."""
     from drake_bridge.paths import default_scenario_file
     path = Path(path) if path is not None else Path(default_scenario_file())
     try:
-        text = path.read_text()
+        if path.is_dir():
+            raise ScenarioError(f"scenario file {path} is a folder")
+        with open(path, "rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)
     except OSError as e:
         raise ScenarioError(f"cannot read scenario file {path}: {e.strerror}") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise ScenarioError(f"scenario file {path} is larger than {MAX_FILE_BYTES // 1024} KiB "
+                            "(a scenario is a few KB of YAML)")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ScenarioError(f"scenario file {path} is not UTF-8 text (byte {e.start})") from None
+    if "\x00" in text:
+        raise ScenarioError(f"scenario file {path} is not text (it holds NUL bytes)")
     return load_scenario_text(text)
 
 
@@ -467,6 +529,7 @@ def validate(s: Scenario) -> None:
     for i, v in enumerate(c.lens.tilt_deg):
         _in_range(v, -10.0, 10.0, f"camera.lens.tilt_deg[{i}]", " deg")
     _in_range(c.lens.noise_std, 0.0, 0.1, "camera.lens.noise_std")
+    _in_range(c.lens.seed, 0, 2**32 - 1, "camera.lens.seed")
     _require(camera_table_fraction(c) > 0.0,
              "scenario field 'camera.pose': the camera sees nothing of the table (no image ray "
              "hits the table top within camera.far)")
@@ -495,6 +558,9 @@ def validate(s: Scenario) -> None:
              f"= {p.time_step:g} s: the suction hold is unstable at this step; with this "
              f"stiffness and damping ratio the time step must be <= {limit:.4f} s")
 
+    _require(MIN_MARKERS <= len(s.markers) <= 50,
+             f"scenario field 'markers' has {len(s.markers)} markers; the calibration needs "
+             f"{MIN_MARKERS} to 50 (it fits the camera pose on them)")
     for i, m in enumerate(s.markers):
         _check_vector(m, 2, f"markers[{i}]")
         _require(_inside_box(marker_corners(m), lab.TABLE_BOUNDS)
@@ -503,6 +569,9 @@ def validate(s: Scenario) -> None:
                  f"base plate")
 
     if isinstance(s.sticks, Explicit):
+        _require(len(s.sticks.poses) <= MAX_STICKS,
+                 f"scenario field 'sticks.poses' has {len(s.sticks.poses)} sticks; at most "
+                 f"{MAX_STICKS} fit the table")
         for i, pose in enumerate(s.sticks.poses):
             for name in ("x", "y", "yaw_deg"):
                 _require(math.isfinite(getattr(pose, name)),
@@ -510,7 +579,8 @@ def validate(s: Scenario) -> None:
         _check_sticks_on_table(s.sticks.poses, "sticks.poses", markers=s.markers)
     else:
         rnd = s.sticks
-        _in_range(rnd.count, 0, 40, "sticks.count")
+        _in_range(rnd.count, 0, MAX_STICKS, "sticks.count")
+        _in_range(rnd.seed, 0, 2**32 - 1, "sticks.seed")
         _in_range(rnd.min_gap, 0.0, 0.2, "sticks.min_gap", " m")
         _check_vector(rnd.region, 4, "sticks.region")
         x0, x1, y0, y1 = rnd.region

@@ -80,9 +80,9 @@ def test_calibrations_round_trip_through_files(tmp_path, full_calibration, lab_c
     ("{not json", "is not JSON"),
     (json.dumps({"kind": "fisheye"}), "'kind' must be one of lab, full"),
     (json.dumps({"kind": "full", "K": [[1, 0], [0, 1]], "distortion": [0] * 5,
-                 "X_WC": np.eye(4).tolist()}), "K must be 3 x 3"),
+                 "X_WC": np.eye(4).tolist()}), "camera field 'K' must be 3 x 3"),
     (json.dumps({"kind": "lab", "theta": 0, "t": [0, 0], "centre": [240, 320]}),
-     "missing or bad field 'beta'"),
+     "missing field 'beta'"),
 ])
 def test_bad_calibration_files_get_their_messages(tmp_path, content, message):
     path = tmp_path / "calibration.json"

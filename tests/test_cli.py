@@ -82,9 +82,18 @@ def test_design_table_and_plot(tmp_path, capsys):
 
 
 def test_design_bad_input_exits_2_with_its_message():
-    for args, message in ((["--sticks", "2"], "--sticks must be an odd number >= 3"),
-                          (["--friction", "-1"], "--friction must be >= 0"),
-                          (["--error-mm", "-0.5"], "--error-mm must be >= 0"),
+    for args, message in ((["--sticks", "2"], "--sticks must be in [3, 25], got 2"),
+                          (["--sticks", "4"], "--sticks must be an odd number"),
+                          # Hardening (issue 12): sizes that ran to gigabytes, a wrong answer.
+                          (["--sticks", "101"], "--sticks must be in [3, 25], got 101"),
+                          (["--samples", "1000000000"],
+                           "--samples must be in [10, 100000], got 1000000000"),
+                          (["--samples", "0"], "--samples must be in [10, 100000], got 0"),
+                          (["--friction", "1e6"], "--friction must be in [0, 10], got 1e+06"),
+                          (["--friction", "-1"], "--friction must be in [0, 10], got -1"),
+                          (["--friction", "nan"], "--friction must be in [0, 10], got nan"),
+                          (["--error-mm", "-0.5"], "--error-mm must be in [0, 50] mm, got -0.5"),
+                          (["--plot", "x.jpg"], "--plot x.jpg must be a .png file"),
                           (["--design", "arch"], "--design must be one of harmonic, lab, optimal")):
         result = run_cli("design", *args)
         assert result.returncode == 2, args
@@ -128,7 +137,7 @@ def test_perceive_bad_options_get_one_line_errors(tmp_path):
                           (["--calibration", "none"], "--calibration must be one of lab, full"),
                           (["--calibration-file", str(tmp_path / "no.json")],
                            "cannot read calibration file"),
-                          (["--seed", "-1"], "--seed must be >= 0")):
+                          (["--seed", "-1"], "--seed must be in [0, 4294967295], got -1")):
         result = run_cli("perceive", *args, "--out", str(tmp_path / "out"))
         assert result.returncode == 2, result.stderr
         assert message in result.stderr and "Traceback" not in result.stderr
@@ -136,7 +145,7 @@ def test_perceive_bad_options_get_one_line_errors(tmp_path):
 
 def test_build_bad_options_get_one_line_errors(tmp_path):
     for args, message in ((["--design", "arch"], "--design must be one of harmonic, lab, optimal"),
-                          (["--seed", "-2"], "--seed must be >= 0"),
+                          (["--seed", "-2"], "--seed must be in [0, 4294967295], got -2"),
                           (["--html"], "--html needs --out")):
         result = run_cli("build", *args)
         assert result.returncode == 2, result.stderr
@@ -144,7 +153,7 @@ def test_build_bad_options_get_one_line_errors(tmp_path):
 
 
 def test_campaign_bad_options_get_one_line_errors(tmp_path):
-    for args, message in ((["--trials", "0"], "--trials must be >= 1"),
+    for args, message in ((["--trials", "0"], "--trials must be in [1, 10000], got 0"),
                           (["--trials", "2", "--workers", "0"], "--workers must be >= 1"),
                           (["--trials", "2", "--design", "tower"], "--design must be one of")):
         result = run_cli("campaign", *args, "--out", str(tmp_path))

@@ -118,13 +118,19 @@ def test_robust_method_does_not_use_a_block_twice_and_flags_what_it_cannot_resol
 
 
 @pytest.mark.parametrize("rgb, error, message", [
-    (np.zeros((10, 10, 3), np.float32), ValueError, "rgb must be uint8"),
-    (np.zeros((10, 10), np.uint8), ValueError, "rgb must be H x W x 3"),
-    (np.zeros((0, 10, 3), np.uint8), ValueError, "empty image"),
-    ([[1, 2, 3]], TypeError, "rgb must be a numpy array"),
+    (np.zeros((10, 10, 3), np.float32), ValueError,
+     "image must be an H x W x 3 uint8 RGB array, got a float32 array"),
+    (np.zeros((10, 10), np.uint8), ValueError, "got a uint8 array of shape (10, 10)"),
+    (np.zeros((0, 10, 3), np.uint8), ValueError, "image is 10 x 0 px but the camera"),
+    ([[1, 2, 3]], ValueError, "got a list"),
+    (np.zeros((10, 10, 4), np.uint8), ValueError, "RGBA image: rgb[..., :3]"),
+    # A 1280 x 960 image with a 640 x 480 calibration gave sticks off the table.
+    (np.zeros((960, 1280, 3), np.uint8), ValueError,
+     "image is 1280 x 960 px but the camera was calibrated at 640 x 480 px"),
 ])
 def test_bad_images_get_their_messages(default_scenario, rgb, error, message):
-    with pytest.raises(error, match=message):
+    import re
+    with pytest.raises(error, match=re.escape(message)):
         detect_sticks(rgb, true_camera_model(default_scenario.camera))
 
 

@@ -13,6 +13,7 @@ from drake_bridge.design.bridge import (  # noqa: F401
     two_tower_design,
 )
 from drake_bridge.design.stability import analyze, analyze_build, build_margin  # noqa: F401
+from drake_bridge.errors import DesignError
 
 __all__ = ["BridgeDesign", "Placement", "harmonic_design", "lab_design", "two_tower_design",
            "analyze", "analyze_build", "build_margin", "get_design", "DESIGNS"]
@@ -30,4 +31,4 @@ def get_design(name: str, n_sticks: int = 11, friction: float = 0.0,
     if name == "optimal":
         from drake_bridge.design.optimizer import optimal_design_cached
         return optimal_design_cached(n_sticks, friction, error_mm).design
-    raise ValueError(f"design must be one of {', '.join(DESIGNS)}, got {name!r}")
+    raise DesignError(f"design must be one of {', '.join(DESIGNS)}, got {name!r}")

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 
 from drake_bridge import lab
+from drake_bridge.errors import DesignError
 
 STICK_MM = round(lab.STICK_LENGTH * 1000, 9)  # 75 mm, without the float's last-digit noise
 LEVEL_MM = round(lab.STICK_HEIGHT * 1000, 9)
@@ -81,16 +82,16 @@ def harmonic_design(n_sticks: int = 11) -> BridgeDesign:
 
 def lab_design(n_sticks: int = 11) -> BridgeDesign:
     if n_sticks != 11:
-        raise ValueError(f"the lab design has 11 sticks (its offsets are the report's), "
+        raise DesignError(f"the lab design has 11 sticks (its offsets are the report's), "
                          f"got {n_sticks}")
     return two_tower_design("lab", LAB_OFFSETS_MM)
 
 
 def _check_sticks(n_sticks: int) -> None:
     if n_sticks < 3:
-        raise ValueError(f"a bridge needs at least 3 sticks (two towers and a top), got {n_sticks}")
+        raise DesignError(f"a bridge needs at least 3 sticks (two towers and a top), got {n_sticks}")
     if n_sticks % 2 == 0:
-        raise ValueError(f"two mirrored towers and a top stick take an odd number of sticks, "
+        raise DesignError(f"two mirrored towers and a top stick take an odd number of sticks, "
                          f"got {n_sticks}")
 
 

@@ -22,6 +22,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from drake_bridge.jsonio import dumps
+from drake_bridge.outputs import write_text
 from drake_bridge.paths import cache_dir
 from drake_bridge.design.bridge import (
     STICK_MM,
@@ -32,6 +34,7 @@ from drake_bridge.design.bridge import (
 )
 from drake_bridge.design.robustness import p_stand, unit_errors
 from drake_bridge.design.stability import _feasible, build_margin, find_contacts
+from drake_bridge.errors import DesignError
 
 TOPOLOGIES = ("touching", "separated")
 
@@ -39,11 +42,11 @@ TOPOLOGIES = ("touching", "separated")
 def _check(n_sticks: int, friction: float, error_mm: float, probability: float) -> None:
     _check_sticks(n_sticks)
     if friction < 0 or not math.isfinite(friction):
-        raise ValueError(f"friction must be >= 0, got {friction:g}")
+        raise DesignError(f"friction must be >= 0, got {friction:g}")
     if error_mm < 0 or not math.isfinite(error_mm):
-        raise ValueError(f"placement error must be >= 0 mm, got {error_mm:g}")
+        raise DesignError(f"placement error must be >= 0 mm, got {error_mm:g}")
     if not 0 < probability < 1:
-        raise ValueError(f"required probability must be in (0, 1), got {probability:g}")
+        raise DesignError(f"required probability must be in (0, 1), got {probability:g}")
 
 
 def _structure_above(offsets_top_down: list[float]) -> list[Placement]:
@@ -84,11 +87,11 @@ def greedy_design(n_sticks: int, topology: str, delta, friction: float = 0.0,
     margin kept while placing that level: index 0 is the top stick's supports).
     """
     if topology not in TOPOLOGIES:
-        raise ValueError(f"topology must be one of {', '.join(TOPOLOGIES)}, got {topology!r}")
+        raise DesignError(f"topology must be one of {', '.join(TOPOLOGIES)}, got {topology!r}")
     levels = (n_sticks - 1) // 2
     deltas = [float(delta)] * levels if isinstance(delta, (int, float)) else list(delta)
     if len(deltas) != levels:
-        raise ValueError(f"{len(deltas)} margins given for {levels} tower levels")
+        raise DesignError(f"{len(deltas)} margins given for {levels} tower levels")
     half = STICK_MM / 2
     if topology == "touching":
         top_offsets = [half]
@@ -158,7 +161,7 @@ def optimal_design(n_sticks: int = 11, friction: float = 0.0, error_mm: float = 
             if best is None or design.span_mm() > best[0].span_mm():
                 best = (design, p, margin)
     if best is None:
-        raise ValueError("no design meets the robustness requirement")
+        raise DesignError("no design meets the robustness requirement")
     design, p, margin = best
     design.name = "optimal"
     return OptimalResult(design, design.span_mm(), margin, p, candidates)
@@ -197,6 +200,27 @@ def _cache_file(params: dict) -> Path:
     return cache_dir() / f"optimal-{key}.json"
 
 
+def _load_cached(path: Path, n_sticks: int, friction: float) -> OptimalResult | None:
+    """A cached optimal design, checked: the right number of finite placements whose span
+    and build margin, recomputed, are the ones stored (a hand-edited or corrupt entry is
+    None, and the caller recomputes it)."""
+    try:
+        data = json.loads(path.read_text())
+        placements = [Placement(int(p["level"]), float(p["y_mm"]), float(p.get("yaw_deg", 90.0)))
+                      for p in data["placements"]]
+        design = BridgeDesign("optimal", placements, notes=str(data["notes"]))
+        numbers = [float(data[k]) for k in ("span_mm", "margin_mm", "p_stand")]
+        if len(placements) != n_sticks or not all(map(math.isfinite, numbers)) or \
+                not all(math.isfinite(p.y_mm) and p.level >= 1 for p in placements):
+            return None
+        if abs(design.span_mm() - numbers[0]) > 1e-6 or \
+                abs(build_margin(design, friction) - numbers[1]) > 0.01:
+            return None
+        return OptimalResult(design, numbers[0], numbers[1], numbers[2], data["candidates"])
+    except (OSError, KeyError, TypeError, ValueError, AttributeError):
+        return None
+
+
 def optimal_design_cached(n_sticks: int = 11, friction: float = 0.0, error_mm: float = 2.0,
                           probability: float = 0.95, samples: int = 200, seed: int = 0,
                           use_cache: bool = True) -> OptimalResult:
@@ -205,19 +229,14 @@ def optimal_design_cached(n_sticks: int = 11, friction: float = 0.0, error_mm: f
                   probability=probability, samples=samples, seed=seed)
     path = _cache_file(params)
     if use_cache and path.is_file():
-        try:
-            data = json.loads(path.read_text())
-            design = BridgeDesign("optimal", [Placement(**p) for p in data["placements"]],
-                                  notes=data["notes"])
-            return OptimalResult(design, data["span_mm"], data["margin_mm"], data["p_stand"],
-                                 data["candidates"])
-        except (KeyError, TypeError, ValueError):
-            pass  # an unreadable cache entry is recomputed
+        cached = _load_cached(path, n_sticks, friction)
+        if cached is not None:
+            return cached
     result = optimal_design(n_sticks, friction, error_mm, probability, samples=samples, seed=seed)
     if use_cache:
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(json.dumps(dict(
+            write_text(path, dumps(dict(
                 placements=[dataclasses.asdict(p) for p in result.design.placements],
                 notes=result.design.notes, span_mm=result.span_mm, margin_mm=result.margin_mm,
                 p_stand=result.p_stand, candidates=result.candidates)))

@@ -10,6 +10,17 @@ from drake_bridge.design.stability import StabilityResult
 BLOCK_COLOURS = ("#f2d11a", "#80268f", "#1aad40")  # yellow, purple, green
 
 
+PLOT_SOFTWARE = "drake_bridge design --plot"   # marks a plot as ours (it may be replaced)
+
+
+def is_design_plot(path) -> bool:
+    try:
+        with open(path, "rb") as f:
+            return PLOT_SOFTWARE.encode() in f.read(4096)
+    except OSError:
+        return False
+
+
 def plot_side_view(result: StabilityResult, path: str | Path, title: str = "") -> Path:
     import matplotlib
 
@@ -51,6 +62,6 @@ def plot_side_view(result: StabilityResult, path: str | Path, title: str = "") -
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=120, metadata={"Software": PLOT_SOFTWARE})
     plt.close(fig)
     return path

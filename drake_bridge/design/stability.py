@@ -19,9 +19,11 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from pydrake.solvers import ClpSolver, MathematicalProgram
 
 from drake_bridge.design.bridge import LEVEL_MM, STICK_MM, BridgeDesign, Placement
+from drake_bridge.errors import DesignError
 
 TOUCH_TOL_MM = 1e-6   # end faces this close count as touching
 _HALF = STICK_MM / 2
@@ -76,7 +78,7 @@ def find_contacts(sticks: list[Placement], table=(-math.inf, math.inf)) -> list[
             elif t.level == s.level and j < i:
                 gap = abs(s.y_mm - t.y_mm) - STICK_MM
                 if gap < -TOUCH_TOL_MM:
-                    raise ValueError(f"sticks {j} and {i} overlap on level {s.level} "
+                    raise DesignError(f"sticks {j} and {i} overlap on level {s.level} "
                                      f"({-gap:.3f} mm)")
                 if gap <= TOUCH_TOL_MM:
                     left, right = (j, i) if t.y_mm < s.y_mm else (i, j)
@@ -86,6 +88,13 @@ def find_contacts(sticks: list[Placement], table=(-math.inf, math.inf)) -> list[
     return contacts
 
 
+# Friction coefficients above this are analysed at it. More friction never makes a stack
+# less stable (the set of balancing forces only grows), so the cap is conservative; and
+# beyond it the program is badly scaled (measured before the cap: the lab design's margin
+# is 12.83 mm from mu = 0.5 to 1e3, then falls to -1.44 mm at mu = 1e6).
+MU_CAP = 2.0
+
+
 def _equilibrium(sticks, contacts, delta, mu, residual=False):
     """(A, b, lb, ub, C, active) of the balance equations A x = b, lb <= x <= ub, C x <= 0,
     with every contact shrunk by `delta` (one number, or one per contact).
@@ -93,6 +102,7 @@ def _equilibrium(sticks, contacts, delta, mu, residual=False):
     x holds, per active contact, [n_a, t_a, n_b, t_b]; with residual=True it ends with
     per-stick residual moments (r+, r-) >= 0. `active` lists the contacts used.
     """
+    mu = min(mu, MU_CAP)
     deltas = np.broadcast_to(np.asarray(delta, dtype=float), (len(contacts),))
     keep = [k for k, c in enumerate(contacts)
             if deltas[k] <= 0 or c.width() > 2 * deltas[k] + 1e-12]
@@ -329,9 +339,12 @@ def build_stands(stages, friction: float = 0.0) -> bool:
 
 def _check_inputs(sticks, friction) -> None:
     if friction < 0 or not math.isfinite(friction):
-        raise ValueError(f"friction must be >= 0, got {friction:g}")
+        raise DesignError(f"friction must be >= 0, got {friction:g}")
     if not sticks:
-        raise ValueError("no sticks to analyse")
+        raise DesignError("no sticks to analyse")
     for i, s in enumerate(sticks):
         if s.level < 1:
-            raise ValueError(f"stick {i}: level must be >= 1, got {s.level}")
+            raise DesignError(f"stick {i}: level must be >= 1, got {s.level}")
+        if not (math.isfinite(s.y_mm) and abs(s.y_mm) <= 1000.0):
+            raise DesignError(f"stick {i}: y offset must be finite and within +-1000 mm, "
+                              f"got {s.y_mm!r}")

@@ -27,6 +27,9 @@ import cv2
 import numpy as np
 
 from drake_bridge import lab
+from drake_bridge.errors import CalibrationError, DrakeBridgeError, FileContentError
+from drake_bridge.jsonio import dumps
+from drake_bridge.outputs import write_text
 from drake_bridge.perception.detection import CameraModel, measure_blobs
 from drake_bridge.scenario import Scenario
 
@@ -50,6 +53,23 @@ class LabCalibration:
     theta: float                  # rad
     t: tuple[float, float]        # world xy of the image centre (m)
     centre: tuple[float, float] = (240.0, 320.0)  # (row0, col0)
+    image_size: tuple[int, int] | None = None     # (width, height) px it was fitted at
+
+    def __post_init__(self):
+        def bad(field, why):
+            raise CalibrationError(f"lab calibration field '{field}' {why}")
+        if not (math.isfinite(self.beta) and 100.0 <= self.beta <= 1e5):
+            bad("beta", f"must be a scale in 100..1e5 px/m, got {self.beta!r}")
+        if not math.isfinite(self.theta):
+            bad("theta", f"must be a finite angle (rad), got {self.theta!r}")
+        if len(self.t) != 2 or not all(math.isfinite(v) and abs(v) < 5.0 for v in self.t):
+            bad("t", f"must be a world point (x, y) within 5 m, got {self.t!r}")
+        if len(self.centre) != 2 or not all(math.isfinite(v) and 0 <= v <= 8192
+                                            for v in self.centre):
+            bad("centre", f"must be a pixel (row, col) in 0..8192, got {self.centre!r}")
+        if self.image_size is not None and not (
+                len(self.image_size) == 2 and all(16 <= int(v) <= 8192 for v in self.image_size)):
+            bad("image_size", f"must be (width, height) in 16..8192 px, got {self.image_size}")
 
     def back_project(self, pixels: np.ndarray, height: float) -> np.ndarray:
         """World points (N x 3) for pixels (N x 2, (u, v) = (col, row)); the height is
@@ -75,19 +95,19 @@ def fit_lab_calibration(pixels: np.ndarray, world_xy: np.ndarray,
     pixels = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
     world_xy = np.asarray(world_xy, dtype=np.float64).reshape(-1, 2)
     if len(pixels) != len(world_xy):
-        raise ValueError(f"{len(pixels)} pixels for {len(world_xy)} world points")
+        raise CalibrationError(f"{len(pixels)} pixels for {len(world_xy)} world points")
     if len(pixels) < 2:
-        raise ValueError(f"the lab calibration needs at least 2 known points, got {len(pixels)}")
+        raise CalibrationError(f"the lab calibration needs at least 2 known points, got {len(pixels)}")
     centre = (image_size[1] / 2, image_size[0] / 2)
     a = (pixels[:, 1] - centre[0]) + 1j * (pixels[:, 0] - centre[1])
     b = world_xy[:, 0] + 1j * world_xy[:, 1]
     ac, bc = a - a.mean(), b - b.mean()
     if np.abs(ac).max() < 1.0:
-        raise ValueError("the lab calibration's known points must be apart in the image")
+        raise CalibrationError("the lab calibration's known points must be apart in the image")
     z = (bc * np.conj(ac)).sum() / (np.abs(ac) ** 2).sum()
     t = b.mean() - z * a.mean()
     return LabCalibration(float(1.0 / abs(z)), float(np.angle(z)), (float(t.real), float(t.imag)),
-                          centre)
+                          centre, (int(image_size[0]), int(image_size[1])))
 
 
 # ---- Finding the calibration targets in images ----
@@ -143,14 +163,14 @@ def calibrate_intrinsics(images: list[np.ndarray]) -> tuple[np.ndarray, np.ndarr
     checkerboard images. Views whose corners fit much worse than the others (a corner
     found on the wrong edge) are dropped and the calibration is solved again."""
     if not images:
-        raise ValueError("no calibration images")
+        raise CalibrationError("no calibration images")
     h, w = images[0].shape[:2]
     views = [c.astype(np.float32).reshape(-1, 1, 2) for c in (find_board(im) for im in images)
              if c is not None]
     obj = board_object_points()
     while True:
         if len(views) < 4:
-            raise ValueError(f"the checkerboard was found in {len(views)} of {len(images)} "
+            raise CalibrationError(f"the checkerboard was found in {len(views)} of {len(images)} "
                              "images; at least 4 are needed")
         # k3 fixed at 0: a webcam's lens needs k1, k2 (and tangential terms); a free k3
         # only fits the noise.
@@ -194,7 +214,8 @@ def nominal_camera(scenario: Scenario, K: np.ndarray | None = None) -> CameraMod
     if K is None:
         f = camera_fx(c)
         K = np.array([[f, 0, c.width / 2 - 0.5], [0, f, c.height / 2 - 0.5], [0, 0, 1]])
-    return CameraModel(K, np.zeros(5), pose_to_transform(c.pose).GetAsMatrix4())
+    return CameraModel(K, np.zeros(5), pose_to_transform(c.pose).GetAsMatrix4(),
+                       (c.width, c.height))
 
 
 def calibrate_extrinsics(marker_image: np.ndarray, scenario: Scenario, K: np.ndarray,
@@ -205,18 +226,19 @@ def calibrate_extrinsics(marker_image: np.ndarray, scenario: Scenario, K: np.nda
     predicted = nominal_camera(scenario, K).project(known)
     pairs = _match(tops, predicted, max_px=60.0)
     if len(pairs) < 4:
-        raise ValueError(f"found {len(pairs)} of the {len(known)} table markers where they "
-                         "should be; at least 4 are needed for the camera pose")
+        raise CalibrationError(f"found {len(pairs)} of the {len(known)} table markers where "
+                               "they should be; at least 4 are needed for the camera pose")
     obj = known[[p for _, p in pairs]]
     img = tops[[o for o, _ in pairs]]
     ok, rvec, tvec = cv2.solvePnP(obj, img, K, distortion, flags=cv2.SOLVEPNP_IPPE)
     if not ok:
-        raise ValueError("solvePnP found no camera pose from the table markers")
+        raise CalibrationError("solvePnP found no camera pose from the table markers")
     rvec, tvec = cv2.solvePnPRefineLM(obj, img, K, distortion, rvec, tvec)
     R_CW, _ = cv2.Rodrigues(rvec)
     X_CW = np.eye(4)
     X_CW[:3, :3], X_CW[:3, 3] = R_CW, tvec.ravel()
-    camera = CameraModel(K, np.asarray(distortion, np.float64), np.linalg.inv(X_CW))
+    h, w = marker_image.shape[:2]
+    camera = CameraModel(K, np.asarray(distortion, np.float64), np.linalg.inv(X_CW), (w, h))
     rms = float(np.sqrt(np.mean(np.sum((camera.project(obj) - img) ** 2, axis=1))))
     return camera, len(pairs), rms
 
@@ -228,7 +250,7 @@ def calibrate_lab(marker_image: np.ndarray, scenario: Scenario) -> tuple[LabCali
     known = marker_points(scenario)
     pairs = _match(blobs, nominal_camera(scenario).project(known), max_px=60.0)
     if len(pairs) < 2:
-        raise ValueError(f"found {len(pairs)} table markers; the lab calibration needs 2")
+        raise CalibrationError(f"found {len(pairs)} table markers; the lab calibration needs 2")
     px = blobs[[o for o, _ in pairs]]
     xy = known[[p for _, p in pairs], :2]
     h, w = marker_image.shape[:2]
@@ -251,7 +273,7 @@ def calibrate(scenario: Scenario, kind: str = "full") -> Calibration:
     from drake_bridge.perception.targets import calibration_images
 
     if kind not in KINDS:
-        raise ValueError(f"calibration must be one of {', '.join(KINDS)}; got {kind!r}")
+        raise CalibrationError(f"calibration must be one of {', '.join(KINDS)}; got {kind!r}")
     boards, marker_image = calibration_images(scenario, with_boards=(kind == "full"))
     if kind == "lab":
         calib, used, rms = calibrate_lab(marker_image, scenario)
@@ -272,50 +294,104 @@ def save_calibration(calibration: Calibration, path: str | Path) -> Path:
         data = {"kind": "full", "K": np.asarray(cam.K).tolist(),
                 "distortion": np.asarray(cam.distortion).tolist(),
                 "X_WC": np.asarray(cam.X_WC).tolist()}
-    data["report"] = {k: (None if isinstance(v, float) and math.isnan(v) else v)
-                      for k, v in asdict(calibration.report).items()}  # JSON has no NaN
+    if cam.image_size is not None:
+        data["image_size"] = [int(v) for v in cam.image_size]
+    data["report"] = asdict(calibration.report)   # NaN (not measured) is written as null
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(data, indent=2))
-    return path
+    return write_text(path, dumps(data))
+
+
+def is_calibration_file(path) -> bool:
+    """Whether a file is one save_calibration wrote (so --out may replace it)."""
+    try:
+        data = json.loads(Path(path).read_text()[:1_000_000])
+    except (OSError, ValueError, UnicodeDecodeError):
+        return False
+    return isinstance(data, dict) and data.get("kind") in KINDS and "report" in data
+
+
+_REPORT_FIELDS = {"views_used": int, "views_total": int, "intrinsics_rms_px": float,
+                  "markers_used": int, "markers_rms_px": float}
+
+
+def _report_from(data, kind: str) -> CalibrationReport:
+    if data is None:
+        return CalibrationReport(kind)
+    if not isinstance(data, dict):
+        raise CalibrationError(f"field 'report' must be a mapping, got {type(data).__name__}")
+    values = {}
+    for key, value in data.items():
+        if key == "kind":
+            if value != kind:
+                raise CalibrationError(f"field 'report.kind' is {value!r}, the file's kind "
+                                       f"is {kind!r}")
+            continue
+        if key not in _REPORT_FIELDS:
+            raise CalibrationError(f"field 'report.{key}' is unknown; a report has: "
+                                   + ", ".join(_REPORT_FIELDS))
+        if value is None and _REPORT_FIELDS[key] is float:
+            values[key] = math.nan
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                not math.isfinite(value) or value < 0:
+            raise CalibrationError(f"field 'report.{key}' must be a number >= 0, got "
+                                   f"{value!r}")
+        values[key] = _REPORT_FIELDS[key](value)
+    return CalibrationReport(kind, **values)
 
 
 def load_calibration(path: str | Path) -> Calibration:
-    """A calibration written by save_calibration; ValueError naming what is wrong."""
+    """A calibration written by save_calibration, checked (finite numbers, a proper K, a
+    rigid pose of a camera above the table looking at it, plausible scales);
+    CalibrationError naming the file and field."""
     path = Path(path)
     try:
-        data = json.loads(path.read_text())
+        text = path.read_bytes()[:1_000_001]
+        if len(text) > 1_000_000:
+            raise CalibrationError(f"calibration file {path} is larger than 1 MB")
+        data = json.loads(text)
     except OSError as e:
-        raise ValueError(f"cannot read calibration file {path}: {e.strerror}") from None
-    except json.JSONDecodeError as e:
-        raise ValueError(f"calibration file {path} is not JSON: {e}") from None
+        raise CalibrationError(f"cannot read calibration file {path}: {e.strerror}") from None
+    except (ValueError, UnicodeDecodeError) as e:
+        raise CalibrationError(f"calibration file {path} is not JSON: "
+                               f"{str(e).splitlines()[0][:100]}") from None
     kind = data.get("kind") if isinstance(data, dict) else None
     try:
+        size = data.get("image_size")
+        size = None if size is None else tuple(int(v) for v in size)
         if kind == "lab":
             camera = LabCalibration(float(data["beta"]), float(data["theta"]),
-                                    tuple(map(float, data["t"])), tuple(map(float, data["centre"])))
+                                    tuple(map(float, data["t"])), tuple(map(float, data["centre"])),
+                                    size)
         elif kind == "full":
             K, X = np.array(data["K"], float), np.array(data["X_WC"], float)
             dist = np.array(data["distortion"], float)
-            if K.shape != (3, 3) or X.shape != (4, 4) or dist.shape != (5,):
-                raise ValueError("K must be 3 x 3, X_WC 4 x 4 and distortion 5 numbers")
-            camera = CameraModel(K, dist, X)
+            camera = CameraModel(K, dist, X, size)
         else:
-            raise ValueError(f"'kind' must be one of {', '.join(KINDS)}, got {kind!r}")
-        report = CalibrationReport(**{k: (math.nan if v is None else v) for k, v in
-                                      data.get("report", {"kind": kind}).items()})
-    except (KeyError, TypeError) as e:
-        raise ValueError(f"calibration file {path}: missing or bad field {e}") from None
-    except ValueError as e:
-        raise ValueError(f"calibration file {path}: {e}") from None
+            raise CalibrationError(f"field 'kind' must be one of {', '.join(KINDS)}, got "
+                                   f"{str(kind)[:40]!r}")
+        report = _report_from(data.get("report"), kind)
+    except KeyError as e:
+        raise CalibrationError(f"calibration file {path}: missing field {e}") from None
+    except (TypeError, ValueError) as e:  # numbers that are not numbers, ragged arrays
+        if isinstance(e, DrakeBridgeError):
+            raise CalibrationError(f"calibration file {path}: {e}") from None
+        raise CalibrationError(f"calibration file {path}: a field is not a number or "
+                               f"array of the right shape ({str(e)[:100]})") from None
     return Calibration(camera, report)
 
 
 def _scenario_key(scenario: Scenario, kind: str) -> str:
     here = Path(__file__).parent
     code = b"".join((here / f).read_bytes() for f in ("calibration.py", "targets.py"))
-    setup = json.dumps({"camera": asdict(scenario.camera), "markers": scenario.markers,
-                        "kind": kind}, sort_keys=True)
+    # What the calibration depends on: the camera and its lens, the markers; not the lens
+    # noise's seed (a calibration is made once and used for every run after it, as in
+    # the lab: keyed by the seed, every seeded build calibrated again).
+    camera = asdict(scenario.camera)
+    camera["lens"].pop("seed")
+    setup = json.dumps({"camera": camera, "markers": scenario.markers, "kind": kind},
+                       sort_keys=True)
     return hashlib.sha256(setup.encode() + code).hexdigest()[:20]
 
 
@@ -327,9 +403,11 @@ def calibration_for(scenario: Scenario, kind: str = "full", use_cache: bool = Tr
     path = cache_dir() / f"calibration-{_scenario_key(scenario, kind)}.json"
     if use_cache and path.is_file():
         try:
-            return load_calibration(path)
-        except ValueError:
-            pass  # an unreadable cache entry is recomputed
+            cached = load_calibration(path)
+            if cached.camera.image_size == (scenario.camera.width, scenario.camera.height):
+                return cached
+        except CalibrationError:
+            pass  # an unreadable or implausible cache entry is recomputed
     result = calibrate(scenario, kind)
     if use_cache:
         try:

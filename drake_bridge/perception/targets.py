@@ -71,9 +71,18 @@ def board_poses(scenario: Scenario) -> list[RigidTransform]:
     return poses
 
 
+# The calibration session's own image noise: it is done once, before (and apart from) the
+# runs that use it, so its images do not depend on a run's lens-noise seed.
+CALIBRATION_NOISE_SEED = 0
+
+
 def calibration_images(scenario: Scenario, with_boards: bool = True):
     """(board images, marker image): the camera's view of the board in each of
-    board_poses(), and of the bare table with its markers (the board put away)."""
+    board_poses(), and of the bare table with its markers (the board put away). The
+    noise is the calibration session's (CALIBRATION_NOISE_SEED), not the scenario's."""
+    import dataclasses
+    camera = dataclasses.replace(scenario.camera, lens=dataclasses.replace(
+        scenario.camera.lens, seed=CALIBRATION_NOISE_SEED))
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
     parser = Parser(plant)
@@ -82,7 +91,7 @@ def calibration_images(scenario: Scenario, with_boards: bool = True):
     add_markers(plant, scenario.markers)
     (board,) = parser.AddModelsFromString(board_sdf(), "sdf")
     plant.Finalize()
-    _, lens = add_camera(builder, scene_graph, scenario.camera)
+    _, lens = add_camera(builder, scene_graph, camera)
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyMutableContextFromRoot(context)

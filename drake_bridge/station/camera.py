@@ -75,4 +75,4 @@ def true_camera_model(camera: Camera):
     from drake_bridge.perception.detection import CameraModel
 
     return CameraModel(output_intrinsics(camera), np.array(camera.lens.distortion, float),
-                       true_camera_pose(camera).GetAsMatrix4())
+                       true_camera_pose(camera).GetAsMatrix4(), (camera.width, camera.height))

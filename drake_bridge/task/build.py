@@ -23,7 +23,9 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus
 
 from drake_bridge.design import get_design
 from drake_bridge.design.bridge import BridgeDesign
+from drake_bridge.errors import ScenarioError, UsageError
 from drake_bridge.motion.arm_clearance import ArmClearance
+from drake_bridge.outputs import prepare_out_dir, write_text
 from drake_bridge.perception.calibration import Calibration, calibration_for
 from drake_bridge.perception.detection import CameraModel
 from drake_bridge.perception.system import PerceptionSystem
@@ -137,9 +139,17 @@ class BuildReport:
     calibration: dict
     perception: str
     files: dict = field(default_factory=dict)
+    placed_stand: bool = False   # what was placed stands (`stands`: the whole bridge does)
 
     def outcome_line(self) -> str:
-        return (f"{'stands' if self.stands else 'does NOT stand'}: {self.levels} levels, span "
+        if self.stands:
+            head = "stands"
+        elif self.placed_stand:
+            head = "incomplete (what was placed stands)"
+        else:
+            head = "does NOT stand"
+        levels = f"{self.levels} level" + ("" if self.levels == 1 else "s")
+        return (f"{head}: {levels}, span "
                 f"{self.span_mm:.1f} mm, {self.sticks_placed} of {self.sticks_total} sticks "
                 f"placed ({self.design} design, {self.sim_time_s:.1f} s simulated in "
                 f"{self.wall_time_s:.0f} s)")
@@ -147,6 +157,24 @@ class BuildReport:
     def to_json(self) -> str:
         from drake_bridge.jsonio import dumps
         return dumps(dataclasses.asdict(self))
+
+
+def check_sticks_for(scenario: Scenario, design: BridgeDesign, progress=None) -> None:
+    """Refuse up front a layout with fewer sticks than the design places (ScenarioError),
+    rather than find out at the placement that has none; say so when fewer are in reach."""
+    from drake_bridge.motion.reachability import stick_reach
+
+    need = len(design.placements)
+    poses = scenario.stick_poses()
+    if len(poses) < need:
+        raise ScenarioError(f"scenario field 'sticks' lays out {len(poses)} sticks; the "
+                            f"{design.name} design places {need}")
+    reach = stick_reach(robot_kinematics(scenario), scenario)
+    out = [r for r in reach if not r.reachable]
+    if len(poses) - len(out) < need and progress is not None:
+        progress(f"note: only {len(poses) - len(out)} of {len(poses)} sticks are in reach "
+                 f"(out: {', '.join(r.name for r in out)}); the {design.name} design places "
+                 f"{need}, so the build can place at most {len(poses) - len(out)}")
 
 
 def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int | None = None,
@@ -157,6 +185,9 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
     options = options or BuildOptions()
     if isinstance(design, str):
         design = get_design(design)
+    check_sticks_for(scenario, design, progress)
+    if out_dir is not None:
+        prepare_out_dir(out_dir)
     meshcat = None
     if html:
         from drake_bridge.visualization import start_meshcat
@@ -225,13 +256,14 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
         outcome.sticks_total, design.name, seed, context.get_time(),
         time.perf_counter() - wall0, stop_reason, events, placements,
         outcome.predicted_margin_mm, outcome.achieved_margin_mm, outcome.max_move_mm,
-        dataclasses.asdict(h.calibration.report), options.method)
+        dataclasses.asdict(h.calibration.report), options.method,
+        placed_stand=outcome.placed_stand)
     if out_dir is not None:
         from drake_bridge.task.figures import write_figures
         report.files = write_figures(Path(out_dir), h, context, design, outcome, first_frame,
                                      meshcat)
         report.wall_time_s = time.perf_counter() - wall0
-        (Path(out_dir) / "report.json").write_text(report.to_json())
+        write_text(Path(out_dir) / "report.json", report.to_json())
         report.files["report"] = str(Path(out_dir) / "report.json")
     return report
 
@@ -256,5 +288,5 @@ def build(scenario: Scenario | str | None = None, design: BridgeDesign | str = "
         from drake_bridge.perception.job import with_seed
         scenario = with_seed(scenario, seed)
     if html and out_dir is None:
-        raise ValueError("html=True needs an out_dir to write replay.html to")
+        raise UsageError("html=True needs an out_dir to write replay.html to")
     return run_build(scenario, design, seed, options, out_dir, html, progress)

@@ -17,7 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_bridge.errors import UsageError
 from drake_bridge.jsonio import dumps
+from drake_bridge.outputs import write_text
 
 
 def _trial(args):
@@ -95,47 +97,122 @@ def plot_campaign(path: Path, summary: dict) -> Path:
     return path
 
 
-def _write(out_dir: Path, results: list[dict], trials: int, workers: int, first_seed: int,
-           wall_time_s: float, total_jobs: int) -> dict:
-    """campaign.json as it stands: rewritten after every trial, so an interrupted campaign
-    keeps what it has (`complete` says whether every trial is in)."""
+def _write(out_dir: Path, results: list[dict], trials: int, first_seed: int, designs,
+           total_jobs: int, identity: dict, runs: list[dict]) -> dict:
+    """campaign.json as it stands: rewritten whole after every trial, so an interrupted
+    campaign keeps what it has (`complete` says whether every trial is in); `runs` keeps
+    each run's workers and wall time (a resumed run adds one)."""
     results = sorted(results, key=lambda r: (r["design"], r["seed"]))
-    data = {"trials_per_design": trials, "workers": workers, "first_seed": first_seed,
-            "wall_time_s": wall_time_s, "complete": len(results) >= total_jobs,
+    last = runs[-1] if runs else {}
+    data = {"format": CAMPAIGN_FORMAT, "trials_per_design": trials, "first_seed": first_seed,
+            "design_names": list(designs), **identity,
+            "workers": last.get("workers"), "wall_time_s": sum(r["wall_time_s"] for r in runs),
+            "runs": runs, "complete": len(results) >= total_jobs,
             "trials_done": len(results), "designs": summarize(results) if results else {},
             "trials": results}
-    tmp = out_dir / "campaign.json.tmp"
-    tmp.write_text(dumps(data))
-    tmp.replace(out_dir / "campaign.json")
+    write_text(out_dir / "campaign.json", dumps(data))
     return data
 
 
-def _done_before(out_dir: Path) -> list[dict]:
-    """The trials of an earlier, interrupted run in out_dir (none if there is none)."""
+CAMPAIGN_FORMAT = "drake_bridge campaign 2"
+
+
+def _scenario_identity(scenario_path) -> dict:
+    """What a campaign's trials depend on besides design and seed: the scenario (its
+    file's bytes; the default scenario by name)."""
+    import hashlib
+
+    from drake_bridge.paths import default_scenario_file
+    path = Path(scenario_path) if scenario_path else Path(default_scenario_file())
+    return {"scenario": str(scenario_path) if scenario_path else "default",
+            "scenario_sha256": hashlib.sha256(path.read_bytes()).hexdigest()[:16]}
+
+
+def _previous(out_dir: Path, resume: bool, force: bool, wanted, identity) -> tuple[list, list]:
+    """(trials, runs) of the campaign already in out_dir that this run keeps. Without
+    --resume an existing campaign is never replaced unless --force; with it, a file that
+    cannot be read, was run on another scenario, or holds trials this run would drop is
+    refused (UsageError), never silently overwritten."""
     import json
     path = out_dir / "campaign.json"
-    if not path.is_file():
-        return []
+    if not path.exists() or force:
+        return [], []
     try:
-        return list(json.loads(path.read_text())["trials"])
-    except (ValueError, KeyError, TypeError):
-        return []
+        data = json.loads(path.read_text())
+        old = list(data["trials"])
+        keys = {(t["design"], int(t["seed"])) for t in old}
+        runs = list(data.get("runs") or [{"workers": data.get("workers"),
+                                           "wall_time_s": float(data.get("wall_time_s", 0.0)),
+                                           "trials_run": len(old)}])
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as e:
+        raise UsageError(f"{path} exists but cannot be read as a campaign ({type(e).__name__}); "
+                         "move it away, or add --force to replace it") from None
+    if not resume:
+        raise UsageError(f"{path} already holds a campaign ({len(old)} trials); add --resume "
+                         "to continue it, --force to replace it, or give another --out")
+    sha = data.get("scenario_sha256")
+    if sha is not None and sha != identity["scenario_sha256"]:
+        raise UsageError(f"--resume: {path} was run on scenario {data.get('scenario')!r} "
+                         f"(sha {sha}), not on {identity['scenario']!r} "
+                         f"(sha {identity['scenario_sha256']}); give another --out")
+    extra = sorted(keys - wanted)
+    if extra:
+        raise UsageError(f"--resume: {path} holds {len(extra)} trials this campaign would not "
+                         f"keep (e.g. {extra[0][0]} seed {extra[0][1]}); give the same or more "
+                         "--design and --trials, or another --out")
+    return old, runs
+
+
+def _worker_init() -> None:
+    """Each worker: Ctrl-C is the main process's to handle (it stops the workers); one
+    thread for Drake and OpenMP (the workers already fill the cores)."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    os.environ["DRAKE_NUM_THREADS"] = os.environ["OMP_NUM_THREADS"] = "1"
+
+
+def _stop_workers(pool) -> None:
+    """End every worker now (a trial in progress is lost; finished ones are kept)."""
+    processes = list(getattr(pool, "_processes", {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in processes:
+        if p.is_alive():
+            p.terminate()
+    for p in processes:
+        p.join(timeout=5)
+        if p.is_alive():
+            p.kill()
+
+
+def worker_count(requested: int | None, jobs: int) -> tuple[int, str]:
+    """(workers, note): at most one per core and one per trial."""
+    cores = os.cpu_count() or 1
+    n = max(1, min(requested or cores, cores, jobs))
+    note = "" if requested is None or requested == n else \
+        f"--workers {requested} capped at {n} (one per core and per trial; {cores} cores)"
+    return n, note
 
 
 def run_campaign(trials: int, designs: list[str], workers: int | None = None,
                  out_dir: str | Path = "out/campaign", scenario_path: str | None = None,
-                 first_seed: int = 0, stream=sys.stdout, resume: bool = False) -> dict:
+                 first_seed: int = 0, stream=sys.stdout, resume: bool = False,
+                 force: bool = False) -> dict:
     """Run the trials; with `resume`, the trials already in out_dir/campaign.json (an
-    interrupted run with the same designs and seeds) are kept and not run again."""
+    interrupted run with the same designs and seeds) are kept and not run again. Ctrl-C or
+    SIGTERM stops every worker within seconds and keeps the finished trials."""
+    import signal
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    workers = workers or os.cpu_count() or 1
     jobs = [(d, first_seed + k, scenario_path) for d in designs for k in range(trials)]
     wanted = {(d, seed) for d, seed, _ in jobs}
-    results = [r for r in _done_before(out_dir) if (r["design"], r["seed"]) in wanted] \
-        if resume else []
+    identity = _scenario_identity(scenario_path)
+    results, runs = _previous(out_dir, resume, force, wanted, identity)
     have = {(r["design"], r["seed"]) for r in results}
     todo = [job for job in jobs if (job[0], job[1]) not in have]
+    workers, note = worker_count(workers, max(1, len(todo)))
+    if note:
+        stream.write(f"campaign: {note}\n")
     # The calibration and the optimal design are cached per user: do them once, here.
     from drake_bridge.design import get_design
     from drake_bridge.perception.calibration import calibration_for
@@ -144,26 +221,50 @@ def run_campaign(trials: int, designs: list[str], workers: int | None = None,
     for d in designs:
         get_design(d)
     t0 = time.perf_counter()
-    data = _write(out_dir, results, trials, workers, first_seed, 0.0, len(jobs))
-    pool = ProcessPoolExecutor(max_workers=workers)
-    try:
-        futures = [pool.submit(_trial, job) for job in todo]
-        for future in as_completed(futures):
-            results.append(future.result())
-            r = results[-1]
-            done = len(results)
-            data = _write(out_dir, results, trials, workers, first_seed,
-                          time.perf_counter() - t0, len(jobs))
-            bar = "#" * int(30 * done / len(jobs))
-            stream.write(f"\r[{bar:30s}] {done}/{len(jobs)}  {r['design']} seed {r['seed']}: "
-                         f"{'stands' if not r['failure'] else r['failure'][:40]:40s}")
-            stream.flush()
-    except KeyboardInterrupt:
-        stream.write(f"\ninterrupted: {len(results)} of {len(jobs)} trials kept in "
-                     f"{out_dir / 'campaign.json'} (run again with --resume)")
-    finally:
-        pool.shutdown(wait=False, cancel_futures=True)
-    stream.write("\n")
+    runs = runs + [{"workers": workers, "wall_time_s": 0.0, "trials_run": 0}]
+
+    def write() -> dict:
+        runs[-1].update(wall_time_s=time.perf_counter() - t0,
+                        trials_run=len(results) - len(have))
+        return _write(out_dir, results, trials, first_seed, designs, len(jobs), identity, runs)
+
+    data = write()
+    previous_term = signal.getsignal(signal.SIGTERM)
+
+    def on_term(signum, frame):
+        raise KeyboardInterrupt
+
+    if todo:
+        signal.signal(signal.SIGTERM, on_term)
+        pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init)
+        try:
+            futures = [pool.submit(_trial, job) for job in todo]
+            for future in as_completed(futures):
+                results.append(future.result())
+                r = results[-1]
+                done = len(results)
+                data = write()
+                bar = "#" * int(30 * done / len(jobs))
+                stream.write(f"\r[{bar:30s}] {done}/{len(jobs)}  {r['design']} seed "
+                             f"{r['seed']}: {'stands' if not r['failure'] else r['failure'][:40]:40s}")
+                stream.flush()
+            pool.shutdown(wait=True)
+        except KeyboardInterrupt:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C: nothing to add
+            _stop_workers(pool)
+            data = write()
+            stream.write(f"\ncampaign: {len(results)} of {len(jobs)} trials kept in "
+                         f"{out_dir / 'campaign.json'} (run again with --resume)")
+            stream.write("\n")
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+            signal.signal(signal.SIGTERM, previous_term)
+            raise
+        except BaseException:
+            _stop_workers(pool)
+            raise
+        finally:
+            signal.signal(signal.SIGTERM, previous_term)
+        stream.write("\n")
     if data["designs"]:
         plot_campaign(out_dir / "campaign.png", data["designs"])
     return data

@@ -2,8 +2,10 @@
 
 `OutcomeRecorder` (in the diagram) watches every stick over the settling window the
 planner opens after its last release; `measure_outcome` then matches the design's
-placements to the sticks where they are and reports `stands` (no stick moved more than
-2 mm in the window, and no stick but the bottom ones touches the table), `levels`,
+placements to the sticks where they are and reports `stands` (every placement made, no
+stick moved more than 2 mm in the window, and no stick but the bottom ones touches the
+table), `placed_stand` (the same of whatever was placed), `levels` (complete levels of
+what was placed, when it stands),
 `span_mm` (outer end to outer end along the bridge axis), per-placement errors, and the
 design's predicted margin beside the margin of the bridge as built.
 """
@@ -103,6 +105,9 @@ class Outcome:
     predicted_margin_mm: float = math.nan
     achieved_margin_mm: float = math.nan
     settle_window_s: float = math.nan
+    # What was placed stands (still in the window, nothing fallen), complete or not;
+    # `stands` is the bridge: every placement made and standing.
+    placed_stand: bool = False
 
 
 def _lowest_z(X: RigidTransform) -> float:
@@ -154,7 +159,8 @@ def measure_outcome(design: BridgeDesign, stick_poses: list[RigidTransform],
     placed_moves = [moves[po.stick] for po in placed] if len(moves) else []
     max_move = 1000 * max(placed_moves, default=math.nan) if placed_moves else math.nan
     window_ok = bool(placed_moves) and bool(max_move <= MOVE_LIMIT_MM)
-    stands = bool(placed) and window_ok and not fallen
+    placed_stand = bool(placed) and window_ok and not fallen
+    stands = placed_stand and len(placed) == len(targets)
     levels = 0
     for level in range(1, design.levels + 1):
         need = [po for po in placements if po.level == level]
@@ -175,8 +181,8 @@ def measure_outcome(design: BridgeDesign, stick_poses: list[RigidTransform],
             else math.nan
     except ValueError:
         achieved_margin = math.nan  # sticks that overlap in the 2-D model: not a bridge
-    return Outcome(stands, levels if stands else 0, span, len(placed), len(targets),
+    return Outcome(stands, levels if placed_stand else 0, span, len(placed), len(targets),
                    max_move, fallen, placements, build_margin(design, friction),
                    achieved_margin, (settling.last_time - settling.start_time)
-                   if math.isfinite(settling.start_time) else math.nan)
+                   if math.isfinite(settling.start_time) else math.nan, placed_stand)
 

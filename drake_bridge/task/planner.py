@@ -73,6 +73,13 @@ TURN_CLEARANCE = 0.005   # m: a turned stick's footprint keeps this far from the
 # and 178.0 deg but not from there).
 MAX_TURNS = 2
 DROP_SEARCH = 0.10       # m: a stick lost in the carry is looked for this far from the cup
+# A detection on the bridge is a built stick if, carried along its camera ray to that
+# stick's level, it is this close to where the stick was measured (the same stick seen
+# again: SAME_STICK plus the 5 mm a stick on a stack is seen off its true place) and its
+# axis within FOREIGN_YAW_DEG of that stick's.
+BUILT_MATCH = SAME_STICK + 0.005
+FOREIGN_YAW_DEG = 15.0
+CLEAR_GRID = 0.02        # m: spacing of the table spots tried for a stick picked off the towers
 
 
 @dataclass(frozen=True)
@@ -112,7 +119,8 @@ class Cycle:
     end_time: float            # back home
     aborted: bool = False
     grip_confirmed: bool = False
-    kind: str = "place"        # or "turn": the stick is put back down where it lay, turned
+    kind: str = "place"        # or "turn": the stick is put back down where it lay, turned;
+    #                            or "clear": a stick lying on the towers is put on the table
 
 
 @dataclass(frozen=True)
@@ -160,6 +168,9 @@ class PlannerConfig:
     # Tests: placements whose first carry loses its vacuum halfway (the suction command
     # drops mid-carry): a dropped stick the physics produces (it falls where it is).
     inject_drop: tuple[int, ...] = ()
+    # Tests: placements whose first carry loses its vacuum over the target, 5 cm above it
+    # (the stick falls onto what is built there).
+    inject_drop_over_target: tuple[int, ...] = ()
 
 
 def _cycle(placement: int, stick_xy, pick_xy, move, home, kind: str = "place") -> Cycle:
@@ -173,6 +184,11 @@ def _cycle(placement: int, stick_xy, pick_xy, move, home, kind: str = "place") -
 
 def _near(a, b, d=SAME_STICK) -> bool:
     return math.hypot(a[0] - b[0], a[1] - b[1]) < d
+
+
+def _seen_whole(d) -> bool:
+    """A detection with all three blocks fitted and a yaw (not one end, not unresolved)."""
+    return d.resolved and len(d.blocks) == 3 and math.isfinite(d.yaw_deg)
 
 
 def _report_key(kind: str, xy) -> tuple[str, tuple[float, float]]:
@@ -361,6 +377,24 @@ class BridgePlanner(LeafSystem):
                 return s
         s = dataclasses.replace(s, cycle=None)
         index = s.next_placement
+        foreign = self._dropped_on_towers(detections, s)
+        if foreign:
+            d = foreign[0]
+            where = (f"seen at ({d.x:.3f}, {d.y:.3f}) m"
+                     + (f", yaw {d.yaw_deg:.0f} deg" if d.resolved else f" ({d.reason})"))
+            tries = sum(e.kind == "stick_off_bridge" for e in s.events)
+            planned = None
+            if _seen_whole(d) and tries < 2:
+                planned, s = self._plan_clear(s, d, index, q, t, detections.sticks, where)
+            if planned is not None:
+                return planned
+            s = self._event(s, t, "stick_on_bridge",
+                            f"placement {index}: a stick lost in the carry lies on the built "
+                            f"towers, {where}; it cannot be picked off"
+                            + (f" ({tries} tries)" if tries else
+                               " (not seen whole, or no move lifts it clear)")
+                            + ": the build stops", index)
+            return self._stop(s, t, "a dropped stick lies on the built towers")
         if index >= len(self._targets):
             return self._stop(s, t, "built")
         target = next_target(self._design, list(s.built), index, self._cfg.friction)
@@ -420,6 +454,87 @@ class BridgePlanner(LeafSystem):
             return True
         return self._built_seen(d, s) < SAME_STICK + 0.005
 
+    def _is_built(self, d, s: TaskState) -> bool:
+        """Whether a detection is one of the built sticks seen again: a stick seen whole
+        within BUILT_SEEN of where one was measured (carried along its ray to that
+        stick's level) with its axis; a stick not seen whole (a built one partly hidden
+        by those above it) near one. A stick lying on top of a built one, seen whole a few
+        mm off it, is not."""
+        for m in s.built:
+            dist = math.dist(self._at_height(d, m.level * lab.STICK_HEIGHT), (m.x, m.y))
+            if not _seen_whole(d):
+                if dist < BUILT_MATCH:
+                    return True
+                continue
+            axis = abs((d.yaw_deg - m.yaw_deg + 90.0) % 180.0 - 90.0)
+            if dist < BUILT_SEEN and axis < FOREIGN_YAW_DEG:
+                return True
+        return False
+
+    def _resting_level(self, d, s: TaskState) -> int:
+        """The level a stick lying on the towers rests at: one above the highest built
+        stick it is seen over (carried along its ray to that stick's top)."""
+        under = [m.level for m in s.built
+                 if math.dist(self._at_height(d, m.level * lab.STICK_HEIGHT), (m.x, m.y))
+                 < lab.STICK_LENGTH / 2]
+        return max(under, default=0) + 1
+
+    def _plan_clear(self, s: TaskState, d, index: int, q, t: float, others, where: str):
+        """Pick a stick lying on the towers off them (its top at its resting level) and put
+        it down on the table at the nearest free spot, out of the bridge's site and clear
+        of the other sticks: (the new state in 'execute', s) or (None, s)."""
+        level = self._resting_level(d, s)
+        top_z = level * lab.STICK_HEIGHT
+        px, py = self._at_height(d, top_z)
+        built = BridgeDesign(self._design.name, measured_placements(self._design, list(s.built)),
+                             self._design.home_xy).world_targets()
+        x0, x1, y0, y1 = 0.03, 0.36, -0.22, 0.48   # the layouts' pick region
+        spots = [(x, y) for x in np.arange(x0, x1 + 1e-9, CLEAR_GRID)
+                 for y in np.arange(y0, y1 + 1e-9, CLEAR_GRID)]
+        spots.sort(key=lambda p: math.hypot(p[0] - px, p[1] - py))
+        site = self._site
+        tried = 0
+        for sx, sy in spots:
+            if site[0] - 0.05 <= sx <= site[1] + 0.05 and site[2] - 0.05 <= sy <= site[3] + 0.05:
+                continue
+            if base_radius(self._kin, sx, sy) < MIN_PICK_RADIUS + 0.02:
+                continue
+            footprint = StickPose(float(sx), float(sy), d.yaw_deg)
+            if not stick_fits(footprint, self._scenario.markers) or any(
+                    footprint_gap(footprint, StickPose(o.x, o.y, o.yaw_deg)) < TURN_CLEARANCE
+                    for o in others if o is not d and math.isfinite(o.yaw_deg)):
+                continue
+            place_xyz = (float(sx), float(sy), lab.STICK_HEIGHT)
+            splits = self._splits(d, place_xyz, d.yaw_deg, pick_z=top_z)
+            found, _ = self._find_move(StickPose(px, py, d.yaw_deg), (px, py), splits,
+                                       place_xyz, self._design, 0, q, t, slide_in=False,
+                                       built=built, pick_top_z=top_z)
+            tried += 1
+            if found is None:
+                if tried >= 8:
+                    break
+                continue
+            move, home, trajectory, _, _, _ = found
+            cycle = _cycle(index, (d.x, d.y), (px, py), move, home, kind="clear")
+            s = self._event(s, t, "stick_off_bridge",
+                            f"placement {index}: a stick lost in the carry lies on the built "
+                            f"towers ({where}, resting at level {level}); it is picked off "
+                            f"and put down at ({sx:.3f}, {sy:.3f}) m", index)
+            return dataclasses.replace(s, phase="execute", trajectory=trajectory,
+                                       suction=tuple(move.suction), cycle=cycle), s
+        return None, s
+
+    def _dropped_on_towers(self, detections: Detections, s: TaskState) -> list:
+        """Sticks lost in the carry that lie on the built towers: detections on the bridge,
+        within DROP_SEARCH of where a stick was lost, that are not a built stick seen
+        again and not lying on the table at the site (those are picked up)."""
+        if not s.dropped_at or not s.built:
+            return []
+        return [d for d in detections.sticks
+                if any(math.hypot(d.x - p[0], d.y - p[1]) < DROP_SEARCH for p in s.dropped_at)
+                and self._on_bridge(d, s) and not self._lost_on_site(d, s)
+                and not self._is_built(d, s)]
+
     def _lost_on_site(self, d, s: TaskState) -> bool:
         """Whether a detection on the bridge's site is a stick lost from the cup there, not a
         built one: it must be picked up (it lies where the bridge goes)."""
@@ -472,10 +587,13 @@ class BridgePlanner(LeafSystem):
                             note, index)
         cycle = _cycle(index, (d.x, d.y), pick, move, home)
         suction = tuple(move.suction)
-        if index in cfg.inject_drop and not any(e.kind == "dropped" and e.placement == index
-                                                for e in s.events):
+        first_carry = not any(e.kind == "dropped" and e.placement == index for e in s.events)
+        if index in cfg.inject_drop and first_carry:
             mid_carry = 0.5 * (cycle.grip_check_time + cycle.release_time)
             suction = tuple(sorted(suction + ((mid_carry, False),)))
+        if index in cfg.inject_drop_over_target and first_carry:
+            over = next(w.time for w in move.waypoints if w.label == "above_place")
+            suction = tuple(sorted(suction + ((over, False),)))
         design_pose = self._targets[index]
         record = PlacementRecord(index, target.placement.level, tuple(design_pose),
                                  (x, y, z, yaw), target.shift_mm, target.predicted_margin_mm,
@@ -490,7 +608,8 @@ class BridgePlanner(LeafSystem):
                                    records=s.records + (record,), attempts=attempts), s
 
     def _find_move(self, stick: StickPose, pick, splits, place_xyz, built_design, index: int,
-                   q, t: float, slide_in: bool = True, built=None):
+                   q, t: float, slide_in: bool = True, built=None,
+                   pick_top_z: float = lab.STICK_HEIGHT):
         """The first split whose move (top-down, or the slide-in where a straight descent
         passes too close to what is built) and way home plan and keep the arm clear:
         ((move, home, trajectory, kind, note, split), errors), or (None, errors). The carry
@@ -513,7 +632,7 @@ class BridgePlanner(LeafSystem):
                         kind = "slide_in" if move is not None else "top_down"
                 if move is None:
                     move = rotate_and_move(self._kin, self._arm_plant, q, pick,
-                                           lab.STICK_HEIGHT, place_xyz[:2], place_xyz[2], split,
+                                           pick_top_z, place_xyz[:2], place_xyz[2], split,
                                            t, cfg.limits, name=f"placement_{index}",
                                            built=built)
                 home = self._way_home(move.waypoints[-1].q, move.end_time)
@@ -575,10 +694,10 @@ class BridgePlanner(LeafSystem):
                 reported=tuple(k for k in s.reported if k != here_key)), s
         return None, s
 
-    def _splits(self, d, place_xyz, target_yaw_deg: float):
+    def _splits(self, d, place_xyz, target_yaw_deg: float, pick_z: float = lab.STICK_HEIGHT):
         """Rotation splits to try: the report's rule (either end first), then each end
         first on its own (a sequence can fail on an IK branch the other avoids)."""
-        pick_xyz = (d.x, d.y, lab.STICK_HEIGHT)
+        pick_xyz = (d.x, d.y, pick_z)
         out = []
         for yaw, symmetric in ((target_yaw_deg, True), (target_yaw_deg, False),
                                (target_yaw_deg + 180.0, False)):
