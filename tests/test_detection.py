@@ -192,3 +192,12 @@ def test_two_same_colour_blocks_end_to_end_are_split():
     assert len(blobs.top) == 2
     centres = sorted(f.mean[0] for f in blobs.top)
     assert centres == pytest.approx([29.5, 49.5], abs=0.6)
+
+
+def test_a_noise_image_of_any_size_gives_an_answer_not_an_opencv_error(default_scenario):
+    """3000 x 3000 noise (more blobs than 16-bit labels count) raised a raw cv2.error."""
+    from drake_bridge.perception.detection import CameraModel
+    true = true_camera_model(default_scenario.camera)
+    camera = CameraModel(true.K, true.distortion, true.X_WC)   # no calibrated image size
+    rgb = np.random.default_rng(0).integers(0, 256, (3000, 3000, 3), dtype=np.uint8)
+    assert isinstance(detect_sticks(rgb, camera), list)

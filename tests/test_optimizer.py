@@ -80,3 +80,30 @@ def test_cached_optimal_design_round_trips(tmp_path, monkeypatch):
     second = optimal_design_cached(5, error_mm=1.0, samples=40)
     assert second.design.placements == first.design.placements
     assert second.span_mm == first.span_mm
+
+
+@pytest.mark.parametrize("corrupt", ["nan_margin", "far_offset", "missing"])
+def test_a_bad_cached_optimal_design_is_recomputed(tmp_path, monkeypatch, corrupt):
+    """A NaN in the cache crashed in Drake (A.array().allFinite()); a wrong offset gave a
+    707 mm 'optimal' design. A cache entry is used only if its span and margin, recomputed,
+    are the ones stored."""
+    import json
+
+    from drake_bridge.design.optimizer import _load_cached
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    first = optimal_design_cached(5, error_mm=1.0, samples=40)
+    (path,) = tmp_path.glob("drake_bridge/optimal-*.json")
+    data = json.loads(path.read_text())
+    assert _load_cached(path, 5, 0.0) is not None
+    if corrupt == "nan_margin":
+        data["margin_mm"] = float("nan")
+    elif corrupt == "far_offset":
+        data["placements"][0]["y_mm"] = 300.0
+        data["span_mm"] = 707.0
+    else:
+        del data["placements"]
+    path.write_text(json.dumps(data))
+    assert _load_cached(path, 5, 0.0) is None
+    again = optimal_design_cached(5, error_mm=1.0, samples=40)
+    assert again.design.placements == first.design.placements
+    assert _load_cached(path, 5, 0.0) is not None   # rewritten good

@@ -54,3 +54,14 @@ def test_errors_are_measured_against_the_design():
     o = measure_outcome(design, poses_at_design(design, dy_mm=1.5), still(11))
     assert all(p.error_mm == pytest.approx(1.5) for p in o.placements)
     assert not math.isnan(o.achieved_margin_mm)
+
+
+def test_a_partial_build_does_not_stand_as_a_bridge():
+    """Four of eleven sticks placed and still: what was placed stands (two levels), but the
+    bridge does not (the report used to say `stands: true, levels: 0` for one stick)."""
+    design = get_design("lab")
+    poses = poses_at_design(design)[:4]
+    o = measure_outcome(design, poses, still(4))
+    assert not o.stands and o.placed_stand and o.levels == 2 and o.sticks_placed == 4
+    one = measure_outcome(design, poses[:1], still(1))
+    assert not one.stands and one.placed_stand and one.levels == 0

@@ -164,7 +164,7 @@ sticks: !Explicit
 
 
 def _plan_from(default_scenario, design_name, detections, next_placement=0, built=(),
-               turned=()):
+               turned=(), dropped_at=()):
     """The planner's decision (no simulation) at home with one frame of detections."""
     from drake_bridge.perception.system import Detections
     from drake_bridge.station.arm_controller import hold_trajectory
@@ -172,7 +172,7 @@ def _plan_from(default_scenario, design_name, detections, next_placement=0, buil
 
     planner, q_home = home_planner(default_scenario, get_design(design_name))
     state = TaskState("observe", hold_trajectory(q_home), next_placement=next_placement,
-                      built=tuple(built), turned=tuple(turned))
+                      built=tuple(built), turned=tuple(turned), dropped_at=tuple(dropped_at))
     return planner._observe_and_plan(state, Detections(1.0, 1, tuple(detections)), q_home,
                                      1.0)
 
@@ -230,3 +230,42 @@ def test_a_turned_stick_that_lands_where_no_split_places_it_is_turned_again_once
                        turned=once * 2)
     assert [e.kind for e in twice.events] == ["plan_failed", "no_stick"]
     assert twice.stop_reason == "no stick left for placement 10"
+
+
+def test_a_stick_dropped_onto_the_towers_is_picked_off_and_used(default_scenario,
+                                                                full_calibration):
+    """The vacuum fails 5 cm over placement 3's target (level 2 of the -y tower): the stick
+    lands on that tower's level-1 stick, aligned with it and ~5 mm off. It used to be taken
+    for the built stick and the next one stacked on it; now it is seen as no built stick,
+    picked off at its resting level, put down on the table and then placed."""
+    d = get_design("lab")
+    design = BridgeDesign(d.name, d.placements[:4], d.home_xy)
+    options = BuildOptions(planner=PlannerConfig(inject_drop_over_target=(3,)))
+    report = build(default_scenario, design, options=options)
+    assert kinds(report).count("dropped") == 1
+    (off,) = [e for e in report.events if e["kind"] == "stick_off_bridge"]
+    assert off["placement"] == 3 and "resting at level 2" in off["detail"]
+    assert "stick_on_bridge" not in kinds(report)
+    assert report.stands and report.sticks_placed == 4 and report.levels == 2
+    assert max(p["error_mm"] for p in report.placements) < 3.0
+
+
+def test_a_stick_on_the_towers_not_seen_whole_is_reported_and_the_build_stops(
+        default_scenario):
+    """After a drop over the bridge, a stick on the towers that perception cannot resolve
+    (tilted across a tower: no yaw) is no built stick, and its pose is not known well
+    enough to pick it off: the build stops before stacking onto it, and says so."""
+    from drake_bridge.perception.detection import DetectedStick
+    design = get_design("lab")
+    built = as_built(design, [0.0, 0.0, 0.0])
+    x, y = built[1].x, built[1].y
+    lying = DetectedStick(x + 0.012, y + 0.03, 0.0125, math.nan, 0.0, (3,), False,
+                          "no yellow or green block fits this purple block")
+    s = _plan_from(default_scenario, "lab", [lying], next_placement=3, built=built,
+                   dropped_at=((x, y + 0.02),))
+    (event,) = [e for e in s.events if e.kind == "stick_on_bridge"]
+    assert event.placement == 3 and "not seen whole" in event.detail
+    assert s.phase == "settle" and s.stop_reason == "a dropped stick lies on the built towers"
+    # With no drop near it, the same detection is not taken for a lost stick.
+    s = _plan_from(default_scenario, "lab", [lying], next_placement=3, built=built)
+    assert "stick_on_bridge" not in [e.kind for e in s.events]

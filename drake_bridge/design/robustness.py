@@ -15,6 +15,7 @@ import numpy as np
 
 from drake_bridge.design.bridge import STICK_MM, BridgeDesign, Placement
 from drake_bridge.design.stability import build_stands
+from drake_bridge.errors import DesignError
 
 
 def perturbed_placements(design: BridgeDesign, errors_mm: np.ndarray) -> list[Placement]:
@@ -41,7 +42,12 @@ class Robustness:
     e95_mm: float | None = None
 
 
+MAX_SAMPLES = 100_000
+
+
 def unit_errors(design: BridgeDesign, samples: int, seed: int) -> np.ndarray:
+    if not 1 <= samples <= MAX_SAMPLES:
+        raise DesignError(f"samples must be in [1, {MAX_SAMPLES}], got {samples}")
     return np.random.default_rng(seed).uniform(-1.0, 1.0, size=(samples, len(design.placements)))
 
 

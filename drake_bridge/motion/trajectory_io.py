@@ -74,7 +74,7 @@ def save_moves(path: str | Path, moves: list[PlannedMove], scenario: Scenario,
 
 def _dump(payload) -> str:
     """JSON with one line per list of numbers (a knot, a waypoint), so diffs stay readable."""
-    text = json.dumps(payload, indent=1)
+    text = json.dumps(payload, indent=1, allow_nan=False)
     return re.sub(r"\[\s+([-+0-9.eE,\s]+?)\s+\]",
                   lambda m: "[" + " ".join(m.group(1).split()) + "]", text)
 

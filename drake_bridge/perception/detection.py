@@ -202,9 +202,14 @@ def measure_blobs(masks: list[np.ndarray], value: np.ndarray, min_area: int = 30
     blob's bright part, relative to the blob's own top brightness (whatever the lighting)."""
     labels, points, ranges, n = [], [], [], 1
     for mask in masks:
-        # 16-bit labels with the Spaghetti algorithm: half the time of the default here.
-        k, lab_image = cv2.connectedComponentsWithAlgorithm(mask, 8, cv2.CV_16U,
-                                                            cv2.CCL_SPAGHETTI)
+        # 16-bit labels with the Spaghetti algorithm: half the time of the default here;
+        # 32-bit labels for an image with more blobs than 16 bits count (noise).
+        try:
+            k, lab_image = cv2.connectedComponentsWithAlgorithm(mask, 8, cv2.CV_16U,
+                                                                cv2.CCL_SPAGHETTI)
+        except cv2.error:
+            k, lab_image = cv2.connectedComponentsWithAlgorithm(mask, 8, cv2.CV_32S,
+                                                                cv2.CCL_SPAGHETTI)
         pts = cv2.findNonZero(mask)  # much faster than np.nonzero
         if pts is not None:
             pts = pts.reshape(-1, 2)

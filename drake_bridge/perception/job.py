@@ -8,7 +8,6 @@ DIR/overlay.png (the camera image with each detected stick's axis and id).
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,6 +16,8 @@ import cv2
 import numpy as np
 
 from drake_bridge import lab
+from drake_bridge.jsonio import dumps
+from drake_bridge.outputs import write_text
 from drake_bridge.perception.calibration import Calibration, calibration_for, load_calibration
 from drake_bridge.perception.detection import DetectedStick, detect_sticks
 from drake_bridge.perception.evaluation import percentiles, score
@@ -118,9 +119,8 @@ def run_perceive(scenario: Scenario, out_dir: str | Path, method: str = "robust"
                           "over": "360 deg" if method == "robust" else "180 deg (axis)"},
     }
     path = out_dir / "detections.json"
-    path.write_text(json.dumps({"summary": summary, "sticks": entries,
-                                "truth": [{"x": x, "y": y, "yaw_deg": yaw}
-                                          for x, y, yaw in truth]}, indent=2))
+    write_text(path, dumps({"summary": summary, "sticks": entries,
+                            "truth": [{"x": x, "y": y, "yaw_deg": yaw} for x, y, yaw in truth]}))
     from drake_bridge.visualization import write_png
     overlay = write_png(out_dir / "overlay.png", draw_overlay(rgb, sticks, calib.camera))
     return PerceiveResult(path, overlay, len(sticks), summary["resolved"], len(truth),

@@ -1,0 +1,411 @@
+"""Hostile and careless input, as a user gives it (issue 12): every case a named bad input and
+the one-line message or behaviour expected. The command line runs in a subprocess, as users
+run it; the signal cases stop a real campaign."""
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+
+def run_cli(*args, timeout=300):
+    return subprocess.run([sys.executable, "-m", "drake_bridge.cli", *args],
+                          capture_output=True, text=True, env=dict(os.environ), timeout=timeout)
+
+
+def one_error_line(result, code=2):
+    """The run failed with `code` and printed one line, no traceback; that line."""
+    assert result.returncode == code, (result.returncode, result.stderr[-2000:])
+    assert "Traceback" not in result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    return lines[0]
+
+
+def strict_json(text: str):
+    """JSON as a strict parser reads it: NaN and Infinity are errors."""
+    def refuse(name):
+        raise ValueError(f"not JSON: {name}")
+    return json.loads(text, parse_constant=refuse)
+
+
+# ---- 1. Results are never lost ----
+
+def _campaign_file(directory: Path, trials=3) -> str:
+    from drake_bridge.task.campaign import CAMPAIGN_FORMAT, _scenario_identity
+    data = {"format": CAMPAIGN_FORMAT, **_scenario_identity(None), "trials_done": trials,
+            "trials": [{"design": "lab", "seed": k, "stands": True, "failure": ""}
+                       for k in range(trials)]}
+    directory.mkdir(parents=True, exist_ok=True)
+    text = json.dumps(data)
+    (directory / "campaign.json").write_text(text)
+    return text
+
+
+def test_a_campaign_is_not_replaced_without_resume_or_force(tmp_path):
+    before = _campaign_file(tmp_path / "c")
+    line = one_error_line(run_cli("campaign", "--trials", "3", "--out", str(tmp_path / "c")))
+    assert "already holds a campaign (3 trials); add --resume" in line and "--force" in line
+    assert (tmp_path / "c" / "campaign.json").read_text() == before
+
+
+@pytest.mark.parametrize("content, message", [
+    ("{not json", "exists but cannot be read as a campaign (JSONDecodeError)"),
+    (json.dumps({"trials": 3}), "exists but cannot be read as a campaign (TypeError)"),
+])
+def test_resume_refuses_a_file_it_cannot_read(tmp_path, content, message):
+    (tmp_path / "campaign.json").write_text(content)
+    line = one_error_line(run_cli("campaign", "--trials", "3", "--resume", "--out",
+                                  str(tmp_path)))
+    assert message in line
+    assert (tmp_path / "campaign.json").read_text() == content
+
+
+def test_resume_refuses_another_scenario_and_trials_it_would_drop(tmp_path):
+    _campaign_file(tmp_path / "c")
+    other = tmp_path / "other.yaml"
+    other.write_text("physics: {time_step: 0.002}\n")
+    line = one_error_line(run_cli("campaign", "--trials", "3", "--resume", "--scenario",
+                                  str(other), "--out", str(tmp_path / "c")))
+    assert "was run on scenario 'default'" in line
+    line = one_error_line(run_cli("campaign", "--trials", "2", "--resume", "--out",
+                                  str(tmp_path / "c")))
+    assert "holds 1 trials this campaign would not keep (e.g. lab seed 2)" in line
+
+
+@pytest.mark.parametrize("command", [["build"], ["perceive"], ["snapshot"]])
+def test_a_folder_output_that_is_a_file_is_refused_before_any_work(tmp_path, command):
+    target = tmp_path / "report"
+    target.write_text("mine")
+    t0 = time.perf_counter()
+    line = one_error_line(run_cli(*command, "--out", str(target)))
+    assert f"--out {target} is a file; give a folder" in line
+    assert time.perf_counter() - t0 < 60 and target.read_text() == "mine"
+
+
+def test_calibrate_replaces_only_its_own_files_and_never_its_input(tmp_path):
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("physics: {time_step: 0.003}\n")
+    line = one_error_line(run_cli("calibrate", "--scenario", str(scenario), "--out",
+                                  str(scenario), "--force"))
+    assert "is this run's own input" in line and scenario.read_text().startswith("physics")
+    notes = tmp_path / "notes.txt"
+    notes.write_text("my notes")
+    line = one_error_line(run_cli("calibrate", "--calibration", "lab", "--out", str(notes)))
+    assert "exists and was not written by this command" in line and "--force" in line
+    assert notes.read_text() == "my notes"
+    # A calibration file it wrote is replaced; the result is strict JSON.
+    out = tmp_path / "cal.json"
+    for _ in range(2):
+        result = run_cli("calibrate", "--calibration", "lab", "--out", str(out))
+        assert result.returncode == 0, result.stderr
+    data = strict_json(out.read_text())
+    assert data["kind"] == "lab" and data["report"]["intrinsics_rms_px"] is None
+
+
+# ---- 2. Campaigns stop ----
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                out.append(int(entry.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.parametrize("how", ["sigint_group", "sigterm_main"])
+def test_a_campaign_stops_every_worker_and_keeps_a_valid_file(tmp_path, how):
+    """Ctrl-C (SIGINT to the whole process group, as a terminal sends it) and kill -TERM
+    (the main process only) both end every worker within seconds, print one line and no
+    traceback, and leave a campaign.json a strict parser reads. --workers 1000 for 3
+    trials starts no more workers than cores, and says so."""
+    out = tmp_path / "c"
+    proc = subprocess.Popen([sys.executable, "-m", "drake_bridge.cli", "campaign", "--trials",
+                             "3", "--workers", "1000", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ), start_new_session=True)
+    try:
+        workers = []
+        deadline = time.monotonic() + 240
+        while time.monotonic() < deadline and proc.poll() is None:
+            workers = [p for p in _children(proc.pid) if _alive(p)]
+            if workers and (out / "campaign.json").is_file():
+                break
+            time.sleep(0.5)
+        assert workers, "no worker started"
+        time.sleep(3)  # the workers are inside their first trial
+        assert len([p for p in _children(proc.pid) if _alive(p)]) <= (os.cpu_count() or 1)
+        t0 = time.monotonic()
+        if how == "sigint_group":
+            os.killpg(proc.pid, signal.SIGINT)
+        else:
+            os.kill(proc.pid, signal.SIGTERM)
+        stdout, stderr = proc.communicate(timeout=30)
+        assert time.monotonic() - t0 < 15
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr and stderr.strip() == "drake-bridge: interrupted"
+    assert f"--workers 1000 capped at {min(3, os.cpu_count() or 1)}" in stdout
+    assert "trials kept in" in stdout and "--resume" in stdout
+    deadline = time.monotonic() + 10
+    while any(_alive(p) for p in workers) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not any(_alive(p) for p in workers), "a worker outlived the campaign"
+    data = strict_json((out / "campaign.json").read_text())
+    assert data["complete"] is False and data["trials_done"] == len(data["trials"])
+
+
+def test_workers_are_capped_by_cores_and_trials():
+    from drake_bridge.task.campaign import worker_count
+    cores = os.cpu_count() or 1
+    assert worker_count(1000, 1) == (1, f"--workers 1000 capped at 1 (one per core and per "
+                                        f"trial; {cores} cores)")
+    assert worker_count(None, 100)[0] == cores and worker_count(None, 100)[1] == ""
+    assert worker_count(1, 100) == (1, "")
+
+
+# ---- 3. Small inputs that ran away ----
+
+def _write(tmp_path, name, text):
+    path = tmp_path / name
+    path.write_text(text) if isinstance(text, str) else path.write_bytes(text)
+    return str(path)
+
+
+def test_a_yaml_alias_bomb_is_refused_quickly(tmp_path):
+    lines = ["a: &a [1, 1, 1, 1, 1, 1, 1, 1, 1]"]
+    for i in range(1, 9):
+        prev, cur = chr(ord("a") + i - 1), chr(ord("a") + i)
+        lines.append(f"{cur}: &{cur} [" + ", ".join(["*" + prev] * 9) + "]")
+    lines.append("camera: {width: *i}")
+    path = _write(tmp_path, "bomb.yaml", "\n".join(lines) + "\n")
+    assert os.path.getsize(path) < 500
+    t0 = time.perf_counter()
+    line = one_error_line(run_cli("snapshot", "--scenario", path, "--out", str(tmp_path / "o")))
+    assert time.perf_counter() - t0 < 30
+    assert "scenario expands to more than 20000 values (YAML aliases" in line
+    assert len(line) < 200
+
+
+@pytest.mark.parametrize("name, content, message", [
+    ("zero", None, "scenario file /dev/zero is larger than 1024 KiB"),
+    ("binary.yaml", bytes(range(256)) * 4, "is not UTF-8 text (byte 128)"),
+    ("nul.yaml", "physics: {}\n\0\n", "is not text (it holds NUL bytes)"),
+    ("deep.yaml", "robot: " + "[" * 5000 + "]" * 5000 + "\n", "nested more than 20 levels"),
+    ("many.yaml", "sticks: !Explicit\n  poses: [" + ", ".join(["{x: 0.1, y: 0.1}"] * 481)
+     + "]\n", "'sticks.poses' has 481 sticks; at most 40 fit the table"),
+    ("long.yaml", "camera: {width: '" + "x" * 5000 + "'}\n",
+     "'camera.width' must be an integer, got 'xxxxxxxx"),
+    ("negative.yaml", "sticks: !Random {seed: -1}\n", "'sticks.seed' = -1 is out of range"),
+    ("lens.yaml", "camera: {lens: {seed: -3}}\n", "'camera.lens.seed' = -3 is out of range"),
+    ("markers.yaml", "markers: []\n", "'markers' has 0 markers; the calibration needs 4"),
+    ("folder", "dir", "is a folder"),
+])
+def test_bad_scenario_files_are_named_in_one_short_line(tmp_path, name, content, message):
+    if content is None:
+        path = "/dev/zero"
+    elif content == "dir":
+        (tmp_path / name).mkdir()
+        path = str(tmp_path / name)
+    else:
+        path = _write(tmp_path, name, content)
+    line = one_error_line(run_cli("snapshot", "--scenario", path, "--out", str(tmp_path / "o")))
+    assert message in line and len(line) < 300
+
+
+@pytest.mark.parametrize("args, message", [
+    (["campaign", "--trials", "100000000"], "--trials must be in [1, 10000], got 100000000"),
+    (["campaign", "--trials", "2", "--first-seed", "-1"], "--first-seed must be in [0, "),
+    (["design", "--sticks", "101"], "--sticks must be in [3, 25], got 101"),
+    (["design", "--samples", "1000000000"], "--samples must be in [10, 100000]"),
+])
+def test_options_that_set_the_work_are_bounded(tmp_path, args, message):
+    t0 = time.perf_counter()
+    assert message in one_error_line(run_cli(*args, "--out", str(tmp_path / "o"))
+                                     if args[0] == "campaign" else run_cli(*args))
+    assert time.perf_counter() - t0 < 30
+
+
+# ---- 4, 5. Files checked; JSON strict ----
+
+def _full_calibration_file(path: Path, **changes) -> str:
+    from drake_bridge.scenario import load_scenario
+    from drake_bridge.station.camera import true_camera_model
+    cam = true_camera_model(load_scenario().camera)
+    data = {"kind": "full", "K": cam.K.tolist(), "distortion": cam.distortion.tolist(),
+            "X_WC": cam.X_WC.tolist(), "image_size": [640, 480],
+            "report": {"kind": "full", "markers_used": 6}}
+    for key, value in changes.items():
+        data[key] = value
+    path.write_text(json.dumps(data))
+    return str(path)
+
+
+def _looking_up():
+    X = np.eye(4)
+    X[:3, 3] = [0.29, 0.1, 0.9]   # camera z along world +z: it looks at the ceiling
+    return X.tolist()
+
+
+@pytest.mark.parametrize("changes, message", [
+    ({"K": [[math.nan, 0, 320], [0, 800, 240], [0, 0, 1]]}, "camera field 'K' must be 3 x 3 finite"),
+    ({"K": [[0, 0, 320], [0, 0, 240], [0, 0, 1]]}, "camera field 'K' must have fx, fy > 0"),
+    ({"distortion": [1e400, 0, 0, 0, 0]}, "camera field 'distortion' must be 4, 5, 8"),
+    ({"X_WC": (2 * np.eye(4)).tolist()}, "camera field 'X_WC' must be rigid"),
+    ({"X_WC": _looking_up()}, "points the optical axis away from the table"),
+    ({"report": ["not", "a", "mapping"]}, "field 'report' must be a mapping, got list"),
+    ({"report": {"markers_rms_px": "big"}}, "field 'report.markers_rms_px' must be a number"),
+    ({"image_size": [640]}, "camera field 'image_size' must be (width, height)"),
+])
+def test_a_bad_calibration_file_is_refused_naming_file_and_field(tmp_path, changes, message):
+    path = _full_calibration_file(tmp_path / "cal.json", **changes)
+    line = one_error_line(run_cli("perceive", "--calibration-file", path, "--out",
+                                  str(tmp_path / "o")))
+    assert f"calibration file {path}" in line and message in line
+    assert not (tmp_path / "o" / "detections.json").exists()
+
+
+def test_a_bad_calibration_cache_entry_is_recomputed(default_scenario):
+    from drake_bridge.paths import cache_dir
+    from drake_bridge.perception.calibration import _scenario_key, calibration_for
+    calibration_for(default_scenario, "lab")
+    path = cache_dir() / f"calibration-{_scenario_key(default_scenario, 'lab')}.json"
+    good = json.loads(path.read_text())
+    path.write_text(json.dumps(dict(good, beta=float("nan"))))   # Python writes NaN
+    again = calibration_for(default_scenario, "lab")
+    assert math.isfinite(again.camera.beta)
+    assert again.camera.beta == pytest.approx(good["beta"])
+    assert math.isfinite(strict_json(path.read_text())["beta"])
+
+
+def test_the_calibration_cache_is_keyed_by_the_camera_not_the_noise_seed(default_scenario):
+    """Every seeded build used to calibrate again (and add a cache file): the key held the
+    lens-noise seed. The calibration session has its own noise; the key is what it depends
+    on: camera, lens and markers."""
+    import dataclasses
+
+    from drake_bridge.perception.calibration import _scenario_key
+    from drake_bridge.perception.job import with_seed
+    keys = {_scenario_key(with_seed(default_scenario, k), "full") for k in range(3)}
+    assert keys == {_scenario_key(default_scenario, "full")}
+    tilted = dataclasses.replace(default_scenario, camera=dataclasses.replace(
+        default_scenario.camera, lens=dataclasses.replace(default_scenario.camera.lens,
+                                                          tilt_deg=[1.0, 0.0])))
+    assert _scenario_key(tilted, "full") != _scenario_key(default_scenario, "full")
+
+
+def test_a_camera_model_refuses_a_camera_looking_away(default_scenario):
+    from pydrake.math import RigidTransform
+
+    from drake_bridge.errors import DrakeBridgeError
+    from drake_bridge.perception.detection import CameraModel
+    K = np.array([[800.0, 0, 320], [0, 800, 240], [0, 0, 1]])
+    with pytest.raises(DrakeBridgeError, match="points the optical axis away from the table"):
+        CameraModel(K, np.zeros(5), np.array(_looking_up()))
+    # A RigidTransform is taken as it is (it used to fail with "not subscriptable").
+    from drake_bridge.station.camera import true_camera_pose
+    X = true_camera_pose(default_scenario.camera)
+    assert isinstance(X, RigidTransform)
+    assert np.allclose(CameraModel(K, np.zeros(5), X).X_WC, X.GetAsMatrix4())
+
+
+def test_everything_written_as_json_parses_strictly():
+    from drake_bridge.jsonio import dumps
+    text = dumps({"a": math.nan, "b": [math.inf, np.float64(-math.inf), 1.5], "c": np.int64(3)})
+    assert strict_json(text) == {"a": None, "b": [None, None, 1.5], "c": 3}
+
+
+# ---- 6. Wrong answers ----
+
+def test_more_friction_never_makes_the_lab_bridge_less_stable():
+    from drake_bridge.design import get_design
+    from drake_bridge.design.stability import analyze_build
+    design = get_design("lab")
+    at = {mu: analyze_build(design, mu, binding=False).margin_mm for mu in (0.5, 1e4, 1e6)}
+    assert at[0.5] == pytest.approx(12.83, abs=0.01)
+    assert at[1e4] == pytest.approx(at[0.5], abs=1e-3) and at[1e6] == pytest.approx(at[0.5], abs=1e-3)
+
+
+def test_a_nan_offset_is_a_named_design_error():
+    from drake_bridge.design.bridge import BridgeDesign, Placement
+    from drake_bridge.design.stability import analyze_build
+    from drake_bridge.errors import DesignError
+    design = BridgeDesign("mine", [Placement(1, 80.0), Placement(1, math.nan)])
+    with pytest.raises(DesignError, match="stick 1: y offset must be finite"):
+        analyze_build(design)
+
+
+def test_yaml_1_2_numbers_are_numbers():
+    from drake_bridge.scenario import load_scenario_text
+    s = load_scenario_text("physics: {time_step: 1e-3}\nsuction: {stiffness: 1e3}\n")
+    assert s.physics.time_step == 0.001 and s.suction.stiffness == 1000.0
+
+
+# ---- 7. Exit codes ----
+
+def test_internal_failures_exit_3_with_a_hint(monkeypatch, capsys, tmp_path):
+    from drake_bridge import cli
+    from drake_bridge.perception import job
+
+    def broken(*args, **kwargs):
+        raise ValueError("operands could not be broadcast together")
+    monkeypatch.setattr(job, "run_perceive", broken)
+    code = cli.main(["perceive", "--out", str(tmp_path)])
+    err = capsys.readouterr().err.strip()
+    assert code == 3 and "\n" not in err
+    assert err.startswith("drake-bridge: perceive failed (internal error): ValueError: operands")
+    assert err.endswith("(rerun with --debug for the traceback)")
+
+
+def test_design_plot_without_suffix_prints_the_file_it_wrote(tmp_path):
+    result = run_cli("design", "--plot", str(tmp_path / "side"))
+    assert result.returncode == 0, result.stderr
+    assert f"plot    {tmp_path / 'side.png'}" in result.stdout
+    assert (tmp_path / "side.png").is_file()
+    again = run_cli("design", "--plot", str(tmp_path / "side.png"))  # its own plot: replaced
+    assert again.returncode == 0, again.stderr
+    (tmp_path / "photo.png").write_bytes(b"\x89PNG not ours")
+    line = one_error_line(run_cli("design", "--plot", str(tmp_path / "photo.png")))
+    assert "exists and was not written by this command" in line
+
+
+def test_a_layout_with_fewer_sticks_than_the_design_is_refused_up_front(tmp_path):
+    scenario = _write(tmp_path, "three.yaml", """
+sticks: !Explicit
+  poses: [{x: 0.06, y: -0.18, yaw_deg: 10}, {x: 0.12, y: -0.11, yaw_deg: 75},
+          {x: 0.20, y: -0.18, yaw_deg: -30}]
+""")
+    t0 = time.perf_counter()
+    line = one_error_line(run_cli("build", "--scenario", scenario))
+    assert "'sticks' lays out 3 sticks; the lab design places 11" in line
+    assert time.perf_counter() - t0 < 60
+
+
+def test_zero_samples_is_a_named_error_not_a_division_by_zero():
+    from drake_bridge.design import get_design
+    from drake_bridge.design.robustness import p_stand
+    from drake_bridge.errors import DesignError
+    with pytest.raises(DesignError, match=r"samples must be in \[1, 100000\], got 0"):
+        p_stand(get_design("lab"), 2.0, samples=0)
