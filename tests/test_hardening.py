@@ -409,3 +409,13 @@ def test_zero_samples_is_a_named_error_not_a_division_by_zero():
     from drake_bridge.errors import DesignError
     with pytest.raises(DesignError, match=r"samples must be in \[1, 100000\], got 0"):
         p_stand(get_design("lab"), 2.0, samples=0)
+
+
+def test_device_files_as_outputs_or_calibrations_are_refused_quickly(tmp_path):
+    t0 = time.perf_counter()
+    line = one_error_line(run_cli("calibrate", "--out", "/dev/zero"))
+    assert "/dev/zero exists and was not written by this command" in line
+    line = one_error_line(run_cli("perceive", "--calibration-file", "/dev/zero", "--out",
+                                  str(tmp_path)))
+    assert "calibration file /dev/zero is larger than 100 kB" in line
+    assert time.perf_counter() - t0 < 60

@@ -34,6 +34,7 @@ from drake_bridge.perception.detection import CameraModel, measure_blobs
 from drake_bridge.scenario import Scenario
 
 KINDS = ("lab", "full")
+MAX_FILE_BYTES = 100_000   # a calibration file is about 1 kB
 
 # The checkerboard: 9 x 6 inner corners, 25 mm squares, on a white plate with a margin.
 BOARD_CORNERS = (9, 6)
@@ -305,7 +306,8 @@ def save_calibration(calibration: Calibration, path: str | Path) -> Path:
 def is_calibration_file(path) -> bool:
     """Whether a file is one save_calibration wrote (so --out may replace it)."""
     try:
-        data = json.loads(Path(path).read_text()[:1_000_000])
+        with open(path, "rb") as f:
+            data = json.loads(f.read(MAX_FILE_BYTES + 1))
     except (OSError, ValueError, UnicodeDecodeError):
         return False
     return isinstance(data, dict) and data.get("kind") in KINDS and "report" in data
@@ -347,9 +349,11 @@ def load_calibration(path: str | Path) -> Calibration:
     CalibrationError naming the file and field."""
     path = Path(path)
     try:
-        text = path.read_bytes()[:1_000_001]
-        if len(text) > 1_000_000:
-            raise CalibrationError(f"calibration file {path} is larger than 1 MB")
+        with open(path, "rb") as f:
+            text = f.read(MAX_FILE_BYTES + 1)
+        if len(text) > MAX_FILE_BYTES:
+            raise CalibrationError(f"calibration file {path} is larger than "
+                                   f"{MAX_FILE_BYTES // 1000} kB (one is about 1 kB)")
         data = json.loads(text)
     except OSError as e:
         raise CalibrationError(f"cannot read calibration file {path}: {e.strerror}") from None

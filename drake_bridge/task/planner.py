@@ -49,7 +49,7 @@ from drake_bridge.motion.reachability import MIN_PICK_RADIUS, base_radius
 from drake_bridge.motion.rotation import REPORT_BIAS_DEG, RotationError, plan_rotation
 from drake_bridge.motion.slide_in import SlideInConfig, slide_in_move, top_down_clearance
 from drake_bridge.perception.system import Detections
-from drake_bridge.scenario import Scenario, StickPose, footprint_gap, stick_fits
+from drake_bridge.scenario import Random, Scenario, StickPose, footprint_gap, stick_fits
 from drake_bridge.station.arm_controller import hold_trajectory
 from drake_bridge.task.receding import (
     MeasuredStick,
@@ -73,10 +73,10 @@ TURN_CLEARANCE = 0.005   # m: a turned stick's footprint keeps this far from the
 # and 178.0 deg but not from there).
 MAX_TURNS = 2
 DROP_SEARCH = 0.10       # m: a stick lost in the carry is looked for this far from the cup
-# A detection on the bridge is a built stick if, carried along its camera ray to that
-# stick's level, it is this close to where the stick was measured (the same stick seen
-# again: SAME_STICK plus the 5 mm a stick on a stack is seen off its true place) and its
-# axis within FOREIGN_YAW_DEG of that stick's.
+# A detection not seen whole (a built stick partly hidden by the ones above it) is that
+# built stick if, carried along its camera ray to its level, it is this close to where it
+# was measured (SAME_STICK plus the 5 mm a stick on a stack is seen off its true place);
+# one seen whole must be within BUILT_SEEN, its axis within FOREIGN_YAW_DEG.
 BUILT_MATCH = SAME_STICK + 0.005
 FOREIGN_YAW_DEG = 15.0
 CLEAR_GRID = 0.02        # m: spacing of the table spots tried for a stick picked off the towers
@@ -488,7 +488,7 @@ class BridgePlanner(LeafSystem):
         px, py = self._at_height(d, top_z)
         built = BridgeDesign(self._design.name, measured_placements(self._design, list(s.built)),
                              self._design.home_xy).world_targets()
-        x0, x1, y0, y1 = 0.03, 0.36, -0.22, 0.48   # the layouts' pick region
+        x0, x1, y0, y1 = Random().region   # where random layouts put sticks to pick
         spots = [(x, y) for x in np.arange(x0, x1 + 1e-9, CLEAR_GRID)
                  for y in np.arange(y0, y1 + 1e-9, CLEAR_GRID)]
         spots.sort(key=lambda p: math.hypot(p[0] - px, p[1] - py))
