@@ -166,7 +166,9 @@ def test_a_campaign_stops_every_worker_and_keeps_a_valid_file(tmp_path, how):
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == 130, stderr
-    assert "Traceback" not in stderr and stderr.strip() == "drake-bridge: interrupted"
+    # Ours is one line; the workers' Drake log lines (TOPPRA retries) are Drake's logger's.
+    ours = [line for line in stderr.splitlines() if not line.startswith("ERROR:drake:")]
+    assert "Traceback" not in stderr and ours == ["drake-bridge: interrupted"], stderr
     assert f"--workers 1000 capped at {min(3, os.cpu_count() or 1)}" in stdout
     assert "trials kept in" in stdout and "--resume" in stdout
     deadline = time.monotonic() + 10
