@@ -118,8 +118,13 @@ def test_perceive_the_lab_way_is_measurably_worse(tmp_path, lab_calibration):
     assert main(["perceive", "--method", "lab", "--calibration", "lab", "--out",
                  str(tmp_path)]) == 0
     import json
-    summary = json.loads((tmp_path / "detections.json").read_text())["summary"]
+
+    def refuse(name):   # a strict parser: the lab calibration's missing numbers were NaN
+        raise ValueError(name)
+    summary = json.loads((tmp_path / "detections.json").read_text(),
+                         parse_constant=refuse)["summary"]
     assert summary["position_error_mm"]["p50"] > 2.0 and len(summary["missed"]) > 0
+    assert summary["calibration_report"]["intrinsics_rms_px"] is None
 
 
 def test_calibrate_then_perceive_with_the_saved_file(tmp_path, lab_calibration):

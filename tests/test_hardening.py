@@ -156,7 +156,9 @@ def test_a_campaign_stops_every_worker_and_keeps_a_valid_file(tmp_path, how):
         time.sleep(3)  # the workers are inside their first trial
         assert len([p for p in _children(proc.pid) if _alive(p)]) <= (os.cpu_count() or 1)
         t0 = time.monotonic()
-        if how == "sigint_group":
+        if how == "sigint_group":   # Ctrl-C, then Ctrl-C again while it stops
+            os.killpg(proc.pid, signal.SIGINT)
+            time.sleep(0.3)
             os.killpg(proc.pid, signal.SIGINT)
         else:
             os.kill(proc.pid, signal.SIGTERM)
@@ -421,3 +423,14 @@ def test_device_files_as_outputs_or_calibrations_are_refused_quickly(tmp_path):
                                   str(tmp_path)))
     assert "calibration file /dev/zero is larger than 100 kB" in line
     assert time.perf_counter() - t0 < 60
+
+
+def test_the_outcome_line_counts_levels_in_words():
+    from drake_bridge.task.build import BuildReport
+    def report(stands, placed_stand, levels, placed):
+        return BuildReport(stands, levels, 120.0, placed, 11, "lab", None, 30.0, 20.0, "",
+                           [], [], 9.0, 9.0, 0.1, {}, "robust", placed_stand=placed_stand)
+    assert report(True, True, 6, 11).outcome_line().startswith("stands: 6 levels, span")
+    assert report(False, True, 1, 3).outcome_line().startswith(
+        "incomplete (what was placed stands): 1 level, span 120.0 mm, 3 of 11 sticks")
+    assert report(False, False, 0, 3).outcome_line().startswith("does NOT stand: 0 levels")
