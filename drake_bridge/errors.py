@@ -29,11 +29,6 @@ class CalibrationError(DrakeBridgeError):
     cannot be used; the message names the file and field."""
 
 
-class FileContentError(DrakeBridgeError):
-    """A file (calibration, design, campaign) that cannot be used; the message names the
-    file and the field."""
-
-
 def excerpt(value, limit: int = 60) -> str:
     """repr(value), cut to `limit` characters: messages never quote a whole input."""
     text = repr(value)

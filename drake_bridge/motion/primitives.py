@@ -259,8 +259,7 @@ def carry_clearance(kin: UR3Kinematics, Q: np.ndarray, built) -> tuple[float, in
     if not len(built) or not len(Q):
         return math.inf, None
     B = np.asarray(built, dtype=float)
-    X = np.array([kin.fk(q) for q in Q])
-    p = X[:, :3, 3]
+    p = kin.fk_batch(np.asarray(Q, dtype=float))[:, :3, 3]
     underside = p[:, 2] - HOVER - lab.STICK_HEIGHT
     c, s_ = np.cos(B[:, 3]), np.sin(B[:, 3])
     dx = p[:, None, 0] - B[None, :, 0]

@@ -20,6 +20,7 @@ import hashlib
 import itertools
 import json
 import math
+import typing
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -27,10 +28,10 @@ import cv2
 import numpy as np
 
 from drake_bridge import lab
-from drake_bridge.errors import CalibrationError, DrakeBridgeError, FileContentError
+from drake_bridge.errors import CalibrationError, DrakeBridgeError
 from drake_bridge.jsonio import dumps
 from drake_bridge.outputs import write_text
-from drake_bridge.perception.detection import CameraModel, measure_blobs
+from drake_bridge.perception.detection import CameraModel, check_image_size, measure_blobs
 from drake_bridge.scenario import Scenario
 
 KINDS = ("lab", "full")
@@ -68,9 +69,10 @@ class LabCalibration:
         if len(self.centre) != 2 or not all(math.isfinite(v) and 0 <= v <= 8192
                                             for v in self.centre):
             bad("centre", f"must be a pixel (row, col) in 0..8192, got {self.centre!r}")
-        if self.image_size is not None and not (
-                len(self.image_size) == 2 and all(16 <= int(v) <= 8192 for v in self.image_size)):
-            bad("image_size", f"must be (width, height) in 16..8192 px, got {self.image_size}")
+        try:
+            check_image_size(self.image_size, "lab calibration")
+        except DrakeBridgeError as e:
+            raise CalibrationError(str(e)) from None
 
     def back_project(self, pixels: np.ndarray, height: float) -> np.ndarray:
         """World points (N x 3) for pixels (N x 2, (u, v) = (col, row)); the height is
@@ -313,8 +315,9 @@ def is_calibration_file(path) -> bool:
     return isinstance(data, dict) and data.get("kind") in KINDS and "report" in data
 
 
-_REPORT_FIELDS = {"views_used": int, "views_total": int, "intrinsics_rms_px": float,
-                  "markers_used": int, "markers_rms_px": float}
+# The report's numeric fields and their types, read from the dataclass itself.
+_REPORT_FIELDS = {k: v for k, v in typing.get_type_hints(CalibrationReport).items()
+                  if k != "kind"}
 
 
 def _report_from(data, kind: str) -> CalibrationReport:

@@ -23,6 +23,7 @@ import cv2
 import numpy as np
 
 from drake_bridge import lab
+from drake_bridge.errors import DrakeBridgeError
 
 # OpenCV HSV (H in 0-180). The real lab saw purple at 125-145 and yellow at 22-45.
 HSV_RANGES = {
@@ -43,8 +44,6 @@ def check_camera(K, dist, X_WC, image_size=None) -> None:
     12 or 14 distortion terms; X_WC rigid (R orthonormal, det 1, last row [0, 0, 0, 1]),
     above the table (z > 0) with its optical axis pointing down (at least 30 deg below
     the horizon)."""
-    from drake_bridge.errors import DrakeBridgeError
-
     def bad(field, why):
         raise DrakeBridgeError(f"camera field '{field}' {why}")
     if K.shape != (3, 3) or not np.isfinite(K).all():
@@ -64,16 +63,20 @@ def check_camera(K, dist, X_WC, image_size=None) -> None:
     if not R[2, 2] < -0.5:
         bad("X_WC", "points the optical axis away from the table (it must look down, at "
                     f"least 30 deg below the horizon; its world z is {R[2, 2]:+.2f})")
+    check_image_size(image_size, "camera")
+
+
+def check_image_size(image_size, owner: str) -> None:
+    """DrakeBridgeError unless image_size is None or (width, height) in 16..8192 px."""
     if image_size is not None and not (len(image_size) == 2 and
                                        all(16 <= int(v) <= 8192 for v in image_size)):
-        bad("image_size", f"must be (width, height) in 16..8192 px, got {image_size}")
+        raise DrakeBridgeError(f"{owner} field 'image_size' must be (width, height) in "
+                               f"16..8192 px, got {image_size}")
 
 
 def check_image(rgb, camera=None) -> None:
     """DrakeBridgeError unless rgb is an H x W x 3 uint8 RGB image of the size the camera
     was calibrated at."""
-    from drake_bridge.errors import DrakeBridgeError
-
     if not isinstance(rgb, np.ndarray) or rgb.dtype != np.uint8 or rgb.ndim != 3 or \
             rgb.shape[2] != 3:
         what = (f"{rgb.dtype} array of shape {rgb.shape}" if isinstance(rgb, np.ndarray)

@@ -97,6 +97,9 @@ def plot_campaign(path: Path, summary: dict) -> Path:
     return path
 
 
+CAMPAIGN_FORMAT = "drake_bridge campaign 2"
+
+
 def _write(out_dir: Path, results: list[dict], trials: int, first_seed: int, designs,
            total_jobs: int, identity: dict, runs: list[dict]) -> dict:
     """campaign.json as it stands: rewritten whole after every trial, so an interrupted
@@ -112,9 +115,6 @@ def _write(out_dir: Path, results: list[dict], trials: int, first_seed: int, des
             "trials": results}
     write_text(out_dir / "campaign.json", dumps(data))
     return data
-
-
-CAMPAIGN_FORMAT = "drake_bridge campaign 2"
 
 
 def _scenario_identity(scenario_path) -> dict:
@@ -164,8 +164,9 @@ def _previous(out_dir: Path, resume: bool, force: bool, wanted, identity) -> tup
 
 
 def _worker_init() -> None:
-    """Each worker: Ctrl-C is the main process's to handle (it stops the workers); one
-    thread for Drake and OpenMP (the workers already fill the cores)."""
+    """Each worker: Ctrl-C is the main process's to handle (it stops the workers). The
+    thread variables reach what the worker starts; pydrake, imported before the fork, may
+    have latched its own thread count already (not measured here)."""
     import signal
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)

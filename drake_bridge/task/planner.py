@@ -471,6 +471,11 @@ class BridgePlanner(LeafSystem):
                 return True
         return False
 
+    def _built_centres(self, s: TaskState) -> list:
+        """The built sticks as measured, as world (x, y, z, yaw) centres (what a carry clears)."""
+        return BridgeDesign(self._design.name, measured_placements(self._design, list(s.built)),
+                            self._design.home_xy).world_targets()
+
     def _resting_level(self, d, s: TaskState) -> int:
         """The level a stick lying on the towers rests at: one above the highest built
         stick it is seen over (carried along its ray to that stick's top)."""
@@ -486,8 +491,7 @@ class BridgePlanner(LeafSystem):
         level = self._resting_level(d, s)
         top_z = level * lab.STICK_HEIGHT
         px, py = self._at_height(d, top_z)
-        built = BridgeDesign(self._design.name, measured_placements(self._design, list(s.built)),
-                             self._design.home_xy).world_targets()
+        built = self._built_centres(s)
         x0, x1, y0, y1 = Random().region   # where random layouts put sticks to pick
         spots = [(x, y) for x in np.arange(x0, x1 + 1e-9, CLEAR_GRID)
                  for y in np.arange(y0, y1 + 1e-9, CLEAR_GRID)]
@@ -655,8 +659,7 @@ class BridgePlanner(LeafSystem):
         x, y, z, yaw = target_pose(self._design, target.placement)
         place_xyz = (x, y, z + lab.STICK_HEIGHT / 2)
         here = (d.x, d.y, lab.STICK_HEIGHT)
-        built = BridgeDesign(self._design.name, measured_placements(self._design, list(s.built)),
-                             self._design.home_xy).world_targets()
+        built = self._built_centres(s)
         for delta in TURN_STEPS_DEG:
             turned = dataclasses.replace(d, yaw_deg=d.yaw_deg + delta)
             footprint = StickPose(d.x, d.y, turned.yaw_deg)
