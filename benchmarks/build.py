@@ -55,8 +55,8 @@ def main() -> None:
     args = parser.parse_args()
     # The calibration and the design are cached per user: warm them outside the timing.
     from drake_bridge.design import get_design
-    from drake_bridge.perception.calibration import calibration_for
     from drake_bridge.scenario import load_scenario
+    from drake_bridge.sessions.calibration import calibration_for
     scenario = load_scenario(args.scenario)
     calibration_for(scenario, "full")
     design = get_design(args.design)

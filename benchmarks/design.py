@@ -24,9 +24,9 @@ import numpy as np
 
 from drake_bridge.design.bridge import harmonic_design, lab_design
 from drake_bridge.design.optimizer import optimal_design_cached
-from drake_bridge.design.physical_check import simulate_placed
 from drake_bridge.design.robustness import perturbed_placements
 from drake_bridge.design.stability import analyze, analyze_build, build_stands
+from drake_bridge.sessions.physical_check import simulate_placed
 
 SIM_FRICTION = 0.5  # models/stick.sdf and models/lab_table.sdf
 SIM_INSET_MM = 0.5  # the corner spheres' radius in models/stick.sdf

@@ -22,9 +22,9 @@ from pydrake.solvers import Solve
 
 from drake_bridge import lab
 from drake_bridge.kinematics import top_down_pose
+from drake_bridge.robot import home_q, robot_kinematics
 from drake_bridge.scenario import load_scenario
 from drake_bridge.station import make_planning_plant
-from drake_bridge.station.world import home_q, robot_kinematics
 
 
 def reachable_poses(kin, n: int, seed: int = 0) -> np.ndarray:

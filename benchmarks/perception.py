@@ -22,10 +22,11 @@ import time
 
 import numpy as np
 
-from drake_bridge.perception.calibration import calibration_for
+from drake_bridge.layout import stick_poses
 from drake_bridge.perception.detection import detect_sticks
 from drake_bridge.perception.evaluation import percentiles, score
 from drake_bridge.scenario import Random, load_scenario
+from drake_bridge.sessions.calibration import calibration_for
 from drake_bridge.station import resting_station
 from drake_bridge.station.placement import place_sticks
 from drake_bridge.visualization import rgb_array
@@ -37,7 +38,7 @@ def layouts(scenario, n: int, sticks: int):
     base = Random(count=sticks, min_gap=0.005, keep_out=[])
     for seed in range(n):
         s = dataclasses.replace(scenario, sticks=dataclasses.replace(base, seed=1000 + seed))
-        yield [(p.x, p.y, p.yaw_deg) for p in s.stick_poses()]
+        yield [(p.x, p.y, p.yaw_deg) for p in stick_poses(s)]
 
 
 def main() -> None:

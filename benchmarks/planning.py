@@ -22,6 +22,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from drake_bridge import lab
 from drake_bridge.design.bridge import lab_design
 from drake_bridge.kinematics import top_down_pose
+from drake_bridge.layout import stick_poses
 from drake_bridge.motion.build_plan import plan_build
 from drake_bridge.motion.primitives import (
     HOVER,
@@ -37,9 +38,9 @@ from drake_bridge.motion.slide_in import (
     slide_in_plant,
     solve_slide_in_with_restarts,
 )
+from drake_bridge.robot import home_q, robot_kinematics
 from drake_bridge.scenario import load_scenario
 from drake_bridge.station import make_planning_plant
-from drake_bridge.station.world import home_q, robot_kinematics
 
 
 def main() -> None:
@@ -52,7 +53,7 @@ def main() -> None:
     kin = robot_kinematics(scenario)
     plan = plan_build(scenario, design, slide_in=False)
     index = len(design.placements) - 2
-    stick = scenario.stick_poses()[plan.assignments[index].stick]
+    stick = stick_poses(scenario)[plan.assignments[index].stick]
     x, y, z, yaw = design.world_targets()[index]
     top_z = z + lab.STICK_HEIGHT / 2
     split = plan_rotation(kin, (stick.x, stick.y, lab.STICK_HEIGHT), (x, y, top_z),

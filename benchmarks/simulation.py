@@ -17,6 +17,7 @@ import copy
 import time
 
 import numpy as np
+
 from drake_bridge.design.bridge import lab_design
 from drake_bridge.scenario import Explicit, load_scenario
 from drake_bridge.station import resting_station

@@ -19,8 +19,8 @@ import numpy as np
 
 from drake_bridge.design import get_design
 from drake_bridge.design.bridge import Placement
-from drake_bridge.design.physical_check import simulate_placed
 from drake_bridge.scenario import load_scenario
+from drake_bridge.sessions.physical_check import simulate_placed
 
 Y_ERROR_MM = 0.5
 YAW_ERROR_DEG = 0.5

@@ -14,8 +14,9 @@ import time
 import traceback
 
 from drake_bridge.errors import DrakeBridgeError, UsageError
+from drake_bridge.layout import stick_poses
 from drake_bridge.outputs import check_out_file, prepare_out_dir
-from drake_bridge.scenario import load_scenario
+from drake_bridge.scenario import load_scenario as _load_data
 
 EXIT_USAGE = 2
 EXIT_INTERNAL = 3
@@ -38,7 +39,7 @@ def _bounded(value, lo, hi, option: str, unit: str = "") -> None:
 
 
 def _snapshot(args) -> int:
-    from drake_bridge.snapshot import run_snapshot
+    from drake_bridge.sessions.snapshot import run_snapshot
 
     scenario = load_scenario(args.scenario)
     prepare_out_dir(args.out)
@@ -105,7 +106,7 @@ def _golden(args) -> int:
 
 def _perceive(args) -> int:
     from drake_bridge.perception.detection import METHODS
-    from drake_bridge.perception.job import run_perceive
+    from drake_bridge.sessions.perceive import run_perceive
 
     if args.method not in METHODS:
         raise UsageError(f"--method must be one of {', '.join(METHODS)}; got {args.method!r}")
@@ -123,10 +124,10 @@ def _perceive(args) -> int:
 
 def _calibrate(args) -> int:
     from drake_bridge.perception.calibration import (
-        calibrate,
         is_calibration_file,
         save_calibration,
     )
+    from drake_bridge.sessions.calibration import calibrate
 
     kind = _calibration_kind(args.calibration)
     scenario = load_scenario(args.scenario)
@@ -201,6 +202,14 @@ def _campaign(args) -> int:
     return 0
 
 
+def load_scenario(path):
+    """The scenario of a file (or the default), its stick layout checked: a random layout
+    that cannot be sampled is bad input here, before any work starts."""
+    scenario = _load_data(path)
+    stick_poses(scenario)
+    return scenario
+
+
 def _scenario_options(parser, seed: bool = False) -> None:
     parser.add_argument("--scenario", default=None,
                         help="scenario YAML (default: the built-in default scenario)")
@@ -215,8 +224,9 @@ def _scenario_of(args):
     scenario = load_scenario(args.scenario)
     if getattr(args, "seed", None) is not None:
         _bounded(args.seed, 0, MAX_SEED, "--seed")
-        from drake_bridge.perception.job import with_seed
+        from drake_bridge.sessions.perceive import with_seed
         scenario = with_seed(scenario, args.seed)
+        stick_poses(scenario)
     return scenario
 
 

@@ -180,11 +180,6 @@ class Scenario:
     # known points for the camera's extrinsic calibration.
     markers: list[list[float]] = field(default_factory=_default_markers)
 
-    def stick_poses(self) -> list[StickPose]:
-        """The resolved stick layout (random layouts sampled with their seed)."""
-        if isinstance(self.sticks, Explicit):
-            return list(self.sticks.poses)
-        return _sample_random_layout(self.sticks, self)
 
 
 CONTACT_SETTINGS = ("corner_spheres", "hydroelastic")
@@ -394,13 +389,13 @@ def footprint_gap(a: StickPose, b: StickPose) -> float:
     return best
 
 
-def _inside_box(corners: np.ndarray, box) -> bool:
+def inside_box(corners: np.ndarray, box) -> bool:
     x0, x1, y0, y1 = box
     return bool((corners[:, 0] >= x0).all() and (corners[:, 0] <= x1).all()
                 and (corners[:, 1] >= y0).all() and (corners[:, 1] <= y1).all())
 
 
-def _overlaps_box(corners: np.ndarray, box) -> bool:
+def overlaps_box(corners: np.ndarray, box) -> bool:
     x0, x1, y0, y1 = box
     return bool(corners[:, 0].max() > x0 and corners[:, 0].min() < x1
                 and corners[:, 1].max() > y0 and corners[:, 1].min() < y1)
@@ -410,9 +405,9 @@ def stick_fits(pose: StickPose, markers) -> bool:
     """Whether a flat stick lies where the scenario's checks allow one: on the table, off
     the robot's base plate, and MARKER_CLEARANCE from every calibration marker."""
     corners = stick_corners(pose.x, pose.y, math.radians(pose.yaw_deg))
-    return (_inside_box(corners, lab.TABLE_BOUNDS)
-            and not _overlaps_box(corners, lab.BASE_PLATE_BOUNDS)
-            and not any(_overlaps_box(corners, _marker_box(m, MARKER_CLEARANCE))
+    return (inside_box(corners, lab.TABLE_BOUNDS)
+            and not overlaps_box(corners, lab.BASE_PLATE_BOUNDS)
+            and not any(overlaps_box(corners, marker_box(m, MARKER_CLEARANCE))
                         for m in markers))
 
 
@@ -421,25 +416,25 @@ def marker_corners(m) -> np.ndarray:
     return np.array([[m[0] - h, m[1] - h], [m[0] + h, m[1] + h]])
 
 
-def _marker_box(m, clearance: float) -> tuple[float, float, float, float]:
+def marker_box(m, clearance: float) -> tuple[float, float, float, float]:
     h = lab.BLOCK / 2 + clearance
     return (m[0] - h, m[0] + h, m[1] - h, m[1] + h)
 
 
-def _check_sticks_on_table(poses: list[StickPose], path: str, min_gap: float = 0.0,
+def check_sticks_on_table(poses: list[StickPose], path: str, min_gap: float = 0.0,
                            markers=()) -> None:
     x0, x1, y0, y1 = lab.TABLE_BOUNDS
     for i, p in enumerate(poses):
         corners = stick_corners(p.x, p.y, math.radians(p.yaw_deg))
         for j, m in enumerate(markers):
-            _require(not _overlaps_box(corners, _marker_box(m, MARKER_CLEARANCE)),
+            _require(not overlaps_box(corners, marker_box(m, MARKER_CLEARANCE)),
                      f"scenario field '{path}[{i}]': stick at ({p.x:g}, {p.y:g}) is within "
                      f"{MARKER_CLEARANCE * 1000:.0f} mm of calibration marker markers[{j}] "
                      f"at ({m[0]:g}, {m[1]:g})")
-        _require(_inside_box(corners, lab.TABLE_BOUNDS),
+        _require(inside_box(corners, lab.TABLE_BOUNDS),
                  f"scenario field '{path}[{i}]': stick at ({p.x:g}, {p.y:g}) is off the table "
                  f"(its footprint must lie within x in [{x0:g}, {x1:g}], y in [{y0:g}, {y1:g}] m)")
-        _require(not _overlaps_box(corners, lab.BASE_PLATE_BOUNDS),
+        _require(not overlaps_box(corners, lab.BASE_PLATE_BOUNDS),
                  f"scenario field '{path}[{i}]': stick at ({p.x:g}, {p.y:g}) lies on the robot's "
                  f"base plate (x in [-0.3, 0], y in [0, 0.3] m)")
         for j in range(i):
@@ -563,8 +558,8 @@ def validate(s: Scenario) -> None:
              f"{MIN_MARKERS} to 50 (it fits the camera pose on them)")
     for i, m in enumerate(s.markers):
         _check_vector(m, 2, f"markers[{i}]")
-        _require(_inside_box(marker_corners(m), lab.TABLE_BOUNDS)
-                 and not _overlaps_box(marker_corners(m), lab.BASE_PLATE_BOUNDS),
+        _require(inside_box(marker_corners(m), lab.TABLE_BOUNDS)
+                 and not overlaps_box(marker_corners(m), lab.BASE_PLATE_BOUNDS),
                  f"scenario field 'markers[{i}]' = {list(m)} must be on the table, off the "
                  f"base plate")
 
@@ -576,7 +571,7 @@ def validate(s: Scenario) -> None:
             for name in ("x", "y", "yaw_deg"):
                 _require(math.isfinite(getattr(pose, name)),
                          f"scenario field 'sticks.poses[{i}].{name}' must be finite")
-        _check_sticks_on_table(s.sticks.poses, "sticks.poses", markers=s.markers)
+        check_sticks_on_table(s.sticks.poses, "sticks.poses", markers=s.markers)
     else:
         rnd = s.sticks
         _in_range(rnd.count, 0, MAX_STICKS, "sticks.count")
@@ -586,46 +581,7 @@ def validate(s: Scenario) -> None:
         x0, x1, y0, y1 = rnd.region
         _require(x0 < x1 and y0 < y1, "scenario field 'sticks.region' must be "
                  "[x_min, x_max, y_min, y_max] with min < max")
-        _require(_inside_box(np.array([[x0, y0], [x1, y1]]), lab.TABLE_BOUNDS),
+        _require(inside_box(np.array([[x0, y0], [x1, y1]]), lab.TABLE_BOUNDS),
                  f"scenario field 'sticks.region' must lie on the table {list(lab.TABLE_BOUNDS)}")
         for i, box in enumerate(rnd.keep_out):
             _check_vector(box, 4, f"sticks.keep_out[{i}]")
-        _check_sticks_on_table(_sample_random_layout(rnd, s), "sticks (random)", rnd.min_gap,
-                               s.markers)
-
-
-def _sample_random_layout(rnd: Random, s: Scenario, max_tries: int = 20000) -> list[StickPose]:
-    """Rejection-sample `count` sticks: inside the region, clear of keep-outs and the base
-    plate, `min_gap` apart, and reachable top-down by the arm at some yaw (not too close
-    to its base)."""
-    from drake_bridge.kinematics import UR3Kinematics, top_down_pose
-    from drake_bridge.motion.reachability import MIN_PICK_RADIUS, base_radius
-    from drake_bridge.station.world import robot_kinematics
-    kin: UR3Kinematics = robot_kinematics(s)
-    rng = np.random.default_rng(rnd.seed)
-    x0, x1, y0, y1 = rnd.region
-    yaws = np.radians(np.arange(-180.0, 180.0, 30.0))
-    poses: list[StickPose] = []
-    for _ in range(max_tries):
-        if len(poses) == rnd.count:
-            return poses
-        cand = StickPose(float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1)),
-                         float(rng.uniform(-180.0, 180.0)))
-        corners = stick_corners(cand.x, cand.y, math.radians(cand.yaw_deg))
-        if not _inside_box(corners, rnd.region) or _overlaps_box(corners, lab.BASE_PLATE_BOUNDS):
-            continue
-        if any(_overlaps_box(corners, box) for box in rnd.keep_out):
-            continue
-        if any(_overlaps_box(corners, _marker_box(m, MARKER_CLEARANCE)) for m in s.markers):
-            continue
-        if any(footprint_gap(p, cand) < rnd.min_gap for p in poses):
-            continue
-        if base_radius(kin, cand.x, cand.y) < MIN_PICK_RADIUS:
-            continue
-        X = np.array([top_down_pose(cand.x, cand.y, lab.STICK_HEIGHT, a) for a in yaws])
-        if not kin.ik_batch(X)[1].any():
-            continue
-        poses.append(cand)
-    raise ScenarioError(f"scenario field 'sticks.count': could not place {rnd.count} sticks "
-                        f"{rnd.min_gap * 1000:.0f} mm apart in region {rnd.region} "
-                        f"(placed {len(poses)}); enlarge the region or lower the count")

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from drake_bridge.layout import stick_poses
+
 
 def _make_offline() -> None:
     """DRAKE_ALLOW_NETWORK=none, so that any download fails loudly.
@@ -45,14 +47,14 @@ def default_scenario():
 @pytest.fixture(scope="session")
 def full_calibration(default_scenario):
     """The default camera's full calibration (checkerboard + markers), once per session."""
-    from drake_bridge.perception.calibration import calibration_for
+    from drake_bridge.sessions.calibration import calibration_for
 
     return calibration_for(default_scenario, "full")
 
 
 @pytest.fixture(scope="session")
 def lab_calibration(default_scenario):
-    from drake_bridge.perception.calibration import calibration_for
+    from drake_bridge.sessions.calibration import calibration_for
 
     return calibration_for(default_scenario, "lab")
 
@@ -69,12 +71,12 @@ def planned(default_scenario):
     (kinematics, stick, rotation split, move)."""
     from drake_bridge.motion.primitives import rotate_and_move
     from drake_bridge.motion.rotation import plan_rotation
+    from drake_bridge.robot import home_q, robot_kinematics
     from drake_bridge.station import make_planning_plant
-    from drake_bridge.station.world import home_q, robot_kinematics
 
     kin = robot_kinematics(default_scenario)
     _, plant, _, _ = make_planning_plant(default_scenario)
-    stick = default_scenario.stick_poses()[0]
+    stick = stick_poses(default_scenario)[0]
     split = plan_rotation(kin, (stick.x, stick.y, 0.025), (0.27, 0.343, 0.05), stick.yaw_deg, 90)
     move = rotate_and_move(kin, plant, home_q(default_scenario), (stick.x, stick.y), 0.025,
                            (0.27, 0.343), 0.05, split, t0=2.0)

@@ -4,16 +4,17 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource, TrajectorySource
-from pydrake.common.value import AbstractValue
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_bridge import lab
 from drake_bridge.kinematics import top_down_pose
+from drake_bridge.layout import stick_poses
+from drake_bridge.robot import home_q, robot_kinematics
 from drake_bridge.station import add_station
-from drake_bridge.station.world import home_q, robot_kinematics
 
 
 def waypoint_trajectory(times, knots) -> PiecewisePolynomial:
@@ -68,7 +69,7 @@ def pick_carry_place(scenario, k: int, dx: float, dy: float, grasp_offset=(0.0, 
     phases gives the times of grasp, carry start/end, release and the end.
     """
     kin = robot_kinematics(scenario)
-    pose = scenario.stick_poses()[k]
+    pose = stick_poses(scenario)[k]
     yaw = math.radians(pose.yaw_deg) + math.pi / 2
     gx, gy = pose.x + grasp_offset[0], pose.y + grasp_offset[1]
     z_pick = lab.STICK_HEIGHT + hover

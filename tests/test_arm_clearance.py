@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
+from drake_bridge import lab
 from drake_bridge.motion.arm_clearance import ArmClearance
 from drake_bridge.motion.primitives import MotionLimits, rotate_and_move
 from drake_bridge.motion.rotation import REPORT_BIAS_DEG, plan_rotation
+from drake_bridge.robot import home_q, robot_kinematics
 from drake_bridge.station import make_planning_plant
-from drake_bridge.station.world import home_q, robot_kinematics
-from drake_bridge import lab
 
 # Measured in a seeded build: the elbow folded this far near the base runs the wrist into
 # the shoulder and upper arm (the simulated arm stopped 0.04 rad short of it).

@@ -4,12 +4,11 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.trajectories import PiecewisePolynomial
+from station_helpers import waypoint_trajectory
 
+from drake_bridge.robot import home_q
 from drake_bridge.station import build_station
 from drake_bridge.station.arm_controller import TrajectorySampler, hold_trajectory
-from drake_bridge.station.world import home_q
-
-from station_helpers import waypoint_trajectory
 
 
 def test_sampler_holds_the_end_points_and_clips_velocity():

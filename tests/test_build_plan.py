@@ -2,13 +2,12 @@
 
 import numpy as np
 import pytest
+from station_helpers import scripted_run
 
 from drake_bridge.design.bridge import lab_design
 from drake_bridge.motion.build_plan import plan_build
 from drake_bridge.motion.primitives import concatenate
 from drake_bridge.station.placement import stick_positions
-
-from station_helpers import scripted_run
 
 
 @pytest.fixture(scope="module")
@@ -42,6 +41,7 @@ def test_every_move_is_within_the_joint_limits(plan):
 
 def test_an_unreachable_stick_is_reported_and_not_used(default_scenario):
     import copy
+
     from drake_bridge.scenario import StickPose
     scenario = copy.deepcopy(default_scenario)
     scenario.sticks.poses.append(StickPose(0.62, 0.55, 0.0))

@@ -21,7 +21,7 @@ from drake_bridge.station.camera import true_camera_model
 
 def render(scenario):
     """The lens-stage camera image of the settled scene, and the true stick poses."""
-    from drake_bridge.perception.job import settled_frame
+    from drake_bridge.sessions.perceive import settled_frame
 
     return settled_frame(scenario, settle_s=0.1)
 
@@ -196,7 +196,7 @@ def test_two_same_colour_blocks_end_to_end_are_split():
 
 def test_a_noise_image_of_any_size_gives_an_answer_not_an_opencv_error(default_scenario):
     """3000 x 3000 noise (more blobs than 16-bit labels count) raised a raw cv2.error."""
-    from drake_bridge.perception.detection import CameraModel
+    from drake_bridge.camera_model import CameraModel
     true = true_camera_model(default_scenario.camera)
     camera = CameraModel(true.K, true.distortion, true.X_WC)   # no calibrated image size
     rgb = np.random.default_rng(0).integers(0, 256, (3000, 3000, 3), dtype=np.uint8)

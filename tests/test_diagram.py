@@ -8,11 +8,16 @@ import pytest
 
 from drake_bridge import lab
 from drake_bridge.design.bridge import lab_design
+from drake_bridge.layout import stick_poses
 from drake_bridge.scenario import Explicit, StickPose
 from drake_bridge.station import build_station, make_planning_plant, resting_station
-from drake_bridge.station.placement import place_sticks, stick_poses, stick_positions
 from drake_bridge.station.camera import render_camera_info, true_camera_model
 from drake_bridge.station.lens import true_camera_pose
+from drake_bridge.station.placement import (
+    place_sticks,
+    plant_stick_poses,
+    stick_positions,
+)
 
 
 def make_context(scenario):
@@ -57,7 +62,7 @@ def test_camera_sees_every_stick_in_its_colours(default_scenario):
     diagram, _, _, context = make_context(default_scenario)
     image = diagram.GetOutputPort("rgb_image").Eval(context).data
     assert image.shape == (480, 640, 4)
-    for pose in default_scenario.stick_poses():
+    for pose in stick_poses(default_scenario):
         yaw = math.radians(pose.yaw_deg)
         axis = np.array([math.cos(yaw), math.sin(yaw), 0.0])
         centre = np.array([pose.x, pose.y, lab.STICK_HEIGHT])
@@ -72,7 +77,7 @@ def test_camera_sees_every_stick_in_its_colours(default_scenario):
 def test_depth_image_sees_the_table_and_the_stick_tops(default_scenario):
     diagram, _, _, context = make_context(default_scenario)
     depth = diagram.GetOutputPort("depth_image").Eval(context).data[:, :, 0]
-    pose = default_scenario.stick_poses()[0]
+    pose = stick_poses(default_scenario)[0]
     for p_W in ([pose.x, pose.y, lab.STICK_HEIGHT], [0.45, 0.3, 0.0]):  # a stick top, the table
         u, v, z = depth_pixel_and_range(default_scenario, p_W)
         assert depth[int(v), int(u)] == pytest.approx(z, abs=0.002)
@@ -108,7 +113,7 @@ def settle(scenario, targets, settle=0.5, window=3.0):
     simulator.AdvanceTo(settle)
     p0 = stick_positions(plant, pc, models)
     simulator.AdvanceTo(settle + window)
-    X1 = stick_poses(plant, pc, models)
+    X1 = plant_stick_poses(plant, pc, models)
     p1 = np.array([X.translation() for X in X1])
     tilt = np.degrees([math.acos(min(1.0, X.rotation().matrix()[2, 2])) for X in X1])
     settled = np.abs(p0 - np.array([t[:3] for t in targets])).max()

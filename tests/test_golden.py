@@ -1,5 +1,6 @@
 """The default build's planned trajectories against the reviewed goldens."""
 
+from drake_bridge.layout import stick_poses
 from drake_bridge.motion.golden import GOLDEN_DIR, GOLDEN_FILE, compare_with_golden
 from drake_bridge.motion.trajectory_io import load_moves
 
@@ -32,10 +33,10 @@ def test_a_changed_golden_is_reported(tmp_path):
 
 def test_slide_in_clearance_is_checked_densely():
     from drake_bridge.motion.golden import plan_default, slide_in_clearance
-    from drake_bridge.station.world import robot_kinematics
+    from drake_bridge.robot import robot_kinematics
 
     scenario, plan = plan_default()
     (i,) = [k for k, m in enumerate(plan.moves) if m.kind == "slide_in"]
-    stick = scenario.stick_poses()[plan.assignments[i].stick]
+    stick = stick_poses(scenario)[plan.assignments[i].stick]
     worst = slide_in_clearance(scenario, robot_kinematics(scenario), plan.moves[i], stick, i)
     assert 0.003 - 1e-4 <= worst < 0.01

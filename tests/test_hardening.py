@@ -293,7 +293,7 @@ def test_a_bad_calibration_file_is_refused_naming_file_and_field(tmp_path, chang
 
 def test_a_bad_calibration_cache_entry_is_recomputed(default_scenario):
     from drake_bridge.paths import cache_dir
-    from drake_bridge.perception.calibration import _scenario_key, calibration_for
+    from drake_bridge.sessions.calibration import _scenario_key, calibration_for
     calibration_for(default_scenario, "lab")
     path = cache_dir() / f"calibration-{_scenario_key(default_scenario, 'lab')}.json"
     good = json.loads(path.read_text())
@@ -310,8 +310,8 @@ def test_the_calibration_cache_is_keyed_by_the_camera_not_the_noise_seed(default
     on: camera, lens and markers."""
     import dataclasses
 
-    from drake_bridge.perception.calibration import _scenario_key
-    from drake_bridge.perception.job import with_seed
+    from drake_bridge.sessions.calibration import _scenario_key
+    from drake_bridge.sessions.perceive import with_seed
     keys = {_scenario_key(with_seed(default_scenario, k), "full") for k in range(3)}
     assert keys == {_scenario_key(default_scenario, "full")}
     tilted = dataclasses.replace(default_scenario, camera=dataclasses.replace(
@@ -323,8 +323,8 @@ def test_the_calibration_cache_is_keyed_by_the_camera_not_the_noise_seed(default
 def test_a_camera_model_refuses_a_camera_looking_away(default_scenario):
     from pydrake.math import RigidTransform
 
+    from drake_bridge.camera_model import CameraModel
     from drake_bridge.errors import DrakeBridgeError
-    from drake_bridge.perception.detection import CameraModel
     K = np.array([[800.0, 0, 320], [0, 800, 240], [0, 0, 1]])
     with pytest.raises(DrakeBridgeError, match="points the optical axis away from the table"):
         CameraModel(K, np.zeros(5), np.array(_looking_up()))

@@ -12,8 +12,8 @@ from drake_bridge.kinematics import (
     lab_ik,
     top_down_pose,
 )
+from drake_bridge.robot import robot_kinematics
 from drake_bridge.station import make_planning_plant
-from drake_bridge.station.world import robot_kinematics
 
 WIDE = JointLimits(lower=(-2 * math.pi,) * 6, upper=(2 * math.pi,) * 6)
 

@@ -4,11 +4,11 @@ import math
 
 import numpy as np
 
+from drake_bridge.geometry import pose_to_transform
 from drake_bridge.perception.calibration import find_markers, marker_points
-from drake_bridge.perception.targets import calibration_images
+from drake_bridge.sessions.calibration import calibration_images
 from drake_bridge.station.camera import true_camera_model
 from drake_bridge.station.lens import LensStage, lens_geometry, true_camera_pose
-from drake_bridge.station.world import pose_to_transform
 
 
 def test_tilt_tips_the_optical_axis_by_the_scenarios_angles(default_scenario):

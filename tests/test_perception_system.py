@@ -6,10 +6,10 @@ from pydrake.systems.framework import DiagramBuilder
 
 from drake_bridge.perception.evaluation import score
 from drake_bridge.perception.system import PerceptionSystem
+from drake_bridge.robot import home_q
 from drake_bridge.station import add_station
 from drake_bridge.station.arm_controller import hold_trajectory
 from drake_bridge.station.placement import stick_xy_yaw
-from drake_bridge.station.world import home_q
 
 
 def run(scenario, calibration, seconds, rate_hz=2.0, enabled=None):

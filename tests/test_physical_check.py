@@ -5,9 +5,9 @@ import pytest
 
 from drake_bridge.design.bridge import two_tower_design
 from drake_bridge.design.optimizer import greedy_design, margin_profile
-from drake_bridge.design.physical_check import simulate_placed
 from drake_bridge.design.robustness import perturbed_placements
 from drake_bridge.design.stability import analyze, analyze_build
+from drake_bridge.sessions.physical_check import simulate_placed
 
 
 def test_robust_design_with_placement_errors_stands_for_five_seconds():

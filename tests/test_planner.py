@@ -8,13 +8,13 @@ import dataclasses
 import math
 import re
 
+from planner_helpers import as_built, home_planner
+
 from drake_bridge.design import get_design
 from drake_bridge.design.bridge import BridgeDesign
 from drake_bridge.scenario import load_scenario_text
 from drake_bridge.task.build import BuildOptions, build
 from drake_bridge.task.planner import PlannerConfig
-
-from planner_helpers import as_built, home_planner
 
 
 def one_placement() -> BridgeDesign:
@@ -107,9 +107,9 @@ def _planner_state(default_scenario, detections_xy):
     frame of detections (no camera parallax: the planner is given no camera centre)."""
     from drake_bridge.perception.detection import DetectedStick
     from drake_bridge.perception.system import Detections
+    from drake_bridge.station.arm_controller import hold_trajectory
     from drake_bridge.task.planner import Cycle, PlacementRecord, TaskState
     from drake_bridge.task.receding import MeasuredStick
-    from drake_bridge.station.arm_controller import hold_trajectory
 
     design = get_design("lab")
     planner, q_home = home_planner(default_scenario, design)

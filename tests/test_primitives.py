@@ -10,7 +10,7 @@ from drake_bridge.motion.primitives import (
     limit_ratios,
     tip_pose,
 )
-from drake_bridge.station.world import robot_kinematics
+from drake_bridge.robot import robot_kinematics
 
 
 def yaw_of(X):
@@ -112,9 +112,13 @@ def _carry_samples(move, n=400):
 
 
 def test_a_carry_over_a_built_stick_too_high_is_refused(default_scenario, planned):
-    from drake_bridge.motion.primitives import CARRY_CLEARANCE, carry_clearance, rotate_and_move
+    from drake_bridge.motion.primitives import (
+        CARRY_CLEARANCE,
+        carry_clearance,
+        rotate_and_move,
+    )
+    from drake_bridge.robot import home_q
     from drake_bridge.station import make_planning_plant
-    from drake_bridge.station.world import home_q
 
     kin, stick, split, move = planned
     Q = _carry_samples(move)
@@ -147,7 +151,7 @@ def test_a_far_pick_climbs_clear_of_the_built_towers(default_scenario):
     from drake_bridge.design import get_design
     from drake_bridge.motion.build_plan import plan_build
     from drake_bridge.motion.primitives import CARRY_CLEARANCE, carry_clearance
-    from drake_bridge.perception.job import with_seed
+    from drake_bridge.sessions.perceive import with_seed
 
     scenario = with_seed(default_scenario, 22)
     design = get_design("optimal")

@@ -1,8 +1,9 @@
 import copy
 
+from drake_bridge.layout import stick_poses
 from drake_bridge.motion.reachability import stick_reach, top_down_reach
+from drake_bridge.robot import robot_kinematics
 from drake_bridge.scenario import Explicit, StickPose
-from drake_bridge.station.world import robot_kinematics
 
 
 def test_every_default_stick_is_reachable(default_scenario):
@@ -27,9 +28,9 @@ def test_reach_near_the_edge_is_partial(default_scenario):
 
 
 def test_a_stick_close_to_the_base_is_out_of_reach_and_never_sampled(default_scenario):
-    from drake_bridge.motion.reachability import MIN_PICK_RADIUS, base_radius, top_down_reach
+    from drake_bridge.motion.reachability import top_down_reach
+    from drake_bridge.robot import MIN_PICK_RADIUS, base_radius, robot_kinematics
     from drake_bridge.scenario import load_scenario_text
-    from drake_bridge.station.world import robot_kinematics
 
     kin = robot_kinematics(default_scenario)
     assert base_radius(kin, 0.06, 0.20) < MIN_PICK_RADIUS       # 0.216 m: the arm folds
@@ -37,4 +38,4 @@ def test_a_stick_close_to_the_base_is_out_of_reach_and_never_sampled(default_sce
     assert top_down_reach(kin, "ok", 0.09, 0.20, 0.025).reachable
     for seed in range(5):
         s = load_scenario_text(f"sticks: !Random {{seed: {seed}, count: 11}}\n")
-        assert min(base_radius(kin, p.x, p.y) for p in s.stick_poses()) >= MIN_PICK_RADIUS
+        assert min(base_radius(kin, p.x, p.y) for p in stick_poses(s)) >= MIN_PICK_RADIUS

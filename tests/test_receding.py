@@ -1,9 +1,9 @@
 """The receding-horizon re-solve: keep the design, shift only to keep the margin."""
 
+from planner_helpers import as_built
+
 from drake_bridge.design import get_design
 from drake_bridge.task.receding import MeasuredStick, next_target
-
-from planner_helpers import as_built
 
 
 def test_a_build_on_design_keeps_the_design():

@@ -3,13 +3,14 @@ import math
 import pytest
 
 from drake_bridge.kinematics import top_down_pose
+from drake_bridge.layout import stick_poses
 from drake_bridge.motion.rotation import (
     RotationError,
     minimum_angle,
     plan_rotation,
     rotation_split,
 )
-from drake_bridge.station.world import robot_kinematics
+from drake_bridge.robot import robot_kinematics
 
 
 @pytest.mark.parametrize("target, start, turn", [
@@ -48,7 +49,7 @@ def window_ok(kin, xyz, yaw_deg):
 
 def test_planned_split_fits_the_joint6_window(default_scenario):
     kin = robot_kinematics(default_scenario)
-    for pose in default_scenario.stick_poses():
+    for pose in stick_poses(default_scenario):
         pick, place = (pose.x, pose.y, 0.025), (0.27, 0.343, 0.05)
         split = plan_rotation(kin, pick, place, pose.yaw_deg, 90)
         assert window_ok(kin, pick, split.pick_yaw_deg)

@@ -3,17 +3,18 @@ import math
 import pytest
 
 from drake_bridge import lab
+from drake_bridge.layout import stick_poses
 from drake_bridge.scenario import (
     Explicit,
     Random,
     Scenario,
     ScenarioError,
+    StickPose,
     camera_fx,
     camera_table_fraction,
     footprint_gap,
     load_scenario,
     load_scenario_text,
-    StickPose,
 )
 
 
@@ -92,7 +93,7 @@ def test_overlapping_sticks():
 def test_touching_but_not_overlapping_sticks_are_fine():
     # Side by side, 25 mm centre to centre: faces touch, no overlap.
     s = load_scenario_text("sticks: !Explicit {poses: [{x: 0.1, y: 0.0}, {x: 0.1, y: 0.0251}]}\n")
-    assert len(s.stick_poses()) == 2
+    assert len(stick_poses(s)) == 2
 
 
 def test_camera_that_sees_nothing_of_the_table():
@@ -111,9 +112,9 @@ def test_footprint_gap():
 
 def test_random_layout_is_seeded_spaced_and_clear_of_the_bridge_site():
     text = "sticks: !Random {seed: 7, count: 11, min_gap: 0.005}\n"
-    a = load_scenario_text(text).stick_poses()
-    b = load_scenario_text(text).stick_poses()
-    c = load_scenario_text(text.replace("seed: 7", "seed: 8")).stick_poses()
+    a = stick_poses(load_scenario_text(text))
+    b = stick_poses(load_scenario_text(text))
+    c = stick_poses(load_scenario_text(text.replace("seed: 7", "seed: 8")))
     assert a == b and a != c
     assert len(a) == 11
     rnd = Random()
@@ -126,8 +127,9 @@ def test_random_layout_is_seeded_spaced_and_clear_of_the_bridge_site():
 
 def test_random_layout_that_cannot_fit():
     text = "sticks: !Random {seed: 1, count: 30, region: [0.05, 0.15, 0.0, 0.1]}\n"
+    scenario = load_scenario_text(text)   # the data is fine; sampling it is not
     with pytest.raises(ScenarioError, match="'sticks.count': could not place 30 sticks"):
-        load_scenario_text(text)
+        stick_poses(scenario)
 
 
 def test_missing_file_is_a_scenario_error(tmp_path):

@@ -7,9 +7,10 @@ import pytest
 from pydrake.math import RigidTransform, RotationMatrix
 
 from drake_bridge.design.bridge import lab_design
+from drake_bridge.layout import stick_poses
 from drake_bridge.motion.build_plan import plan_build
 from drake_bridge.motion.slide_in import SlideInConfig, min_distance, slide_in_plant
-from drake_bridge.station.world import robot_kinematics
+from drake_bridge.robot import robot_kinematics
 
 
 @pytest.fixture(scope="module")
@@ -24,7 +25,7 @@ def slide(plan, default_scenario):
     kin = robot_kinematics(default_scenario)
     at = {w.label: w for w in move.waypoints}
     X_pick = at["pick"].X_WT
-    stick = default_scenario.stick_poses()[plan.assignments[9].stick]
+    stick = stick_poses(default_scenario)[plan.assignments[9].stick]
     X_WS = RigidTransform(RotationMatrix.MakeZRotation(math.radians(stick.yaw_deg)),
                           [stick.x, stick.y, 0.0125])
     X_TS = RigidTransform(np.linalg.inv(X_pick) @ X_WS.GetAsMatrix4())
@@ -91,7 +92,7 @@ def test_collision_prone_placements_are_found_by_geometry(default_scenario):
     from drake_bridge.motion.slide_in import top_down_clearance
 
     kin = robot_kinematics(default_scenario)
-    stick = default_scenario.stick_poses()[2]
+    stick = stick_poses(default_scenario)[2]
 
     def clearance(design, index):
         x, y, z, yaw = design.world_targets()[index]

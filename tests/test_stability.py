@@ -2,8 +2,18 @@ import math
 
 import pytest
 
-from drake_bridge.design.bridge import Placement, harmonic_design, lab_design, two_tower_design
-from drake_bridge.design.stability import analyze, analyze_build, build_margin, find_contacts
+from drake_bridge.design.bridge import (
+    Placement,
+    harmonic_design,
+    lab_design,
+    two_tower_design,
+)
+from drake_bridge.design.stability import (
+    analyze,
+    analyze_build,
+    build_margin,
+    find_contacts,
+)
 
 EDGE = (-math.inf, 0.0)  # a table whose edge is at y = 0
 

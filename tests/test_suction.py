@@ -2,7 +2,6 @@ import copy
 
 import numpy as np
 import pytest
-
 from station_helpers import pick_carry_place
 
 

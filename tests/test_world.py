@@ -51,7 +51,7 @@ def test_lab_zero_pose_puts_the_tip_where_the_lab_measured_it(default_scenario):
     """LAB_FACTS: the lab's zero pose (controller [pi, 0, 0, -pi/2, 0, 0]) puts the suction
     tip near world (0.390, 0.401, 0.2155), a figure from its rounded link lengths (which
     are 2.35 mm short on two offsets, see test_kinematics)."""
-    from drake_bridge.station.world import robot_kinematics
+    from drake_bridge.robot import robot_kinematics
     X = robot_kinematics(default_scenario).fk([math.pi, 0, 0, -math.pi / 2, 0, 0])
     assert np.linalg.norm(X[:3, 3] - [0.390, 0.401, 0.2155]) < 0.0035
 

@@ -22,9 +22,6 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from drake_bridge.jsonio import dumps
-from drake_bridge.outputs import write_text
-from drake_bridge.paths import cache_dir
 from drake_bridge.design.bridge import (
     STICK_MM,
     BridgeDesign,
@@ -35,6 +32,9 @@ from drake_bridge.design.bridge import (
 from drake_bridge.design.robustness import p_stand, unit_errors
 from drake_bridge.design.stability import _feasible, build_margin, find_contacts
 from drake_bridge.errors import DesignError
+from drake_bridge.jsonio import dumps
+from drake_bridge.outputs import write_text
+from drake_bridge.paths import cache_dir
 
 TOPOLOGIES = ("touching", "separated")
 

@@ -19,7 +19,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-
 from pydrake.solvers import ClpSolver, MathematicalProgram
 
 from drake_bridge.design.bridge import LEVEL_MM, STICK_MM, BridgeDesign, Placement

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 from drake_bridge import lab
 from drake_bridge.design.bridge import BridgeDesign
+from drake_bridge.layout import stick_poses
 from drake_bridge.motion.primitives import (
     MotionLimits,
     PlannedMove,
@@ -23,10 +24,14 @@ from drake_bridge.motion.primitives import (
 )
 from drake_bridge.motion.reachability import Reach, stick_reach
 from drake_bridge.motion.rotation import REPORT_BIAS_DEG, RotationError, plan_rotation
-from drake_bridge.motion.slide_in import SlideInConfig, slide_in_move, top_down_clearance
+from drake_bridge.motion.slide_in import (
+    SlideInConfig,
+    slide_in_move,
+    top_down_clearance,
+)
+from drake_bridge.robot import home_q, robot_kinematics
 from drake_bridge.scenario import Scenario
 from drake_bridge.station import make_planning_plant
-from drake_bridge.station.world import home_q, robot_kinematics
 
 
 @dataclass
@@ -53,7 +58,7 @@ def plan_build(scenario: Scenario, design: BridgeDesign, symmetric: bool = True,
                slide_in: bool = True, slide_in_config=None) -> BuildPlan:
     kin = robot_kinematics(scenario)
     _, plant, _, _ = make_planning_plant(scenario)
-    sticks = scenario.stick_poses()
+    sticks = stick_poses(scenario)
     reach = stick_reach(kin, scenario)
     unreachable = [r for r in reach if not r.reachable]
     events = [f"unreachable: {r.describe()}" for r in unreachable]

@@ -16,8 +16,14 @@ from pathlib import Path
 import numpy as np
 
 from drake_bridge.design.bridge import lab_design
+from drake_bridge.layout import stick_poses
 from drake_bridge.motion.build_plan import BuildPlan, plan_build
-from drake_bridge.motion.slide_in import SlideInConfig, grasp_of, min_distance, slide_in_plant
+from drake_bridge.motion.slide_in import (
+    SlideInConfig,
+    grasp_of,
+    min_distance,
+    slide_in_plant,
+)
 from drake_bridge.motion.trajectory_io import load_moves, save_moves, scenario_hash
 from drake_bridge.scenario import Scenario, load_scenario
 
@@ -48,7 +54,7 @@ def _angle_between(R_a, R_b) -> float:
 
 def compare_with_golden(directory: Path = GOLDEN_DIR) -> list[str]:
     """Differences between a fresh plan and the golden file (empty: they agree)."""
-    from drake_bridge.station.world import robot_kinematics
+    from drake_bridge.robot import robot_kinematics
 
     golden, header = load_moves(Path(directory) / GOLDEN_FILE)
     scenario, plan = plan_default()
@@ -76,7 +82,7 @@ def compare_with_golden(directory: Path = GOLDEN_DIR) -> list[str]:
             problems.append(f"{old.name}: duration {d_new:.2f} s, golden {d_old:.2f} s")
     for i, move in enumerate(plan.moves):
         if move.kind == "slide_in":
-            stick = scenario.stick_poses()[plan.assignments[i].stick]
+            stick = stick_poses(scenario)[plan.assignments[i].stick]
             worst = slide_in_clearance(scenario, kin, move, stick, i)
             if worst < SlideInConfig().clearance - 1e-4:
                 problems.append(f"{move.name}: the slide-in comes {worst * 1000:.2f} mm from the "

@@ -9,7 +9,9 @@ import numpy as np
 
 from drake_bridge import lab
 from drake_bridge.kinematics import UR3Kinematics, top_down_pose
+from drake_bridge.layout import stick_poses
 from drake_bridge.motion.primitives import APPROACH_HEIGHT, HOVER
+from drake_bridge.robot import MIN_PICK_RADIUS, base_radius
 
 
 @dataclass(frozen=True)
@@ -34,17 +36,6 @@ class Reach:
                 f"joint limits at any cup yaw")
 
 
-# Closer than this (horizontally) to the base axis, a top-down pick folds the arm onto its
-# own base: measured, a stick at 0.216 m gave an empty pick and then a diverging
-# simulation; 0.245 m and beyond pick cleanly.
-MIN_PICK_RADIUS = 0.235
-
-
-def base_radius(kin: UR3Kinematics, x: float, y: float) -> float:
-    """Horizontal distance (m) of (x, y) from the arm's base axis."""
-    return float(math.hypot(x - kin.X_WB[0, 3], y - kin.X_WB[1, 3]))
-
-
 def top_down_reach(kin: UR3Kinematics, name: str, x: float, y: float, top_z: float) -> Reach:
     """The cup yaws (every 15 deg) at which both the pose at the stick top and the pose
     5 cm above it have IK solutions within the joint limits (joint-6 window included);
@@ -62,4 +53,4 @@ def top_down_reach(kin: UR3Kinematics, name: str, x: float, y: float, top_z: flo
 def stick_reach(kin: UR3Kinematics, scenario) -> list[Reach]:
     """Reachability of every stick of a scenario's layout, named stick_k."""
     return [top_down_reach(kin, f"stick_{k}", p.x, p.y, lab.STICK_HEIGHT)
-            for k, p in enumerate(scenario.stick_poses())]
+            for k, p in enumerate(stick_poses(scenario))]

@@ -1,14 +1,15 @@
-"""Seeing the table: calibration, block detection, stick assembly, the PerceptionSystem."""
+"""Seeing the table: the calibration models and their files, block detection, stick
+assembly, the PerceptionSystem. (The simulated calibration session, which renders the
+station's camera, is drake_bridge.sessions.calibration.)"""
 
+from drake_bridge.camera_model import CameraModel
 from drake_bridge.perception.calibration import (
     Calibration,
     LabCalibration,
-    calibrate,
-    calibration_for,
     load_calibration,
     save_calibration,
 )
-from drake_bridge.perception.detection import CameraModel, DetectedStick, detect_sticks
+from drake_bridge.perception.detection import DetectedStick, detect_sticks
 
-__all__ = ["Calibration", "CameraModel", "DetectedStick", "LabCalibration", "calibrate",
-           "calibration_for", "detect_sticks", "load_calibration", "save_calibration"]
+__all__ = ["Calibration", "CameraModel", "DetectedStick", "LabCalibration", "detect_sticks",
+           "load_calibration", "save_calibration"]

@@ -16,7 +16,6 @@ cache. Nothing here reads the simulator's true camera: only images and known wor
 
 from __future__ import annotations
 
-import hashlib
 import itertools
 import json
 import math
@@ -28,10 +27,11 @@ import cv2
 import numpy as np
 
 from drake_bridge import lab
+from drake_bridge.camera_model import CameraModel, check_image_size
 from drake_bridge.errors import CalibrationError, DrakeBridgeError
 from drake_bridge.jsonio import dumps
 from drake_bridge.outputs import write_text
-from drake_bridge.perception.detection import CameraModel, check_image_size, measure_blobs
+from drake_bridge.perception.detection import measure_blobs
 from drake_bridge.scenario import Scenario
 
 KINDS = ("lab", "full")
@@ -210,8 +210,8 @@ def marker_points(scenario: Scenario) -> np.ndarray:
 def nominal_camera(scenario: Scenario, K: np.ndarray | None = None) -> CameraModel:
     """The camera as mounted on paper (the scenario's nominal pose, no tilt, no lens): the
     rough guess used only to tell which marker is which."""
+    from drake_bridge.geometry import pose_to_transform
     from drake_bridge.scenario import camera_fx
-    from drake_bridge.station.world import pose_to_transform
 
     c = scenario.camera
     if K is None:
@@ -269,21 +269,6 @@ class Calibration:
 
     camera: object
     report: CalibrationReport = field(default_factory=lambda: CalibrationReport("full"))
-
-
-def calibrate(scenario: Scenario, kind: str = "full") -> Calibration:
-    """Calibrate the scenario's camera from simulated images of its targets."""
-    from drake_bridge.perception.targets import calibration_images
-
-    if kind not in KINDS:
-        raise CalibrationError(f"calibration must be one of {', '.join(KINDS)}; got {kind!r}")
-    boards, marker_image = calibration_images(scenario, with_boards=(kind == "full"))
-    if kind == "lab":
-        calib, used, rms = calibrate_lab(marker_image, scenario)
-        return Calibration(calib, CalibrationReport("lab", markers_used=used, markers_rms_px=rms))
-    K, dist, rms_i, views = calibrate_intrinsics(boards)
-    camera, used, rms_e = calibrate_extrinsics(marker_image, scenario, K, dist)
-    return Calibration(camera, CalibrationReport("full", views, len(boards), rms_i, used, rms_e))
 
 
 # ---- Files ----
@@ -387,38 +372,3 @@ def load_calibration(path: str | Path) -> Calibration:
         raise CalibrationError(f"calibration file {path}: a field is not a number or "
                                f"array of the right shape ({str(e)[:100]})") from None
     return Calibration(camera, report)
-
-
-def _scenario_key(scenario: Scenario, kind: str) -> str:
-    here = Path(__file__).parent
-    code = b"".join((here / f).read_bytes() for f in ("calibration.py", "targets.py"))
-    # What the calibration depends on: the camera and its lens, the markers; not the lens
-    # noise's seed (a calibration is made once and used for every run after it, as in
-    # the lab: keyed by the seed, every seeded build calibrated again).
-    camera = asdict(scenario.camera)
-    camera["lens"].pop("seed")
-    setup = json.dumps({"camera": camera, "markers": scenario.markers, "kind": kind},
-                       sort_keys=True)
-    return hashlib.sha256(setup.encode() + code).hexdigest()[:20]
-
-
-def calibration_for(scenario: Scenario, kind: str = "full", use_cache: bool = True) -> Calibration:
-    """The scenario's calibration: from the user's cache if this camera was calibrated
-    before with this code, else calibrated now (a second or two) and cached."""
-    from drake_bridge.paths import cache_dir
-
-    path = cache_dir() / f"calibration-{_scenario_key(scenario, kind)}.json"
-    if use_cache and path.is_file():
-        try:
-            cached = load_calibration(path)
-            if cached.camera.image_size == (scenario.camera.width, scenario.camera.height):
-                return cached
-        except CalibrationError:
-            pass  # an unreadable or implausible cache entry is recomputed
-    result = calibrate(scenario, kind)
-    if use_cache:
-        try:
-            save_calibration(result, path)
-        except OSError:
-            pass  # no cache, no harm
-    return result

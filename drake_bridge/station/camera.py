@@ -24,7 +24,12 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
 from drake_bridge.scenario import Camera
-from drake_bridge.station.lens import LensStage, lens_geometry, output_intrinsics, true_camera_pose
+from drake_bridge.station.lens import (
+    LensStage,
+    lens_geometry,
+    output_intrinsics,
+    true_camera_pose,
+)
 
 RENDERER = "vtk"
 
@@ -72,7 +77,7 @@ def true_camera_model(camera: Camera):
     """The simulator's real camera (tilted pose, output intrinsics, lens distortion) as a
     CameraModel. For tests and as the 'perfect calibration' reference; perception proper
     calibrates instead."""
-    from drake_bridge.perception.detection import CameraModel
+    from drake_bridge.camera_model import CameraModel
 
     return CameraModel(output_intrinsics(camera), np.array(camera.lens.distortion, float),
                        true_camera_pose(camera).GetAsMatrix4(), (camera.width, camera.height))

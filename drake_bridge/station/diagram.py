@@ -15,7 +15,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
+from pydrake.geometry import (
+    Meshcat,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    Role,
+    SceneGraph,
+)
 from pydrake.multibody.plant import (
     AddMultibodyPlant,
     AddMultibodyPlantSceneGraph,
@@ -138,8 +144,8 @@ def resting_station(scenario: Scenario, meshcat: Meshcat | None = None):
     Returns (diagram, station, simulator)."""
     from pydrake.systems.analysis import Simulator
 
+    from drake_bridge.robot import home_q
     from drake_bridge.station.arm_controller import hold_trajectory
-    from drake_bridge.station.world import home_q
 
     diagram, station = build_station(scenario, meshcat)
     simulator = Simulator(diagram)

@@ -19,8 +19,9 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
+from drake_bridge.camera_model import undistort_normalized
+from drake_bridge.geometry import pose_to_transform
 from drake_bridge.scenario import Camera, camera_fx
-from drake_bridge.station.world import pose_to_transform
 
 
 def true_camera_pose(camera: Camera) -> RigidTransform:
@@ -36,16 +37,6 @@ def output_intrinsics(camera: Camera) -> np.ndarray:
     f = camera_fx(camera)
     return np.array([[f, 0.0, camera.width / 2 - 0.5], [0.0, f, camera.height / 2 - 0.5],
                      [0.0, 0.0, 1.0]])
-
-
-def undistort_normalized(pixels: np.ndarray, K: np.ndarray, distortion) -> np.ndarray:
-    """Normalized undistorted coordinates (N x 2) of image pixels (N x 2), iterated to
-    convergence (cv2.undistortPoints' default 5 iterations are not enough at the corners)."""
-    pixels = np.asarray(pixels, dtype=np.float64).reshape(-1, 1, 2)
-    criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 40, 1e-10)
-    out = cv2.undistortPoints(pixels, K, np.asarray(distortion, dtype=np.float64),
-                              criteria=criteria)
-    return out.reshape(-1, 2)
 
 
 SUPERSAMPLE = 2

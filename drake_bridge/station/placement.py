@@ -25,12 +25,12 @@ def place_sticks(plant, plant_context, models: LabModels, targets) -> None:
         plant.SetFreeBodySpatialVelocity(plant_context, body, _zero_velocity())
 
 
-def stick_poses(plant, plant_context, models: LabModels) -> list[RigidTransform]:
+def plant_stick_poses(plant, plant_context, models: LabModels) -> list[RigidTransform]:
     return [plant.EvalBodyPoseInWorld(plant_context, b) for b in stick_bodies(plant, models)]
 
 
 def stick_positions(plant, plant_context, models: LabModels) -> np.ndarray:
-    return np.array([X.translation() for X in stick_poses(plant, plant_context, models)])
+    return np.array([X.translation() for X in plant_stick_poses(plant, plant_context, models)])
 
 
 def _zero_velocity():
@@ -41,7 +41,7 @@ def _zero_velocity():
 def stick_xy_yaw(plant, plant_context, models: LabModels) -> list[tuple[float, float, float]]:
     """Each stick's (x, y, yaw deg of its yellow-to-green axis) in the world."""
     out = []
-    for X in stick_poses(plant, plant_context, models):
+    for X in plant_stick_poses(plant, plant_context, models):
         R = X.rotation().matrix()
         out.append((float(X.translation()[0]), float(X.translation()[1]),
                     math.degrees(math.atan2(R[1, 0], R[0, 0]))))

@@ -9,39 +9,18 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex, PdControllerGains
 
 from drake_bridge import lab
-from drake_bridge.kinematics import JOINT_NAMES, JointLimits, UR3Kinematics
+from drake_bridge.geometry import pose_to_transform
+from drake_bridge.kinematics import JOINT_NAMES
+from drake_bridge.layout import stick_poses
 from drake_bridge.paths import model_file
-from drake_bridge.scenario import Pose, Scenario
-
-
-def pose_to_transform(pose: Pose) -> RigidTransform:
-    return RigidTransform(RollPitchYaw(np.radians(pose.rpy_deg)), np.array(pose.translation))
-
-
-def joint_limits(scenario: Scenario) -> JointLimits:
-    """Position limits (rad): +-360 deg, the elbow and the joint-6 window from the scenario."""
-    r = scenario.robot
-    lower = [-360.0, -360.0, -r.elbow_limit_deg, -360.0, -360.0, r.joint6_window_deg[0]]
-    upper = [360.0, 360.0, r.elbow_limit_deg, 360.0, 360.0, r.joint6_window_deg[1]]
-    return JointLimits(lower=tuple(math.radians(v) for v in lower),
-                       upper=tuple(math.radians(v) for v in upper))
-
-
-def robot_kinematics(scenario: Scenario) -> UR3Kinematics:
-    """Closed-form kinematics for the scenario's robot placement and limits."""
-    return UR3Kinematics(X_WB=pose_to_transform(scenario.robot.base).GetAsMatrix4(),
-                         limits=joint_limits(scenario))
-
-
-def home_q(scenario: Scenario) -> np.ndarray:
-    return np.radians(scenario.robot.home_q_deg)
+from drake_bridge.robot import home_q, joint_limits
+from drake_bridge.scenario import Scenario
 
 
 @dataclass
@@ -93,7 +72,7 @@ def add_lab(plant: MultibodyPlant, scenario: Scenario, with_sticks: bool = True,
     if with_sticks:
         stick_file = model_file("stick_hydroelastic.sdf" if scenario.physics.contact ==
                                 "hydroelastic" else "stick.sdf")
-        for k, pose in enumerate(scenario.stick_poses()):
+        for k, pose in enumerate(stick_poses(scenario)):
             (inst,) = Parser(plant, stick_name(k)).AddModels(stick_file)
             body = plant.GetBodyByName("stick", inst)
             plant.SetDefaultFloatingBaseBodyPose(body, stick_pose_on_table(pose.x, pose.y, pose.yaw_deg))

@@ -21,17 +21,19 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 
+from drake_bridge.camera_model import CameraModel
 from drake_bridge.design import get_design
 from drake_bridge.design.bridge import BridgeDesign
 from drake_bridge.errors import ScenarioError, UsageError
+from drake_bridge.layout import stick_poses
 from drake_bridge.motion.arm_clearance import ArmClearance
 from drake_bridge.outputs import prepare_out_dir, write_text
-from drake_bridge.perception.calibration import Calibration, calibration_for
-from drake_bridge.perception.detection import CameraModel
+from drake_bridge.perception.calibration import Calibration
 from drake_bridge.perception.system import PerceptionSystem
+from drake_bridge.robot import home_q, robot_kinematics
 from drake_bridge.scenario import Scenario
+from drake_bridge.sessions.calibration import calibration_for
 from drake_bridge.station import add_station, make_planning_plant
-from drake_bridge.station.world import home_q, robot_kinematics
 from drake_bridge.task.outcome import OutcomeRecorder, measure_outcome
 from drake_bridge.task.planner import BridgePlanner, PlannerConfig
 from drake_bridge.visualization import rgb_array
@@ -69,8 +71,13 @@ def side_camera_pose(design: BridgeDesign) -> RigidTransform:
 
 
 def _add_side_camera(builder, scene_graph, design):
-    from pydrake.geometry import ClippingRange, ColorRenderCamera, DepthRange, \
-        DepthRenderCamera, RenderCameraCore
+    from pydrake.geometry import (
+        ClippingRange,
+        ColorRenderCamera,
+        DepthRange,
+        DepthRenderCamera,
+        RenderCameraCore,
+    )
     from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
     from drake_bridge.station.camera import RENDERER
@@ -165,7 +172,7 @@ def check_sticks_for(scenario: Scenario, design: BridgeDesign, progress=None) ->
     from drake_bridge.motion.reachability import stick_reach
 
     need = len(design.placements)
-    poses = scenario.stick_poses()
+    poses = stick_poses(scenario)
     if len(poses) < need:
         raise ScenarioError(f"scenario field 'sticks' lays out {len(poses)} sticks; the "
                             f"{design.name} design places {need}")
@@ -229,9 +236,9 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
                        "placement": None})
     plant = h.station.plant
     plant_context = plant.GetMyContextFromRoot(context)
-    from drake_bridge.station.placement import stick_poses
+    from drake_bridge.station.placement import plant_stick_poses
     settling = h.recorder.GetOutputPort("settling").Eval(h.recorder.GetMyContextFromRoot(context))
-    outcome = measure_outcome(design, stick_poses(plant, plant_context, h.station.models),
+    outcome = measure_outcome(design, plant_stick_poses(plant, plant_context, h.station.models),
                               settling, options.planner.friction)
     records = {r.placement: r for r in status.records}
     placements = []
@@ -285,7 +292,7 @@ def build(scenario: Scenario | str | None = None, design: BridgeDesign | str = "
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     if seed is not None:
-        from drake_bridge.perception.job import with_seed
+        from drake_bridge.sessions.perceive import with_seed
         scenario = with_seed(scenario, seed)
     if html and out_dir is None:
         raise UsageError("html=True needs an out_dir to write replay.html to")

@@ -216,8 +216,8 @@ def run_campaign(trials: int, designs: list[str], workers: int | None = None,
         stream.write(f"campaign: {note}\n")
     # The calibration and the optimal design are cached per user: do them once, here.
     from drake_bridge.design import get_design
-    from drake_bridge.perception.calibration import calibration_for
     from drake_bridge.scenario import load_scenario
+    from drake_bridge.sessions.calibration import calibration_for
     calibration_for(load_scenario(scenario_path), "full")
     for d in designs:
         get_design(d)

@@ -14,7 +14,7 @@ from drake_bridge.design.bridge import BridgeDesign
 def write_figures(out_dir: Path, handles, context, design: BridgeDesign, outcome,
                   first_frame, meshcat=None) -> dict:
     from drake_bridge.perception.detection import detect_sticks
-    from drake_bridge.perception.job import draw_overlay
+    from drake_bridge.sessions.perceive import draw_overlay
     from drake_bridge.visualization import write_html_replay, write_png
 
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -55,8 +55,8 @@ class OutcomeRecorder(LeafSystem):
         super().__init__()
         self._sticks = [int(i) for i in stick_body_indices]
         self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
-        from drake_bridge.task.planner import TaskState
         from drake_bridge.station.arm_controller import hold_trajectory
+        from drake_bridge.task.planner import TaskState
         self.DeclareAbstractInputPort("status", AbstractValue.Make(
             TaskState("observe", hold_trajectory(np.zeros(6)))))
         self._state = self.DeclareAbstractState(AbstractValue.Make(Settling()))

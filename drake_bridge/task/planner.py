@@ -45,10 +45,14 @@ from drake_bridge.motion.primitives import (
     rotate_and_move,
     time_parameterize,
 )
-from drake_bridge.motion.reachability import MIN_PICK_RADIUS, base_radius
 from drake_bridge.motion.rotation import REPORT_BIAS_DEG, RotationError, plan_rotation
-from drake_bridge.motion.slide_in import SlideInConfig, slide_in_move, top_down_clearance
+from drake_bridge.motion.slide_in import (
+    SlideInConfig,
+    slide_in_move,
+    top_down_clearance,
+)
 from drake_bridge.perception.system import Detections
+from drake_bridge.robot import MIN_PICK_RADIUS, base_radius
 from drake_bridge.scenario import Random, Scenario, StickPose, footprint_gap, stick_fits
 from drake_bridge.station.arm_controller import hold_trajectory
 from drake_bridge.task.receding import (

@@ -1,5 +1,6 @@
 """The calibration session in simulation: the table with its markers, a checkerboard held
-in several poses on and above it, and the station's own camera (lens stage included).
+in several poses on and above it, and the station's own camera (lens stage included);
+the calibration made from those images, cached per user.
 
 This is the environment a user would set up by hand with a printed board; the images are
 all the calibration sees.
@@ -7,7 +8,12 @@ all the calibration sees.
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import json
 import math
+from dataclasses import asdict
+from pathlib import Path
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
@@ -15,12 +21,21 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_bridge.paths import model_file
+from drake_bridge.errors import CalibrationError
+from drake_bridge.paths import cache_dir, model_file
 from drake_bridge.perception.calibration import (
     BOARD_CORNERS,
     BOARD_MARGIN,
     BOARD_SQUARE,
     BOARD_THICKNESS,
+    KINDS,
+    Calibration,
+    CalibrationReport,
+    calibrate_extrinsics,
+    calibrate_intrinsics,
+    calibrate_lab,
+    load_calibration,
+    save_calibration,
 )
 from drake_bridge.scenario import Scenario
 from drake_bridge.station.camera import add_camera
@@ -80,7 +95,6 @@ def calibration_images(scenario: Scenario, with_boards: bool = True):
     """(board images, marker image): the camera's view of the board in each of
     board_poses(), and of the bare table with its markers (the board put away). The
     noise is the calibration session's (CALIBRATION_NOISE_SEED), not the scenario's."""
-    import dataclasses
     camera = dataclasses.replace(scenario.camera, lens=dataclasses.replace(
         scenario.camera.lens, seed=CALIBRATION_NOISE_SEED))
     builder = DiagramBuilder()
@@ -109,3 +123,52 @@ def calibration_images(scenario: Scenario, with_boards: bool = True):
             boards.append(shot(k + 1))
     plant.SetFreeBodyPose(plant_context, body, RigidTransform([0.0, 0.0, -5.0]))
     return boards, shot(0)
+
+
+def calibrate(scenario: Scenario, kind: str = "full") -> Calibration:
+    """Calibrate the scenario's camera from simulated images of its targets."""
+    from drake_bridge.sessions.calibration import calibration_images
+
+    if kind not in KINDS:
+        raise CalibrationError(f"calibration must be one of {', '.join(KINDS)}; got {kind!r}")
+    boards, marker_image = calibration_images(scenario, with_boards=(kind == "full"))
+    if kind == "lab":
+        calib, used, rms = calibrate_lab(marker_image, scenario)
+        return Calibration(calib, CalibrationReport("lab", markers_used=used, markers_rms_px=rms))
+    K, dist, rms_i, views = calibrate_intrinsics(boards)
+    camera, used, rms_e = calibrate_extrinsics(marker_image, scenario, K, dist)
+    return Calibration(camera, CalibrationReport("full", views, len(boards), rms_i, used, rms_e))
+
+
+def _scenario_key(scenario: Scenario, kind: str) -> str:
+    import drake_bridge.perception.calibration as model
+
+    code = Path(model.__file__).read_bytes() + Path(__file__).read_bytes()
+    # What the calibration depends on: the camera and its lens, the markers; not the lens
+    # noise's seed (a calibration is made once and used for every run after it, as in
+    # the lab: keyed by the seed, every seeded build calibrated again).
+    camera = asdict(scenario.camera)
+    camera["lens"].pop("seed")
+    setup = json.dumps({"camera": camera, "markers": scenario.markers, "kind": kind},
+                       sort_keys=True)
+    return hashlib.sha256(setup.encode() + code).hexdigest()[:20]
+
+
+def calibration_for(scenario: Scenario, kind: str = "full", use_cache: bool = True) -> Calibration:
+    """The scenario's calibration: from the user's cache if this camera was calibrated
+    before with this code, else calibrated now (a second or two) and cached."""
+    path = cache_dir() / f"calibration-{_scenario_key(scenario, kind)}.json"
+    if use_cache and path.is_file():
+        try:
+            cached = load_calibration(path)
+            if cached.camera.image_size == (scenario.camera.width, scenario.camera.height):
+                return cached
+        except CalibrationError:
+            pass  # an unreadable or implausible cache entry is recomputed
+    result = calibrate(scenario, kind)
+    if use_cache:
+        try:
+            save_calibration(result, path)
+        except OSError:
+            pass  # no cache, no harm
+    return result

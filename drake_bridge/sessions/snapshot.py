@@ -11,7 +11,12 @@ from pathlib import Path
 
 from drake_bridge.scenario import Scenario
 from drake_bridge.station import resting_station
-from drake_bridge.visualization import rgb_array, start_meshcat, write_html_replay, write_png
+from drake_bridge.visualization import (
+    rgb_array,
+    start_meshcat,
+    write_html_replay,
+    write_png,
+)
 
 
 @dataclass

@@ -2,8 +2,12 @@
 
 import numpy as np
 
-from drake_bridge.perception.calibration import BOARD_CORNERS, board_object_points, find_board
-from drake_bridge.perception.targets import board_poses, board_sdf, calibration_images
+from drake_bridge.perception.calibration import (
+    BOARD_CORNERS,
+    board_object_points,
+    find_board,
+)
+from drake_bridge.sessions.calibration import board_poses, board_sdf, calibration_images
 from drake_bridge.station.camera import true_camera_model
 
 

@@ -18,10 +18,11 @@ import numpy as np
 from drake_bridge import lab
 from drake_bridge.jsonio import dumps
 from drake_bridge.outputs import write_text
-from drake_bridge.perception.calibration import Calibration, calibration_for, load_calibration
+from drake_bridge.perception.calibration import Calibration, load_calibration
 from drake_bridge.perception.detection import DetectedStick, detect_sticks
 from drake_bridge.perception.evaluation import percentiles, score
 from drake_bridge.scenario import Random, Scenario, validate
+from drake_bridge.sessions.calibration import calibration_for
 
 
 def with_seed(scenario: Scenario, seed: int) -> Scenario:

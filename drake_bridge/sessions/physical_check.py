@@ -7,6 +7,7 @@ import copy
 from dataclasses import dataclass
 
 import numpy as np
+
 from drake_bridge.design.bridge import BridgeDesign, Placement
 from drake_bridge.scenario import Explicit, Scenario, StickPose, load_scenario
 from drake_bridge.station import resting_station
