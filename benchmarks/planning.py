@@ -24,6 +24,7 @@ from drake_bridge.design.bridge import lab_design
 from drake_bridge.kinematics import top_down_pose
 from drake_bridge.layout import stick_poses
 from drake_bridge.motion.build_plan import plan_build
+from drake_bridge.motion.planning_world import PlanningWorld
 from drake_bridge.motion.primitives import (
     HOVER,
     MotionLimits,
@@ -35,7 +36,6 @@ from drake_bridge.motion.rotation import plan_rotation
 from drake_bridge.motion.slide_in import (
     SlideInConfig,
     _diagonal_poses,
-    slide_in_plant,
     solve_slide_in_with_restarts,
 )
 from drake_bridge.robot import home_q, robot_kinematics
@@ -60,6 +60,7 @@ def main() -> None:
                           stick.yaw_deg, math.degrees(yaw))
     outward = 1.0 if y >= design.home_xy[1] else -1.0
     rng = np.random.default_rng(args.seed)
+    world = PlanningWorld(scenario, index)
     times, clearances, failures = [], [], 0
     limits = MotionLimits()
     for _ in range(args.trials):
@@ -70,7 +71,7 @@ def main() -> None:
         X_WS = RigidTransform(RotationMatrix.MakeZRotation(math.radians(stick.yaw_deg)),
                               [stick.x, stick.y, lab.STICK_HEIGHT / 2]).GetAsMatrix4()
         X_TS = np.linalg.inv(X_pick) @ X_WS
-        world = slide_in_plant(scenario, design.world_targets()[:index], RigidTransform(X_TS))
+        world.set(design.world_targets()[:index], RigidTransform(X_TS))
         # The planner knows the grasp: the cup goes where it puts the *stick* on its target.
         X_WS_target = RigidTransform(RotationMatrix.MakeZRotation(
             math.radians(split.target_yaw_deg)), [x, y, z]).GetAsMatrix4()
@@ -83,7 +84,7 @@ def main() -> None:
         try:
             diagonal = cartesian_segment(kin, X_start, X_end, q_start)
             _, clearance, _ = solve_slide_in_with_restarts(
-                *world, q_start, diagonal[-1], start, end, split.place_yaw_deg, limits, cfg,
+                world, q_start, diagonal[-1], start, end, split.place_yaw_deg, limits, cfg,
                 diagonal)
             times.append(time.perf_counter() - begin)
             clearances.append(clearance)

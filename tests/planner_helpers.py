@@ -14,10 +14,7 @@ def as_built(design, errors_mm):
 
 def home_planner(scenario, design):
     """(BridgePlanner, q_home): the build's planner on its own plant, the arm at home."""
-    from drake_bridge.robot import home_q, robot_kinematics
-    from drake_bridge.station import make_planning_plant
+    from drake_bridge.robot import home_q
     from drake_bridge.task.planner import BridgePlanner
 
-    _, plant, _, _ = make_planning_plant(scenario)
-    q_home = home_q(scenario)
-    return BridgePlanner(scenario, design, robot_kinematics(scenario), plant, q_home), q_home
+    return BridgePlanner(scenario, design), home_q(scenario)

@@ -9,7 +9,8 @@ from pydrake.math import RigidTransform, RotationMatrix
 from drake_bridge.design.bridge import lab_design
 from drake_bridge.layout import stick_poses
 from drake_bridge.motion.build_plan import plan_build
-from drake_bridge.motion.slide_in import SlideInConfig, min_distance, slide_in_plant
+from drake_bridge.motion.planning_world import PlanningWorld
+from drake_bridge.motion.slide_in import SlideInConfig
 from drake_bridge.robot import robot_kinematics
 
 
@@ -29,8 +30,9 @@ def slide(plan, default_scenario):
     X_WS = RigidTransform(RotationMatrix.MakeZRotation(math.radians(stick.yaw_deg)),
                           [stick.x, stick.y, 0.0125])
     X_TS = RigidTransform(np.linalg.inv(X_pick) @ X_WS.GetAsMatrix4())
-    world = slide_in_plant(default_scenario, lab_design().world_targets()[:9], X_TS)
-    return move, kin, at, world
+    world = PlanningWorld(default_scenario, 9)
+    world.set(lab_design().world_targets()[:9], X_TS)
+    return move, kin, at, world, X_TS
 
 
 def test_penultimate_stick_slides_in_and_the_plan_says_so(plan):
@@ -40,10 +42,9 @@ def test_penultimate_stick_slides_in_and_the_plan_says_so(plan):
 
 
 def test_clearance_on_a_dense_check_until_the_final_contact_approach(slide):
-    move, kin, at, (diagram, plant, scene_graph) = slide
+    move, kin, at, world, _ = slide
     cfg = SlideInConfig()
     t0, t1 = at["diagonal_start"].time, at["place"].time
-    context = diagram.CreateDefaultContext()
     contact_from = cfg.contact_fraction()
     start, end = at["diagonal_start"].X_WT[:3, 3], at["place"].X_WT[:3, 3]
     for t in np.linspace(t0, t1, 300):
@@ -54,19 +55,21 @@ def test_clearance_on_a_dense_check_until_the_final_contact_approach(slide):
         off_line = np.linalg.norm(p - (start + along * (end - start)))
         assert off_line < cfg.corridor + 0.0005
         if along < contact_from - 0.02:
-            assert min_distance(diagram, plant, scene_graph, q, context) >= cfg.clearance - 1e-4
+            assert world.min_distance(q) >= cfg.clearance - 1e-4
 
 
 def test_held_stick_reaches_its_place_touching_the_neighbour_without_penetrating(slide):
-    move, kin, at, (diagram, plant, scene_graph) = slide
-    context = diagram.CreateDefaultContext()
+    move, kin, at, world, X_TS = slide
+    plant, scene_graph = world.plant, world.scene_graph
     q = at["place"].q
-    plant.SetPositions(plant.GetMyMutableContextFromRoot(context), q)
-    pc = plant.GetMyContextFromRoot(context)
-    held = plant.EvalBodyPoseInWorld(pc, plant.GetBodyByName("stick", plant.GetModelInstanceByName("held::stick")))
+    world.min_distance(q)   # the arm at q
+    pc = world.plant_context()
+    X_WT = plant.CalcRelativeTransform(pc, plant.world_frame(), plant.GetFrameByName("cup_tip"))
+    held = X_WT @ X_TS      # the held stick's geometry sits at X_TS under the cup tip
     x, y, z, yaw = lab_design().world_targets()[9]
     assert np.linalg.norm(held.translation() - [x, y, z]) < 0.0011  # 1 mm below the lip
-    query = scene_graph.get_query_output_port().Eval(scene_graph.GetMyContextFromRoot(context))
+    query = scene_graph.get_query_output_port().Eval(
+        scene_graph.GetMyContextFromRoot(world.context))
     held_ids = set(plant.GetCollisionGeometriesForBody(
         plant.GetBodyByName("stick", plant.GetModelInstanceByName("held::stick"))))
     neighbour_ids = set(plant.GetCollisionGeometriesForBody(
@@ -98,7 +101,8 @@ def test_collision_prone_placements_are_found_by_geometry(default_scenario):
         x, y, z, yaw = design.world_targets()[index]
         split = plan_rotation(kin, (stick.x, stick.y, 0.025), (x, y, z + 0.0125),
                               stick.yaw_deg, math.degrees(yaw))
-        return top_down_clearance(default_scenario, kin, stick, split, design, index)
+        return top_down_clearance(PlanningWorld(default_scenario, index), kin, stick, split,
+                                  design, index)
 
     # The report's penultimate stick passes 1 mm (lab offsets) or 0 mm (harmonic) from the
     # other tower's level-5 stick on a straight way down: it must slide in.

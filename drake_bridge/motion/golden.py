@@ -18,12 +18,8 @@ import numpy as np
 from drake_bridge.design.bridge import lab_design
 from drake_bridge.layout import stick_poses
 from drake_bridge.motion.build_plan import BuildPlan, plan_build
-from drake_bridge.motion.slide_in import (
-    SlideInConfig,
-    grasp_of,
-    min_distance,
-    slide_in_plant,
-)
+from drake_bridge.motion.planning_world import PlanningWorld
+from drake_bridge.motion.slide_in import SlideInConfig, grasp_of
 from drake_bridge.motion.trajectory_io import load_moves, save_moves, scenario_hash
 from drake_bridge.scenario import Scenario, load_scenario
 
@@ -98,14 +94,13 @@ def slide_in_clearance(scenario, kin, move, stick, index: int, samples: int = 20
     at = {w.label: w for w in move.waypoints}
     start, end = at["diagonal_start"].X_WT[:3, 3], at["place"].X_WT[:3, 3]
     yaw_pick = math.atan2(at["pick"].X_WT[1, 0], at["pick"].X_WT[0, 0])
-    diagram, plant, scene_graph = slide_in_plant(scenario, design.world_targets()[:index],
-                                                 grasp_of(stick, math.degrees(yaw_pick)))
-    context = diagram.CreateDefaultContext()
+    world = PlanningWorld(scenario, index)
+    world.set(design.world_targets()[:index], grasp_of(stick, math.degrees(yaw_pick)))
     worst = math.inf
     for t in np.linspace(at["diagonal_start"].time, at["place"].time, samples):
         q = move.trajectory.value(t).ravel()
         p = kin.fk(q)[:3, 3]
         along = np.dot(p - start, end - start) / np.dot(end - start, end - start)
         if along <= cfg.contact_fraction():
-            worst = min(worst, min_distance(diagram, plant, scene_graph, q, context))
+            worst = min(worst, world.min_distance(q))
     return worst

@@ -26,15 +26,13 @@ from pydrake.multibody.inverse_kinematics import (
     OrientationConstraint,
     PositionConstraint,
 )
-from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.planning import KinematicTrajectoryOptimization
 from pydrake.solvers import SnoptSolver
-from pydrake.systems.framework import DiagramBuilder
 from pydrake.trajectories import BsplineTrajectory, PiecewisePolynomial
 
 from drake_bridge import lab
 from drake_bridge.kinematics import top_down_pose
+from drake_bridge.motion.planning_world import PlanningWorld
 from drake_bridge.motion.primitives import (
     APPROACH_HEIGHT,
     HOVER,
@@ -47,8 +45,6 @@ from drake_bridge.motion.primitives import (
     tip_pose,
 )
 from drake_bridge.motion.rotation import RotationSplit
-from drake_bridge.paths import model_file
-from drake_bridge.station.world import add_lab
 
 
 @dataclass(frozen=True)
@@ -78,32 +74,6 @@ class SlideInConfig:
         return max(0.0, 1.0 - self.contact_length() / self.distance)
 
 
-def slide_in_plant(scenario, built_targets, X_TS: RigidTransform):
-    """The planning plant with the held stick welded at X_TS under the cup tip and the
-    sticks placed so far welded to the world. Returns (diagram, plant, scene_graph)."""
-    builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
-    add_lab(plant, scenario, with_sticks=False, with_servo=False)
-    stick_file = model_file("stick.sdf")
-    (held,) = Parser(plant, "held").AddModels(stick_file)
-    plant.WeldFrames(plant.GetFrameByName("cup_tip"), plant.GetFrameByName("stick", held), X_TS)
-    for k, (x, y, z, yaw) in enumerate(built_targets):
-        (inst,) = Parser(plant, f"built_{k}").AddModels(stick_file)
-        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("stick", inst),
-                         RigidTransform(RotationMatrix.MakeZRotation(yaw), [x, y, z]))
-    plant.Finalize()
-    return builder.Build(), plant, scene_graph
-
-
-def min_distance(diagram, plant, scene_graph, q, context=None) -> float:
-    """Smallest signed distance between any two collision geometries that may collide."""
-    context = context or diagram.CreateDefaultContext()
-    plant.SetPositions(plant.GetMyMutableContextFromRoot(context), q)
-    query = scene_graph.get_query_output_port().Eval(scene_graph.GetMyContextFromRoot(context))
-    pairs = query.ComputeSignedDistancePairwiseClosestPoints(0.05)
-    return min((p.distance for p in pairs), default=0.05)
-
-
 def _diagonal_poses(place_xy, place_top_z, outward, yaw_deg, cfg: SlideInConfig):
     a = math.radians(cfg.angle_deg)
     end = np.array([place_xy[0], place_xy[1], place_top_z + HOVER])
@@ -112,15 +82,16 @@ def _diagonal_poses(place_xy, place_top_z, outward, yaw_deg, cfg: SlideInConfig)
     return start, end
 
 
-def solve_slide_in(diagram, plant, scene_graph, q_start, q_end, start, end, yaw_deg,
+def solve_slide_in(world: PlanningWorld, q_start, q_end, start, end, yaw_deg,
                    limits: MotionLimits, cfg: SlideInConfig, guess_path=None):
-    """The optimized slide-in from q_start (at `start`) to q_end (at `end`): a
-    BsplineTrajectory, its dense-check clearance and a note of what happened.
+    """The optimized slide-in from q_start (at `start`) to q_end (at `end`) in the planning
+    world as set (the built sticks, the held stick): a BsplineTrajectory, its dense-check
+    clearance and a note of what happened.
 
     `guess_path` (N x 6, e.g. closed-form IK along the diagonal) seeds the solver; without it
     the seed is a straight line in joint space."""
-    context = diagram.CreateDefaultContext()
-    plant_context = plant.GetMyMutableContextFromRoot(context)
+    plant = world.plant
+    plant_context = world.plant_context()
     tip = plant.GetFrameByName("cup_tip")
     R_WT = RotationMatrix(top_down_pose(0, 0, 0, math.radians(yaw_deg))[:3, :3])
     n = plant.num_positions()
@@ -178,8 +149,7 @@ def solve_slide_in(diagram, plant, scene_graph, q_start, q_end, start, end, yaw_
         trajectory = trajopt.ReconstructTrajectory(result)
         dense = np.linspace(0.0, s_contact, cfg.dense_check)
         T = trajectory.end_time() - trajectory.start_time()
-        clear = [min_distance(diagram, plant, scene_graph,
-                              trajectory.value(trajectory.start_time() + s * T).ravel(), context)
+        clear = [world.min_distance(trajectory.value(trajectory.start_time() + s * T).ravel())
                  for s in dense]
         worst = min(clear)
         if worst >= cfg.clearance - 1e-4:
@@ -190,7 +160,7 @@ def solve_slide_in(diagram, plant, scene_graph, q_start, q_end, start, end, yaw_
                         "refinement")
 
 
-def solve_slide_in_with_restarts(diagram, plant, scene_graph, q_start, q_end, start, end,
+def solve_slide_in_with_restarts(world: PlanningWorld, q_start, q_end, start, end,
                                  yaw_deg, limits: MotionLimits, cfg: SlideInConfig,
                                  guess_path=None):
     """solve_slide_in, restarted from the other seed and with a longer final contact
@@ -202,8 +172,7 @@ def solve_slide_in_with_restarts(diagram, plant, scene_graph, q_start, q_end, st
         for seed in ((guess_path, None) if guess_path is not None else (None,)):
             try:
                 trajectory, clearance, note = solve_slide_in(
-                    diagram, plant, scene_graph, q_start, q_end, start, end, yaw_deg, limits,
-                    attempt_cfg, seed)
+                    world, q_start, q_end, start, end, yaw_deg, limits, attempt_cfg, seed)
                 if extra or seed is not guess_path:
                     note += (f" (restarted: {'joint-space' if seed is None else 'IK'} seed, "
                              f"contact approach {attempt_cfg.contact_length() * 1000:.1f} mm)")
@@ -221,53 +190,47 @@ def grasp_of(stick, pick_yaw_deg: float) -> RigidTransform:
     return RigidTransform(np.linalg.inv(X_pick) @ X_WS)
 
 
-def top_down_clearance(scenario, kin, stick, split: RotationSplit, design, index: int,
-                       cfg: SlideInConfig = SlideInConfig()) -> float:
+def top_down_clearance(world: PlanningWorld, kin, stick, split: RotationSplit, design,
+                       index: int, cfg: SlideInConfig = SlideInConfig()) -> float:
     """The smallest distance between anything (held stick and arm) and anything else along a
     straight top-down descent onto placement `index`, before its final contact approach
     (the last clearance + 1.5 mm of the descent). Below cfg.clearance, the placement is
     collision-prone: a small pick error makes the stick touch a neighbour on its way down."""
     x, y, z, _ = design.world_targets()[index]
     top_z = z + lab.STICK_HEIGHT / 2
-    diagram, plant, scene_graph = slide_in_plant(scenario, design.world_targets()[:index],
-                                                 grasp_of(stick, split.pick_yaw_deg))
+    world.set(design.world_targets()[:index], grasp_of(stick, split.pick_yaw_deg))
     X_above = tip_pose(x, y, top_z + HOVER + APPROACH_HEIGHT, split.place_yaw_deg)
     X_stop = tip_pose(x, y, top_z + HOVER + cfg.clearance + 0.0015, split.place_yaw_deg)
     solutions = kin.ik(X_above)
     if not solutions:
         raise PlanningError("the placement is out of reach")
-    context = diagram.CreateDefaultContext()
-    return min(min_distance(diagram, plant, scene_graph, q, context)
+    return min(world.min_distance(q)
                for q in cartesian_segment(kin, X_above, X_stop, solutions[0], step=0.002))
 
 
-def slide_in_move(scenario, kin, q_start, stick, split: RotationSplit, design, index: int,
-                  t0: float, limits: MotionLimits = MotionLimits(),
+def slide_in_move(world: PlanningWorld, kin, arm_plant, q_start, stick, split: RotationSplit,
+                  design, index: int, t0: float, limits: MotionLimits = MotionLimits(),
                   cfg: SlideInConfig = SlideInConfig()):
     """A move whose placement slides in along the diagonal (coming from the side away from
     the bridge centre); (None, note) if it cannot be planned (the caller then falls back to
-    the top-down primitive and reports the note)."""
-    from drake_bridge.station import make_planning_plant
-
+    the top-down primitive and reports the note). `arm_plant` times the pieces (TOPPRA)."""
     targets = design.world_targets()
     x, y, z, yaw = targets[index]
     top_z = z + lab.STICK_HEIGHT / 2
     hy = design.home_xy[1]
     outward = 1.0 if y >= hy else -1.0
     start, end = _diagonal_poses((x, y), top_z, outward, split.place_yaw_deg, cfg)
-    _, arm_plant, _, _ = make_planning_plant(scenario)
     builder = MoveBuilder(kin, arm_plant, limits, q_start, t0)
     X_place = top_down_pose(*end, math.radians(split.place_yaw_deg))
     try:
-        diagram, plant, scene_graph = slide_in_plant(scenario, targets[:index],
-                                                     grasp_of(stick, split.pick_yaw_deg))
+        world.set(targets[:index], grasp_of(stick, split.pick_yaw_deg))
         pick_and_carry(builder, (stick.x, stick.y), lab.STICK_HEIGHT, split,
                        top_down_pose(*start, math.radians(split.place_yaw_deg)),
                        "diagonal_start", targets[:index])
         diagonal = cartesian_segment(kin, builder.kin.fk(builder.q), X_place, builder.q)
         bspline, clearance, note = solve_slide_in_with_restarts(
-            diagram, plant, scene_graph, builder.q, diagonal[-1], start, end,
-            split.place_yaw_deg, limits, cfg, guess_path=diagonal)
+            world, builder.q, diagonal[-1], start, end, split.place_yaw_deg, limits, cfg,
+            guess_path=diagonal)
         builder.piece(_sampled(bspline, builder.t, limits), "place", diagonal[-1], X_place)
         builder.switch_suction(False)
         builder.line(tip_pose(x, y, top_z + HOVER + APPROACH_HEIGHT, split.place_yaw_deg),

@@ -26,14 +26,13 @@ from drake_bridge.design import get_design
 from drake_bridge.design.bridge import BridgeDesign
 from drake_bridge.errors import ScenarioError, UsageError
 from drake_bridge.layout import stick_poses
-from drake_bridge.motion.arm_clearance import ArmClearance
 from drake_bridge.outputs import prepare_out_dir, write_text
 from drake_bridge.perception.calibration import Calibration
 from drake_bridge.perception.system import PerceptionSystem
-from drake_bridge.robot import home_q, robot_kinematics
+from drake_bridge.robot import robot_kinematics
 from drake_bridge.scenario import Scenario
 from drake_bridge.sessions.calibration import calibration_for
-from drake_bridge.station import add_station, make_planning_plant
+from drake_bridge.station import add_station
 from drake_bridge.task.outcome import OutcomeRecorder, measure_outcome
 from drake_bridge.task.planner import BridgePlanner, PlannerConfig
 from drake_bridge.visualization import rgb_array
@@ -101,12 +100,10 @@ def build_diagram(scenario: Scenario, design: BridgeDesign, options: BuildOption
     perception = builder.AddNamedSystem("perception", PerceptionSystem(
         calibration.camera, cam.width, cam.height, options.method, options.perception_rate_hz))
     builder.Connect(station.lens.GetOutputPort("image"), perception.get_input_port(0))
-    planning_diagram, arm_plant, _, planning_models = make_planning_plant(scenario)
     centre = calibration.camera.X_WC[:3, 3] if isinstance(calibration.camera, CameraModel) \
         else None
     planner = builder.AddNamedSystem("bridge_planner", BridgePlanner(
-        scenario, design, robot_kinematics(scenario), arm_plant, home_q(scenario), centre,
-        options.planner, progress, ArmClearance(planning_diagram, arm_plant, planning_models)))
+        scenario, design, centre, options.planner, progress))
     builder.Connect(perception.GetOutputPort("detections"), planner.GetInputPort("detections"))
     builder.Connect(planner.GetOutputPort("perceive"), perception.GetInputPort("enabled"))
     builder.Connect(station.plant.get_state_output_port(station.models.arm),

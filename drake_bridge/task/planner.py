@@ -34,22 +34,17 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_bridge import lab
 from drake_bridge.design.bridge import BridgeDesign
-from drake_bridge.kinematics import UR3Kinematics
+from drake_bridge.motion.placement import PlacementPlanner
 from drake_bridge.motion.primitives import (
     HOVER,
     SUCTION_DWELL,
     MotionLimits,
     PlanningError,
-    cartesian_segment,
-    concatenate,
-    rotate_and_move,
     time_parameterize,
 )
-from drake_bridge.motion.rotation import REPORT_BIAS_DEG, RotationError, plan_rotation
+from drake_bridge.motion.rotation import RotationError, plan_rotation
 from drake_bridge.motion.slide_in import (
     SlideInConfig,
-    slide_in_move,
-    top_down_clearance,
 )
 from drake_bridge.perception.system import Detections
 from drake_bridge.robot import MIN_PICK_RADIUS, base_radius
@@ -65,7 +60,6 @@ from drake_bridge.task.receding import (
 
 SAME_STICK = 0.015       # m: detections this close are the same stick
 BRIDGE_SITE_MARGIN = 0.015  # m around the design's footprint where no stick is picked
-CARRY_UP = 0.20          # m: the cup rises to this height before heading home
 OFF_CENTRE = 0.003       # m: a seal farther than this from the stick is let go
 RELEASE_GATE = 0.006     # m: the placed stick is seen this close to where it was released
 BUILT_SEEN = 0.003       # m: a detection this close to a built stick is that stick
@@ -216,17 +210,20 @@ class BridgePlanner(LeafSystem):
     State (abstract): the TaskState, advanced by periodic unrestricted updates.
     """
 
-    def __init__(self, scenario: Scenario, design: BridgeDesign, kinematics: UR3Kinematics,
-                 arm_plant, q_home, camera_centre=None, config: PlannerConfig | None = None,
-                 progress=None, arm_clearance=None):
+    def __init__(self, scenario: Scenario, design: BridgeDesign, camera_centre=None,
+                 config: PlannerConfig | None = None, progress=None,
+                 placements: PlacementPlanner | None = None):
         super().__init__()
-        self._scenario, self._design, self._kin = scenario, design, kinematics
-        self._arm_plant = arm_plant
-        self._q_home = np.asarray(q_home, dtype=float)
-        self._camera_centre = None if camera_centre is None else np.asarray(camera_centre, float)
         self._cfg = config or PlannerConfig()
+        # Plans every move (the open-loop plan's own path); made here unless given.
+        self._placements = placements or PlacementPlanner(
+            scenario, len(design.placements), self._cfg.limits, self._cfg.slide_in)
+        self._scenario, self._design = scenario, design
+        self._kin = self._placements.kin
+        self._arm_plant = self._placements.arm_plant
+        self._q_home = self._placements.q_home
+        self._camera_centre = None if camera_centre is None else np.asarray(camera_centre, float)
         self._progress = progress
-        self._arm_clearance = arm_clearance  # an ArmClearance: every planned motion is checked
         self._targets = design.world_targets()
         ys = [t[1] for t in self._targets]
         hx = design.home_xy[0]
@@ -522,7 +519,7 @@ class BridgePlanner(LeafSystem):
                 if tried >= 8:
                     break
                 continue
-            move, home, trajectory, _, _, _ = found
+            move, home, trajectory = found.move, found.home, found.trajectory
             cycle = _cycle(index, (d.x, d.y), (px, py), move, home, kind="clear")
             s = self._event(s, t, "stick_off_bridge",
                             f"placement {index}: a stick lost in the carry lies on the built "
@@ -589,7 +586,8 @@ class BridgePlanner(LeafSystem):
                                   f"placement {index} with the stick at ({d.x:.3f}, {d.y:.3f})"
                                   f" m: {'; '.join(errors)}", index)
             return None, s
-        move, home, trajectory, kind, note, split = found
+        move, home, trajectory = found.move, found.home, found.trajectory
+        kind, note, split = found.kind, found.note, found.split
         if note:
             s = self._event(s, t, "slide_in" if kind == "slide_in" else "slide_in_fallback",
                             note, index)
@@ -618,42 +616,10 @@ class BridgePlanner(LeafSystem):
     def _find_move(self, stick: StickPose, pick, splits, place_xyz, built_design, index: int,
                    q, t: float, slide_in: bool = True, built=None,
                    pick_top_z: float = lab.STICK_HEIGHT):
-        """The first split whose move (top-down, or the slide-in where a straight descent
-        passes too close to what is built) and way home plan and keep the arm clear:
-        ((move, home, trajectory, kind, note, split), errors), or (None, errors). The carry
-        clears `built` ((x, y, z, yaw) centres; default: built_design's first `index`)."""
-        cfg = self._cfg
-        errors = []
-        if built is None:
-            built = built_design.world_targets()[:index]
-        for split in splits:  # the rule's split first; then the stick turned end for end
-            try:
-                move, kind, note = None, "top_down", ""
-                if index > 0 and slide_in:
-                    clearance = top_down_clearance(self._scenario, self._kin, stick, split,
-                                                   built_design, index, cfg.slide_in)
-                    if clearance < cfg.slide_in.clearance:
-                        move, note = slide_in_move(
-                            self._scenario, self._kin, q,
-                            StickPose(pick[0], pick[1], stick.yaw_deg), split, built_design,
-                            index, t, cfg.limits, cfg.slide_in)
-                        kind = "slide_in" if move is not None else "top_down"
-                if move is None:
-                    move = rotate_and_move(self._kin, self._arm_plant, q, pick,
-                                           pick_top_z, place_xyz[:2], place_xyz[2], split,
-                                           t, cfg.limits, name=f"placement_{index}",
-                                           built=built)
-                home = self._way_home(move.waypoints[-1].q, move.end_time)
-                trajectory = concatenate([move.trajectory, home])
-                if self._arm_clearance is not None:
-                    hit = self._arm_clearance.check(trajectory)
-                    if hit is not None:
-                        raise PlanningError(f"split turning {split.turn_deg:+.0f} deg: "
-                                            + hit.describe())
-                return (move, home, trajectory, kind, note, split), errors
-            except (RotationError, PlanningError) as e:
-                errors.append(str(e))
-        return None, errors
+        """PlacementPlanner.plan: (PlannedPlacement, errors) or (None, errors)."""
+        return self._placements.plan(stick, pick, splits, place_xyz, built_design, index, q,
+                                     t, slide_in=slide_in, built=built,
+                                     pick_top_z=pick_top_z)
 
     def _plan_turn(self, s: TaskState, d, target: NextTarget, index: int, q, t: float,
                    others):
@@ -687,7 +653,7 @@ class BridgePlanner(LeafSystem):
                                        here, self._design, 0, q, t, slide_in=False, built=built)
             if found is None:
                 continue
-            move, home, trajectory, _, _, _ = found
+            move, home, trajectory = found.move, found.home, found.trajectory
             cycle = _cycle(index, (d.x, d.y), (d.x, d.y), move, home, kind="turn")
             s = self._event(s, t, "turned_stick",
                             f"placement {index}: no split places the stick at ({d.x:.3f}, "
@@ -702,36 +668,7 @@ class BridgePlanner(LeafSystem):
         return None, s
 
     def _splits(self, d, place_xyz, target_yaw_deg: float, pick_z: float = lab.STICK_HEIGHT):
-        """Rotation splits to try: the report's rule (either end first), then each end
-        first on its own (a sequence can fail on an IK branch the other avoids)."""
-        pick_xyz = (d.x, d.y, pick_z)
-        out = []
-        for yaw, symmetric in ((target_yaw_deg, True), (target_yaw_deg, False),
-                               (target_yaw_deg + 180.0, False)):
-            try:
-                split = plan_rotation(self._kin, pick_xyz, place_xyz, d.yaw_deg, yaw,
-                                      REPORT_BIAS_DEG, symmetric)
-            except (RotationError, PlanningError):
-                continue
-            if all(abs(split.pick_yaw_deg - o.pick_yaw_deg) > 1e-6 or
-                   abs(split.place_yaw_deg - o.place_yaw_deg) > 1e-6 for o in out):
-                out.append(split)
-        return out
-
-    def _way_home(self, q_from, t0: float) -> PiecewisePolynomial:
-        """Up to CARRY_UP, then in joint space to home (out of the camera's view)."""
-        X = self._kin.fk(q_from)
-        pieces = []
-        t = t0
-        if X[2, 3] < CARRY_UP:
-            X_up = X.copy()
-            X_up[2, 3] = CARRY_UP
-            Q = cartesian_segment(self._kin, X, X_up, q_from)
-            pieces.append(time_parameterize(self._arm_plant, Q, self._cfg.limits, t))
-            q_from, t = Q[-1], pieces[-1].end_time()
-        pieces.append(time_parameterize(self._arm_plant, np.linspace(q_from, self._q_home, 25),
-                                        self._cfg.limits, t))
-        return concatenate(pieces)
+        return self._placements.splits((d.x, d.y), d.yaw_deg, place_xyz, target_yaw_deg, pick_z)
 
     # -- execute: watch the grip, abort on a fault --
 
@@ -792,7 +729,7 @@ class BridgePlanner(LeafSystem):
         """Suction off, up and home; the placement is tried again from a new frame."""
         q = self.get_input_port(1).Eval(context)[:6]
         try:
-            home = self._way_home(q, t)
+            home = self._placements.way_home(q, t)
         except PlanningError:
             home = time_parameterize(self._arm_plant, np.linspace(q, self._q_home, 25),
                                      self._cfg.limits, t)
