@@ -58,7 +58,7 @@ def main() -> None:
     top_z = z + lab.STICK_HEIGHT / 2
     split = plan_rotation(kin, (stick.x, stick.y, lab.STICK_HEIGHT), (x, y, top_z),
                           stick.yaw_deg, math.degrees(yaw))
-    outward = 1.0 if y >= design.home_xy[1] else -1.0
+    outward = 1.0 if y >= design.centre_xy[1] else -1.0
     rng = np.random.default_rng(args.seed)
     world = PlanningWorld(scenario, index)
     times, clearances, failures = [], [], 0

@@ -9,6 +9,7 @@ unless --debug is given. Outputs are checked before any work starts.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 import traceback
@@ -90,16 +91,21 @@ def _design(args) -> int:
 def _golden(args) -> int:
     from pathlib import Path
 
-    from drake_bridge.motion.golden import GOLDEN_DIR, compare_with_golden, write_golden
+    from drake_bridge.task.golden import GOLDEN_DIR, compare_with_golden, write_golden
 
     directory = Path(args.dir) if args.dir else GOLDEN_DIR
+    print("golden: planning the open loop, then running the default closed-loop build "
+          "(about a minute)", flush=True)
     if args.update:
-        print(f"golden: wrote {write_golden(directory)} (review the diff before committing)")
+        written = write_golden(directory)
+        print(f"golden: wrote {', '.join(map(str, written))} (review the diff before "
+              "committing)")
         return 0
     problems = compare_with_golden(directory)
     for p in problems:
         print(f"golden: {p}")
-    print("golden: the plan matches the goldens" if not problems else
+    print("golden: the open-loop plan and the closed-loop build's moves match the goldens"
+          if not problems else
           f"golden: {len(problems)} differences (drake-bridge golden --update to accept)")
     return 0 if not problems else 1
 
@@ -148,10 +154,16 @@ def _calibrate(args) -> int:
 
 
 def _design_name(name: str) -> str:
-    from drake_bridge.design import DESIGNS
+    """A built-in design's name, or a design file, loaded and checked now (exit 2 if bad)."""
+    from drake_bridge.design import DESIGNS, get_design
+    from drake_bridge.design.files import is_design_file
 
+    if is_design_file(name):
+        get_design(name)
+        return name
     if name not in DESIGNS:
-        raise UsageError(f"--design must be one of {', '.join(DESIGNS)}; got {name!r}")
+        raise UsageError(f"--design must be one of {', '.join(DESIGNS)} or a design file "
+                         f"(.yaml, .yml, .json); got {name!r}")
     return name
 
 
@@ -252,7 +264,8 @@ def make_parser() -> argparse.ArgumentParser:
     snap.set_defaults(run=_snapshot)
 
     des = sub.add_parser("design", help="a bridge design: stages, span, margin, robustness")
-    des.add_argument("--design", default="lab", help="harmonic | lab | optimal (default lab)")
+    des.add_argument("--design", default="lab",
+                     help="harmonic | lab | optimal | FILE.yaml/.json of your own (default lab)")
     des.add_argument("--sticks", type=int, default=11, help="number of sticks (odd, >= 3)")
     des.add_argument("--friction", type=float, default=0.0, help="Coulomb friction coefficient")
     des.add_argument("--error-mm", type=float, default=2.0,
@@ -283,7 +296,8 @@ def make_parser() -> argparse.ArgumentParser:
 
     bld = sub.add_parser("build", help="the whole lab: perceive, plan, pick, stack, measure")
     _scenario_options(bld, seed=True)
-    bld.add_argument("--design", default="lab", help="lab | harmonic | optimal (default lab)")
+    bld.add_argument("--design", default="lab",
+                     help="lab | harmonic | optimal | FILE.yaml/.json of your own (default lab)")
     bld.add_argument("--out", default=None, help="output folder (report.json and pictures)")
     bld.add_argument("--html", action="store_true", help="also write the Meshcat replay")
     bld.set_defaults(run=_build)
@@ -292,7 +306,8 @@ def make_parser() -> argparse.ArgumentParser:
     cam.add_argument("--trials", type=int, required=True, help="seeds per design")
     cam.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     cam.add_argument("--design", action="append", default=None,
-                     help="a design to run (repeat for several; default lab)")
+                     help="a design to run: lab | harmonic | optimal | FILE.yaml/.json "
+                          "(repeat for several; default lab)")
     _scenario_options(cam)
     cam.add_argument("--first-seed", type=int, default=0, help="seed of the first trial")
     cam.add_argument("--out", default="out/campaign", help="output folder")
@@ -302,7 +317,7 @@ def make_parser() -> argparse.ArgumentParser:
                      help="replace the campaign already in OUT (its campaign.json is lost)")
     cam.set_defaults(run=_campaign)
 
-    gold = sub.add_parser("golden", help="compare the default build's plan with the goldens")
+    gold = sub.add_parser("golden", help="compare the default build's plan and moves with the goldens")
     gold.add_argument("--update", action="store_true", help="rewrite the golden files")
     gold.add_argument("--dir", default=None, help="golden folder (default tests/golden)")
     gold.set_defaults(run=_golden)
@@ -329,6 +344,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("drake-bridge: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        # The reader went away (`drake-bridge design | head`): not a failure of ours.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except Exception as e:  # an internal failure: one line, never a bare traceback
         if args.debug:
             traceback.print_exc()

@@ -16,4 +16,4 @@ BASE_PLATE_BOUNDS = (-0.3, 0.0, 0.0, 0.3)
 BASE_PLATE_HEIGHT = 0.01
 
 # The report's tower "home": the bridge centre, towers built along world Y.
-HOME_XY = (0.27, 0.26)
+BRIDGE_CENTRE_XY = (0.27, 0.26)

@@ -35,7 +35,7 @@ def test_build_order_is_bottom_up_alternating_towers_top_last():
 
 def test_world_targets():
     targets = lab_design().world_targets()
-    hx, hy = lab.HOME_XY
+    hx, hy = lab.BRIDGE_CENTRE_XY
     assert targets[0] == pytest.approx((hx, hy + 0.083, 0.0125, math.pi / 2))
     assert targets[-1] == pytest.approx((hx, hy, 0.1375, math.pi / 2))
     assert [t[2] for t in targets] == sorted(t[2] for t in targets)

@@ -1,6 +1,8 @@
 """The whole lab in one diagram: it builds, short builds place within 3 mm, and the
 full builds stand (slow)."""
 
+import json
+
 import pytest
 
 from drake_bridge.design import get_design
@@ -10,7 +12,7 @@ from drake_bridge.task.build import build, build_diagram
 
 def first(design_name: str, n: int) -> BridgeDesign:
     d = get_design(design_name)
-    return BridgeDesign(d.name, d.placements[:n], d.home_xy)
+    return BridgeDesign(d.name, d.placements[:n], d.centre_xy)
 
 
 def test_the_diagram_builds_from_the_default_scenario(default_scenario, full_calibration):
@@ -31,9 +33,28 @@ def test_a_short_build_places_both_sticks_within_3_mm(default_scenario, full_cal
     for p in report.placements:                  # re-observed: the arm and the camera agree
         assert abs(p["camera"]["y"] - p["released"]["y"]) < 0.002
         assert abs(p["released"]["z"] - p["design"]["z"]) < 0.003
-    for name in ("report.json", "camera.png", "final.png", "summary.png"):
+    for name in ("report.json", "moves.json", "scenario.yaml", "camera.png", "final.png",
+                 "summary.png"):
         assert (tmp_path / name).is_file()
     assert report.sim_time_s > 15.0 and report.stop_reason == "built"
+    # moves.json holds what was sent to the arm: both cycles, as executed.
+    from drake_bridge.motion.trajectory_io import load_moves
+    moves, header = load_moves(tmp_path / "moves.json")
+    assert [m.name for m in moves] == ["place_0", "place_1"]
+    assert [kind for _, kind, _ in header["sent"]] == ["place", "place"]
+    assert moves[1].start_time >= moves[0].end_time - 1e-9
+    assert "moves" not in json.loads((tmp_path / "report.json").read_text())
+    # The run's own scenario, as it ran: it loads back to the same scenario.
+    from drake_bridge.scenario import load_scenario
+    assert load_scenario(tmp_path / "scenario.yaml") == default_scenario
+
+
+def test_a_seeded_run_writes_the_scenario_it_ran(default_scenario, full_calibration, tmp_path):
+    from drake_bridge.scenario import load_scenario
+    from drake_bridge.sessions.perceive import with_seed
+
+    build(default_scenario, first("lab", 1), seed=4, out_dir=tmp_path)
+    assert load_scenario(tmp_path / "scenario.yaml") == with_seed(default_scenario, 4)
 
 
 def test_the_same_seed_gives_the_same_run(default_scenario, full_calibration):

@@ -30,8 +30,8 @@ def test_station_ports(default_scenario):
     inputs = {diagram.get_input_port(i).get_name() for i in range(diagram.num_input_ports())}
     outputs = {diagram.get_output_port(i).get_name() for i in range(diagram.num_output_ports())}
     assert inputs == {"trajectory", "suction_on"}
-    assert {"rgb_image", "depth_image", "arm_state", "holding", "lost_grips", "body_poses",
-            "plant_state"} <= outputs
+    assert {"rgb_image", "depth_image", "arm_state", "sealed", "holding", "lost_grips",
+            "body_poses", "plant_state"} <= outputs
     assert len(station.models.sticks) == 11
     assert station.plant.time_step() == default_scenario.physics.time_step
 
@@ -151,7 +151,7 @@ def test_a_stick_stands_inside_its_balance_point_and_falls_past_it(default_scena
     """The physics is a real judge: one stick on another tips once its centre of mass is
     past the lower stick's end (37.5 mm from its centre)."""
     scenario = scenario_with_sticks(default_scenario, 2)
-    hx, hy = lab.HOME_XY
+    hx, hy = lab.BRIDGE_CENTRE_XY
     targets = [(hx, hy, 0.0125, math.pi / 2), (hx, hy + offset_mm / 1000, 0.0375, math.pi / 2)]
     _, _, tilt = settle(scenario, targets, settle=0.0, window=1.5)
     if falls:

@@ -45,3 +45,17 @@ def test_a_file_is_written_whole_or_not_at_all(tmp_path):
         write_text(path, Boom())   # the write fails half-way: the old file stays
     assert path.read_text() == "first"
     assert [p.name for p in tmp_path.iterdir()] == ["report.json"]   # no temporary left
+
+
+def test_written_files_get_the_usual_permissions(tmp_path):
+    import os
+    import stat
+
+    from drake_bridge.outputs import write_text
+
+    mask = os.umask(0o022)
+    try:
+        path = write_text(tmp_path / "a.json", "{}")
+    finally:
+        os.umask(mask)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o644

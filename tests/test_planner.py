@@ -14,12 +14,13 @@ from drake_bridge.design import get_design
 from drake_bridge.design.bridge import BridgeDesign
 from drake_bridge.scenario import load_scenario_text
 from drake_bridge.task.build import BuildOptions, build
-from drake_bridge.task.planner import PlannerConfig
+from drake_bridge.task.faults import VacuumFaultSpec
+from drake_bridge.task.planner import Phase
 
 
 def one_placement() -> BridgeDesign:
     d = get_design("lab")
-    return BridgeDesign(d.name, d.placements[:1], d.home_xy)
+    return BridgeDesign(d.name, d.placements[:1], d.centre_xy)
 
 
 def kinds(report):
@@ -27,7 +28,7 @@ def kinds(report):
 
 
 def test_an_empty_pick_is_retried_and_reported(default_scenario, full_calibration):
-    options = BuildOptions(planner=PlannerConfig(inject_empty_pick=(0,)))
+    options = BuildOptions(faults=(VacuumFaultSpec("no_seal", 0),))
     report = build(default_scenario, one_placement(), options=options)
     assert kinds(report).count("empty_pick") == 1
     (event,) = [e for e in report.events if e["kind"] == "empty_pick"]
@@ -37,7 +38,7 @@ def test_an_empty_pick_is_retried_and_reported(default_scenario, full_calibratio
 
 def test_a_stick_dropped_during_the_carry_is_reported_and_the_placement_made_again(
         default_scenario, full_calibration):
-    options = BuildOptions(planner=PlannerConfig(inject_drop=(0,)))
+    options = BuildOptions(faults=(VacuumFaultSpec("lost_mid_carry", 0),))
     report = build(default_scenario, one_placement(), options=options)
     (dropped,) = [e for e in report.events if e["kind"] == "dropped"]
     assert dropped["placement"] == 0 and "lost during the carry" in dropped["detail"]
@@ -78,8 +79,7 @@ sticks: !Explicit
     - {x: 0.13, y: 0.46, yaw_deg: -20}
     - {x: 0.06, y: -0.18, yaw_deg: 10}
 """)
-    options = BuildOptions(planner=PlannerConfig(inject_empty_pick=(0,),
-                                                 inject_empty_pick_count=2))
+    options = BuildOptions(faults=(VacuumFaultSpec("no_seal", 0, count=2),))
     report = build(scenario, one_placement(), options=options)
     assert kinds(report).count("empty_pick") == 2
     (skipped,) = [e for e in report.events if e["kind"] == "skipped_stick"]
@@ -115,9 +115,9 @@ def _planner_state(default_scenario, detections_xy):
     planner, q_home = home_planner(default_scenario, design)
     x, y, z, yaw = design.world_targets()[4]
     record = PlacementRecord(4, 3, (x, y, z, yaw), (x, y, z, yaw), 0.0, 9.0,
-                             released_xyz_yaw=(x, y, z, 90.0))
+                             released_xyz_yaw_deg=(x, y, z, 90.0))
     built = (MeasuredStick(0, 1, 0.27, 0.343, 90.0), MeasuredStick(2, 2, 0.27, 0.338, 90.0))
-    state = TaskState("observe", hold_trajectory(q_home), next_placement=4,
+    state = TaskState(Phase.OBSERVE, hold_trajectory(q_home), next_placement=4,
                       cycle=Cycle(4, (0.1, 0.3), (0.1, 0.3), 1.0, 2.0, 3.0),
                       built=built, records=(record,))
     frame = Detections(10.0, 1, tuple(DetectedStick(px, py, 0.025, 90.0, 0.9)
@@ -139,12 +139,12 @@ def test_a_stick_that_fell_off_the_tower_is_placed_again_once(default_scenario):
     planner, state, frame = _planner_state(default_scenario, [(0.27, 0.338)])
     s = planner._measure_last(state, frame, 10.0)
     assert [e.kind for e in s.events] == ["placement_fell"]
-    assert s.phase == "observe" and s.next_placement == 4 and s.records == ()
+    assert s.phase is Phase.OBSERVE and s.next_placement == 4 and s.records == ()
     assert len(s.built) == 2 and s.cycle is None
     again = planner._measure_last(
         dataclasses.replace(s, cycle=state.cycle, records=state.records), frame, 20.0)
     assert [e.kind for e in again.events][-1] == "placement_not_seen"
-    assert again.phase == "settle"
+    assert again.phase is Phase.SETTLE
 
 
 def test_a_stick_no_split_can_place_is_turned_where_it_lies_first(full_calibration):
@@ -171,7 +171,7 @@ def _plan_from(default_scenario, design_name, detections, next_placement=0, buil
     from drake_bridge.task.planner import TaskState
 
     planner, q_home = home_planner(default_scenario, get_design(design_name))
-    state = TaskState("observe", hold_trajectory(q_home), next_placement=next_placement,
+    state = TaskState(Phase.OBSERVE, hold_trajectory(q_home), next_placement=next_placement,
                       built=tuple(built), turned=tuple(turned), dropped_at=tuple(dropped_at))
     return planner._observe_and_plan(state, Detections(1.0, 1, tuple(detections)), q_home,
                                      1.0)
@@ -184,7 +184,7 @@ def test_a_failed_trajectory_solve_is_reported_and_the_stick_turned_first(defaul
     assert [e.kind for e in s.events] == ["plan_failed", "turned_stick"]
     assert re.search(r"placement 0 with the stick at \(0\.338, -0\.14\d\) m: .*IK branch "
                      r"changes along a straight segment", s.events[0].detail)
-    assert s.phase == "execute" and s.cycle.kind == "turn"
+    assert s.phase is Phase.EXECUTE and s.cycle.kind == "turn"
 
 
 def test_a_stick_perception_could_not_resolve_is_reported_and_not_picked(default_scenario):
@@ -197,7 +197,7 @@ def test_a_stick_perception_could_not_resolve_is_reported_and_not_picked(default
     (event,) = [e for e in s.events if e.kind == "unresolved_stick"]
     assert event.detail == ("stick at (0.250, -0.100) m not resolved by perception (no "
                             "yellow or green block fits this purple block); not picked")
-    assert s.phase == "execute" and s.cycle.stick_xy == (0.06, -0.18)
+    assert s.phase is Phase.EXECUTE and s.cycle.stick_xy == (0.06, -0.18)
 
 
 def test_a_predicted_collapse_stops_the_build_and_says_so(default_scenario):
@@ -209,7 +209,7 @@ def test_a_predicted_collapse_stops_the_build_and_says_so(default_scenario):
                    next_placement=4, built=built)
     (event,) = [e for e in s.events if e.kind == "predicted_collapse"]
     assert event.placement == 4 and "the build stops" in event.detail
-    assert s.phase == "settle" and s.stop_reason == "predicted collapse"
+    assert s.phase is Phase.SETTLE and s.stop_reason == "predicted collapse"
     assert s.cycle is None                    # nothing more is planned
 
 
@@ -225,7 +225,7 @@ def test_a_turned_stick_that_lands_where_no_split_places_it_is_turned_again_once
                    turned=once)
     assert [e.kind for e in s.events] == ["plan_failed", "turned_stick"]
     assert "from its yaw 177 deg" in s.events[1].detail
-    assert s.phase == "execute" and s.cycle.kind == "turn" and len(s.turned) == 2
+    assert s.phase is Phase.EXECUTE and s.cycle.kind == "turn" and len(s.turned) == 2
     twice = _plan_from(default_scenario, "optimal", seen, next_placement=10, built=built,
                        turned=once * 2)
     assert [e.kind for e in twice.events] == ["plan_failed", "no_stick"]
@@ -239,8 +239,8 @@ def test_a_stick_dropped_onto_the_towers_is_picked_off_and_used(default_scenario
     for the built stick and the next one stacked on it; now it is seen as no built stick,
     picked off at its resting level, put down on the table and then placed."""
     d = get_design("lab")
-    design = BridgeDesign(d.name, d.placements[:4], d.home_xy)
-    options = BuildOptions(planner=PlannerConfig(inject_drop_over_target=(3,)))
+    design = BridgeDesign(d.name, d.placements[:4], d.centre_xy)
+    options = BuildOptions(faults=(VacuumFaultSpec("lost_over_target", 3),))
     report = build(default_scenario, design, options=options)
     assert kinds(report).count("dropped") == 1
     (off,) = [e for e in report.events if e["kind"] == "stick_off_bridge"]
@@ -265,7 +265,7 @@ def test_a_stick_on_the_towers_not_seen_whole_is_reported_and_the_build_stops(
                    dropped_at=((x, y + 0.02),))
     (event,) = [e for e in s.events if e.kind == "stick_on_bridge"]
     assert event.placement == 3 and "not seen whole" in event.detail
-    assert s.phase == "settle" and s.stop_reason == "a dropped stick lies on the built towers"
+    assert s.phase is Phase.SETTLE and s.stop_reason == "a dropped stick lies on the built towers"
     # With no drop near it, the same detection is not taken for a lost stick.
     s = _plan_from(default_scenario, "lab", [lying], next_placement=3, built=built)
     assert "stick_on_bridge" not in [e.kind for e in s.events]

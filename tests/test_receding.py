@@ -35,7 +35,7 @@ def test_touching_sticks_measured_into_each_other_are_touching():
     from drake_bridge.task.receding import measured_placements
 
     design = BridgeDesign("pair", [Placement(1, -37.5), Placement(1, 37.5)])
-    hx, hy = design.home_xy
+    hx, hy = design.centre_xy
     built = [MeasuredStick(0, 1, hx, hy - 0.0372, 90.0), MeasuredStick(1, 1, hx, hy + 0.0372, 90.0)]
     a, b = measured_placements(design, built)
     assert b.y_mm - a.y_mm == 75.0 and a.y_mm == -b.y_mm

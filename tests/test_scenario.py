@@ -139,7 +139,7 @@ def test_missing_file_is_a_scenario_error(tmp_path):
 
 def test_lab_numbers():
     assert lab.STICK_LENGTH == pytest.approx(0.075)
-    assert math.isclose(lab.HOME_XY[0], 0.27) and math.isclose(lab.HOME_XY[1], 0.26)
+    assert math.isclose(lab.BRIDGE_CENTRE_XY[0], 0.27) and math.isclose(lab.BRIDGE_CENTRE_XY[1], 0.26)
 
 
 def test_stick_fits_where_the_scenario_checks_allow_a_stick(default_scenario):

@@ -1,7 +1,7 @@
 """What to build: bridge designs, their static-stability analysis, robustness, the optimizer.
 
     from drake_bridge.design import get_design, analyze_build
-    design = get_design("harmonic")            # or "lab", "optimal"
+    design = get_design("harmonic")            # or "lab", "optimal", "my_bridge.yaml"
     analysis = analyze_build(design)           # every stage of the build order
 """
 
@@ -23,7 +23,12 @@ DESIGNS = ("harmonic", "lab", "optimal")
 
 def get_design(name: str, n_sticks: int = 11, friction: float = 0.0,
                error_mm: float = 2.0) -> BridgeDesign:
-    """A built-in design by name (`optimal` is searched for the given friction and error)."""
+    """A built-in design by name (`optimal` is searched for the given friction and error),
+    or the design in a file (a name ending .yaml, .yml or .json; see design/files.py)."""
+    from drake_bridge.design.files import is_design_file, load_design_file
+
+    if is_design_file(name):
+        return load_design_file(name)
     if name == "harmonic":
         return harmonic_design(n_sticks)
     if name == "lab":

@@ -39,7 +39,7 @@ class BridgeDesign:
 
     name: str
     placements: list[Placement]
-    home_xy: tuple[float, float] = lab.HOME_XY
+    centre_xy: tuple[float, float] = lab.BRIDGE_CENTRE_XY
     notes: dict = field(default_factory=dict)
 
     @property
@@ -48,7 +48,7 @@ class BridgeDesign:
 
     def world_targets(self) -> list[tuple[float, float, float, float]]:
         """(x, y, z, yaw rad) of each stick centre in the world, in build order."""
-        hx, hy = self.home_xy
+        hx, hy = self.centre_xy
         return [(hx, hy + p.y_mm / 1000, (p.level - 0.5) * lab.STICK_HEIGHT,
                  math.radians(p.yaw_deg)) for p in self.placements]
 

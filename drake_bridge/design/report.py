@@ -12,7 +12,9 @@ from drake_bridge.design.stability import analyze_build
 def design_report(name: str, n_sticks: int = 11, friction: float = 0.0, error_mm: float = 2.0,
                   samples: int = 200) -> dict:
     """Everything `drake-bridge design` prints, as plain data."""
-    if name not in DESIGNS:
+    from drake_bridge.design.files import is_design_file
+
+    if name not in DESIGNS and not is_design_file(name):
         raise ValueError(f"--design must be one of {', '.join(DESIGNS)}, got {name!r}")
     if n_sticks < 3 or n_sticks % 2 == 0:
         raise ValueError(f"--sticks must be an odd number >= 3 (two mirrored towers and a top "
@@ -27,7 +29,7 @@ def design_report(name: str, n_sticks: int = 11, friction: float = 0.0, error_mm
     analysis = analyze_build(design, friction)
     final = analysis.final
     return {
-        "design": name,
+        "design": design.name,
         "sticks": len(design.placements),
         "friction": friction,
         "error_mm": error_mm,
@@ -37,7 +39,7 @@ def design_report(name: str, n_sticks: int = 11, friction: float = 0.0, error_mm
         "p_stand": p_stand(design, error_mm, friction, samples),
         "e95_mm": e95(design, friction, samples),
         "binding": [c.describe() for c in final.binding],
-        "home_xy": list(design.home_xy),
+        "centre_xy": list(design.centre_xy),
         "placements": [
             {"stick": k, "level": p.level, "y_mm": p.y_mm, "yaw_deg": p.yaw_deg,
              "stage_margin_mm": stage.margin_mm}

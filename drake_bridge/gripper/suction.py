@@ -38,8 +38,12 @@ class SuctionCup(LeafSystem):
       body_spatial_velocities: the plant's body_spatial_velocities output.
     Output ports:
       spatial_forces: wrenches for the plant's applied_spatial_force input.
-      holding: 1-vector, the index k of the held stick (stick_k), or -1.
+      sealed: 1-vector, 1 while the cup holds something (what a real cup's vacuum sensor
+        reports), else 0.
+      holding: 1-vector, the index k of the held stick (stick_k), or -1. Simulation only:
+        a real cup cannot tell which stick it holds.
       lost_grips: 1-vector, how many holds broke because they needed more than max_force.
+        Simulation only.
     State (discrete, updated every `period`): held index, the captured X_CS (quaternion,
     position), how many times the hold was lost, and when the vacuum was switched off
     (NaN while it is on): the held index stays until the decay is over.
@@ -79,6 +83,7 @@ class SuctionCup(LeafSystem):
             "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
             self._calc_forces,
             {self.xd_ticket(), self.all_input_ports_ticket(), self.time_ticket()})
+        self.DeclareVectorOutputPort("sealed", 1, self._calc_sealed, {self.xd_ticket()})
         self.DeclareVectorOutputPort("holding", 1, self._calc_holding, {self.xd_ticket()})
         self.DeclareVectorOutputPort("lost_grips", 1, self._calc_drops, {self.xd_ticket()})
 
@@ -199,6 +204,9 @@ class SuctionCup(LeafSystem):
         on_cup.p_BoBq_B = X_WC.inverse().multiply(poses[int(self._sticks[k])].translation())
         on_cup.F_Bq_W = SpatialForce(tau=-torque, f=-force)
         output.set_value([on_stick, on_cup])
+
+    def _calc_sealed(self, context, output: BasicVector):
+        output.SetAtIndex(0, float(self._state_vector(context)[_HELD] != NOT_HOLDING))
 
     def _calc_holding(self, context, output: BasicVector):
         output.SetFromVector([self._state_vector(context)[_HELD]])

@@ -19,7 +19,7 @@ CHECK_STEP = 0.05         # s between checked samples of a trajectory
 
 
 @dataclass(frozen=True)
-class Contact:
+class ArmContact:
     """The closest pair found below its clearance."""
 
     time: float
@@ -50,7 +50,7 @@ class ArmClearance:
         self._is_arm = lambda body: body.index() in arm_bodies
         self.self_clearance, self.world_clearance = self_clearance, world_clearance
 
-    def violation(self, q, time: float = 0.0) -> Contact | None:
+    def violation(self, q, time: float = 0.0) -> ArmContact | None:
         """The closest pair closer than its clearance at configuration q, or None."""
         plant, pc = self._plant, self._plant_context
         plant.SetPositions(pc, self._arm, np.asarray(q, dtype=float))
@@ -67,10 +67,10 @@ class ArmClearance:
             if not self._is_arm(a):
                 a, b = b, a
             if worst is None or pair.distance < worst.distance:
-                worst = Contact(time, float(pair.distance), a.name(), b.name())
+                worst = ArmContact(time, float(pair.distance), a.name(), b.name())
         return worst
 
-    def check(self, trajectory, step: float = CHECK_STEP) -> Contact | None:
+    def check(self, trajectory, step: float = CHECK_STEP) -> ArmContact | None:
         """The first sample of a joint trajectory that comes too close, or None."""
         t0, t1 = trajectory.start_time(), trajectory.end_time()
         n = max(2, int(np.ceil((t1 - t0) / step)) + 1)

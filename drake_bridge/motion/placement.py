@@ -71,7 +71,8 @@ class PlacementPlanner:
     `slots`: how many built sticks the planning world holds (the design's placements)."""
 
     def __init__(self, scenario: Scenario, slots: int, limits: MotionLimits = MotionLimits(),
-                 slide_in: SlideInConfig = SlideInConfig(), kinematics: UR3Kinematics | None = None,
+                 slide_in: SlideInConfig = SlideInConfig(),
+                 kinematics: UR3Kinematics | None = None,
                  check_arm: bool = True):
         self.scenario = scenario
         self.kin = kinematics or robot_kinematics(scenario)

@@ -217,7 +217,7 @@ def slide_in_move(world: PlanningWorld, kin, arm_plant, q_start, stick, split: R
     targets = design.world_targets()
     x, y, z, yaw = targets[index]
     top_z = z + lab.STICK_HEIGHT / 2
-    hy = design.home_xy[1]
+    hy = design.centre_xy[1]
     outward = 1.0 if y >= hy else -1.0
     start, end = _diagonal_poses((x, y), top_z, outward, split.place_yaw_deg, cfg)
     builder = MoveBuilder(kin, arm_plant, limits, q_start, t0)

@@ -18,6 +18,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_bridge.kinematics import JOINT_NAMES
 from drake_bridge.motion.primitives import PlannedMove, Waypoint
+from drake_bridge.outputs import write_text
 from drake_bridge.scenario import Scenario
 
 FORMAT = "drake_bridge.moves/1"
@@ -68,7 +69,7 @@ def save_moves(path: str | Path, moves: list[PlannedMove], scenario: Scenario,
     payload = {"format": FORMAT, "joint_names": list(JOINT_NAMES),
                "scenario_hash": scenario_hash(scenario), **(extra or {}),
                "moves": [move_to_dict(m) for m in moves]}
-    path.write_text(_dump(payload) + "\n")
+    write_text(path, _dump(payload) + "\n")
     return path
 
 

@@ -27,7 +27,7 @@ def targets_of(design: BridgeDesign, placements: list[Placement] | None = None):
     """World targets of the design's sticks, or of perturbed placements of it."""
     if placements is None:
         return design.world_targets()
-    return BridgeDesign(design.name, placements, design.home_xy).world_targets()
+    return BridgeDesign(design.name, placements, design.centre_xy).world_targets()
 
 
 def simulate_placed(design: BridgeDesign, placements: list[Placement] | None = None,

@@ -7,8 +7,9 @@ stand-alone diagram with the ports exported under the names below.
 Exported ports of `build_station`:
   inputs:  trajectory (abstract: a pydrake Trajectory of the 6 joint angles), suction_on (1)
   outputs: rgb_image (the webcam image, after the lens stage), depth_image (ideal, the
-           renderer's larger frame), arm_state (12), holding (1), lost_grips (1),
-           body_poses, plant_state
+           renderer's larger frame), arm_state (12), sealed (1), body_poses, plant_state;
+           simulation only (no real station has them): holding (1, the held stick's
+           index), lost_grips (1)
 """
 
 from __future__ import annotations
@@ -129,6 +130,7 @@ def build_station(scenario: Scenario, meshcat: Meshcat | None = None) -> tuple[D
     builder.ExportOutput(station.lens.GetOutputPort("image"), "rgb_image")
     builder.ExportOutput(station.camera.depth_image_32F_output_port(), "depth_image")
     builder.ExportOutput(station.plant.get_state_output_port(station.models.arm), "arm_state")
+    builder.ExportOutput(station.suction.GetOutputPort("sealed"), "sealed")
     builder.ExportOutput(station.suction.GetOutputPort("holding"), "holding")
     builder.ExportOutput(station.suction.GetOutputPort("lost_grips"), "lost_grips")
     builder.ExportOutput(station.plant.get_body_poses_output_port(), "body_poses")

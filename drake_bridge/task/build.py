@@ -17,15 +17,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.yaml import yaml_dump_typed
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 
+from drake_bridge import lab
 from drake_bridge.camera_model import CameraModel
 from drake_bridge.design import get_design
 from drake_bridge.design.bridge import BridgeDesign
-from drake_bridge.errors import ScenarioError, UsageError
+from drake_bridge.errors import DesignError, ScenarioError, UsageError
 from drake_bridge.layout import stick_poses
+from drake_bridge.motion.trajectory_io import save_moves
 from drake_bridge.outputs import prepare_out_dir, write_text
 from drake_bridge.perception.calibration import Calibration
 from drake_bridge.perception.system import PerceptionSystem
@@ -33,8 +36,9 @@ from drake_bridge.robot import robot_kinematics
 from drake_bridge.scenario import Scenario
 from drake_bridge.sessions.calibration import calibration_for
 from drake_bridge.station import add_station
+from drake_bridge.task.faults import VacuumFault, VacuumFaultSpec
 from drake_bridge.task.outcome import OutcomeRecorder, measure_outcome
-from drake_bridge.task.planner import BridgePlanner, PlannerConfig
+from drake_bridge.task.planner import BridgePlanner, Phase, PlannerConfig
 from drake_bridge.visualization import rgb_array
 
 PERCEPTION_RATE_HZ = 4.0  # while the planner looks; no frames otherwise
@@ -48,6 +52,8 @@ class BuildOptions:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     max_sim_time_s: float = MAX_SIM_TIME_S
     perception_rate_hz: float = PERCEPTION_RATE_HZ
+    # Faults injected between the planner and the cup (faults.py): tests, ablations.
+    faults: tuple[VacuumFaultSpec, ...] = ()
 
 
 @dataclass
@@ -64,7 +70,7 @@ class BuildHandles:
 def side_camera_pose(design: BridgeDesign) -> RigidTransform:
     """A camera 0.5 m off the bridge on the +x side, level with its middle, looking at it
     (image right = world +y, image down = world -z)."""
-    hx, hy = design.home_xy
+    hx, hy = design.centre_xy
     R = RotationMatrix(np.array([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]))
     return RigidTransform(R, [hx + 0.5, hy, 0.08])
 
@@ -108,15 +114,25 @@ def build_diagram(scenario: Scenario, design: BridgeDesign, options: BuildOption
     builder.Connect(planner.GetOutputPort("perceive"), perception.GetInputPort("enabled"))
     builder.Connect(station.plant.get_state_output_port(station.models.arm),
                     planner.GetInputPort("arm_state"))
-    builder.Connect(station.suction.GetOutputPort("holding"), planner.GetInputPort("holding"))
+    builder.Connect(station.suction.GetOutputPort("sealed"), planner.GetInputPort("sealed"))
     builder.Connect(planner.GetOutputPort("trajectory"),
                     station.controller.GetInputPort("trajectory"))
-    builder.Connect(planner.GetOutputPort("suction_on"),
-                    station.suction.GetInputPort("suction_on"))
+    if options.faults:
+        fault = builder.AddNamedSystem("vacuum_fault", VacuumFault(
+            options.faults, planner.GetOutputPort("status").Allocate().get_value(),
+            options.planner.update_period))
+        builder.Connect(planner.GetOutputPort("suction_on"), fault.GetInputPort("suction_on"))
+        builder.Connect(planner.GetOutputPort("status"), fault.GetInputPort("status"))
+        builder.Connect(fault.GetOutputPort("suction_on"),
+                        station.suction.GetInputPort("suction_on"))
+    else:
+        builder.Connect(planner.GetOutputPort("suction_on"),
+                        station.suction.GetInputPort("suction_on"))
     sticks = [station.plant.GetBodyByName("stick", m).index() for m in station.models.sticks]
     recorder = builder.AddNamedSystem("outcome_recorder", OutcomeRecorder(sticks))
     builder.Connect(station.plant.get_body_poses_output_port(), recorder.GetInputPort("body_poses"))
-    builder.Connect(planner.GetOutputPort("status"), recorder.GetInputPort("status"))
+    builder.Connect(planner.GetOutputPort("settle_start"),
+                    recorder.GetInputPort("settle_start"))
     side = _add_side_camera(builder, station.scene_graph, design)
     diagram = builder.Build()
     diagram.set_name("drake_bridge_lab")
@@ -144,6 +160,9 @@ class BuildReport:
     perception: str
     files: dict = field(default_factory=dict)
     placed_stand: bool = False   # what was placed stands (`stands`: the whole bridge does)
+    # Every trajectory sent to the arm (PlannedMove, the way home included), in order;
+    # written to moves.json beside report.json, not into it.
+    moves: list = field(default_factory=list, repr=False, compare=False)
 
     def outcome_line(self) -> str:
         if self.stands:
@@ -160,20 +179,28 @@ class BuildReport:
 
     def to_json(self) -> str:
         from drake_bridge.jsonio import dumps
-        return dumps(dataclasses.asdict(self))
+        data = dataclasses.asdict(dataclasses.replace(self, moves=[]))
+        data.pop("moves")
+        return dumps(data)
 
 
 def check_sticks_for(scenario: Scenario, design: BridgeDesign, progress=None) -> None:
     """Refuse up front a layout with fewer sticks than the design places (ScenarioError),
     rather than find out at the placement that has none; say so when fewer are in reach."""
-    from drake_bridge.motion.reachability import stick_reach
+    from drake_bridge.motion.reachability import stick_reach, top_down_reach
 
     need = len(design.placements)
     poses = stick_poses(scenario)
     if len(poses) < need:
         raise ScenarioError(f"scenario field 'sticks' lays out {len(poses)} sticks; the "
                             f"{design.name} design places {need}")
-    reach = stick_reach(robot_kinematics(scenario), scenario)
+    kin = robot_kinematics(scenario)
+    for i, (x, y, z, _) in enumerate(design.world_targets()):
+        if not top_down_reach(kin, f"placement {i}", x, y, z + lab.STICK_HEIGHT / 2).reachable:
+            raise DesignError(f"the {design.name} design's placement {i} (level "
+                              f"{design.placements[i].level}) at ({x:.3f}, {y:.3f}) m is out "
+                              "of the arm's top-down reach")
+    reach = stick_reach(kin, scenario)
     out = [r for r in reach if not r.reachable]
     if len(poses) - len(out) < need and progress is not None:
         progress(f"note: only {len(poses) - len(out)} of {len(poses)} sticks are in reach "
@@ -203,7 +230,7 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
 
     def monitor(root_context):
         status = h.planner.GetOutputPort("status").Eval(planner_context)
-        if status.phase == "done":
+        if status.phase is Phase.DONE:
             return EventStatus.ReachedTermination(h.planner, "the planner is done")
         return EventStatus.Succeeded()
 
@@ -227,8 +254,8 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
         stop_reason = failure
         events.append({"time": context.get_time(), "kind": "simulation_failed",
                        "detail": failure, "placement": None})
-    elif status.phase != "done":
-        stop_reason = f"time limit: {options.max_sim_time_s:.0f} s simulated, phase {status.phase}"
+    elif status.phase is not Phase.DONE:
+        stop_reason = f"time limit: {options.max_sim_time_s:.0f} s simulated, phase {status.phase.value}"
         events.append({"time": context.get_time(), "kind": "time_limit", "detail": stop_reason,
                        "placement": None})
     plant = h.station.plant
@@ -246,11 +273,11 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
                  "error_mm": po.error_mm, "height_error_mm": po.height_error_mm,
                  "yaw_error_deg": po.yaw_error_deg}
         if r is not None:
-            x, y, z, yaw = r.target_xyz_yaw
+            x, y, z, yaw = r.target_xyz_yaw_rad
             entry.update(target=_pose((x, y, z, math.degrees(yaw))), shift_mm=r.shift_mm,
                          predicted_margin_mm=r.predicted_margin_mm, move=r.kind)
-            if r.released_xyz_yaw is not None:
-                entry["released"] = _pose(r.released_xyz_yaw)   # cup yaw, as held
+            if r.released_xyz_yaw_deg is not None:
+                entry["released"] = _pose(r.released_xyz_yaw_deg)   # cup yaw, as held
             if r.measured is not None:
                 m = r.measured
                 entry["camera"] = _pose((m.x, m.y, z, m.yaw_deg))
@@ -261,12 +288,20 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
         time.perf_counter() - wall0, stop_reason, events, placements,
         outcome.predicted_margin_mm, outcome.achieved_margin_mm, outcome.max_move_mm,
         dataclasses.asdict(h.calibration.report), options.method,
-        placed_stand=outcome.placed_stand)
+        placed_stand=outcome.placed_stand, moves=[m.move for m in status.sent])
     if out_dir is not None:
         from drake_bridge.task.figures import write_figures
         report.files = write_figures(Path(out_dir), h, context, design, outcome, first_frame,
                                      meshcat)
         report.wall_time_s = time.perf_counter() - wall0
+        # The effective scenario (the seed's layout and lens noise in it): the run repeats
+        # from its own output with `drake-bridge build --scenario DIR/scenario.yaml`.
+        report.files["scenario"] = str(write_text(Path(out_dir) / "scenario.yaml",
+                                                  yaml_dump_typed(scenario)))
+        report.files["moves"] = str(save_moves(
+            Path(out_dir) / "moves.json", report.moves, scenario,
+            {"design": design.name, "seed": seed,
+             "sent": [[m.time, m.kind, m.placement] for m in status.sent]}))
         write_text(Path(out_dir) / "report.json", report.to_json())
         report.files["report"] = str(Path(out_dir) / "report.json")
     return report

@@ -45,7 +45,7 @@ class OutcomeRecorder(LeafSystem):
 
     Input ports:
       body_poses: the plant's body poses.
-      status: the planner's TaskState (its settle_start opens the window).
+      settle_start: when the planner's settling window opens (s; NaN before) (1).
     Output ports:
       settling: Settling.
     State (abstract): the Settling record, updated every `period` seconds.
@@ -55,18 +55,15 @@ class OutcomeRecorder(LeafSystem):
         super().__init__()
         self._sticks = [int(i) for i in stick_body_indices]
         self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
-        from drake_bridge.station.arm_controller import hold_trajectory
-        from drake_bridge.task.planner import TaskState
-        self.DeclareAbstractInputPort("status", AbstractValue.Make(
-            TaskState("observe", hold_trajectory(np.zeros(6)))))
+        self.DeclareVectorInputPort("settle_start", 1)
         self._state = self.DeclareAbstractState(AbstractValue.Make(Settling()))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
         self.DeclareStateOutputPort("settling", self._state)
 
     def _update(self, context, state) -> None:
-        status = self.get_input_port(1).Eval(context)
+        settle_start = self.get_input_port(1).Eval(context)[0]
         t = context.get_time()
-        if not (math.isfinite(status.settle_start) and t >= status.settle_start - 1e-9):
+        if not (math.isfinite(settle_start) and t >= settle_start - 1e-9):
             return
         poses = self.get_input_port(0).Eval(context)
         p = np.array([poses[i].translation() for i in self._sticks])
@@ -149,7 +146,7 @@ def measure_outcome(design: BridgeDesign, stick_poses: list[RigidTransform],
     # Sticks on the table at the bridge site that are not a bottom placement have fallen.
     bottom = {po.stick for po in placed if po.level == 1}
     ys = [t[1] for t in targets]
-    site = (design.home_xy[0] - 0.1, design.home_xy[0] + 0.1, min(ys) - 0.1, max(ys) + 0.1)
+    site = (design.centre_xy[0] - 0.1, design.centre_xy[0] + 0.1, min(ys) - 0.1, max(ys) + 0.1)
     # (The scenario keeps the site clear of the sticks laid out for picking.)
     fallen = [k for k, X in enumerate(stick_poses)
               if k not in bottom and _lowest_z(X) < TABLE_TOUCH
@@ -174,7 +171,7 @@ def measure_outcome(design: BridgeDesign, stick_poses: list[RigidTransform],
         axis_y = X.rotation().matrix()[1, 0]
         ends += [X.translation()[1] + s * lab.STICK_LENGTH / 2 * abs(axis_y) for s in (-1, 1)]
     span = 1000 * (max(ends) - min(ends)) if ends else 0.0
-    achieved = [Placement(po.level, 1000 * (po.achieved[1] - design.home_xy[1]))
+    achieved = [Placement(po.level, 1000 * (po.achieved[1] - design.centre_xy[1]))
                 for po in placed]
     try:
         achieved_margin = analyze(achieved, friction, binding=False).margin_mm if achieved \

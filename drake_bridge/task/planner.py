@@ -24,6 +24,7 @@ Every fault is an event in the state (time, kind, detail); none raises.
 from __future__ import annotations
 
 import dataclasses
+import enum
 import math
 from dataclasses import dataclass, field
 
@@ -39,7 +40,9 @@ from drake_bridge.motion.primitives import (
     HOVER,
     SUCTION_DWELL,
     MotionLimits,
+    PlannedMove,
     PlanningError,
+    Waypoint,
     time_parameterize,
 )
 from drake_bridge.motion.rotation import RotationError, plan_rotation
@@ -80,6 +83,15 @@ FOREIGN_YAW_DEG = 15.0
 CLEAR_GRID = 0.02        # m: spacing of the table spots tried for a stick picked off the towers
 
 
+class Phase(enum.Enum):
+    """Where the task is (see the module docstring)."""
+
+    OBSERVE = "observe"
+    EXECUTE = "execute"
+    SETTLE = "settle"
+    DONE = "done"
+
+
 @dataclass(frozen=True)
 class Event:
     time: float
@@ -96,13 +108,13 @@ class PlacementRecord:
 
     placement: int
     level: int
-    design_xyz_yaw: tuple[float, float, float, float]
-    target_xyz_yaw: tuple[float, float, float, float]
+    design_xyz_yaw_rad: tuple[float, float, float, float]
+    target_xyz_yaw_rad: tuple[float, float, float, float]
     shift_mm: float
     predicted_margin_mm: float
     measured: MeasuredStick | None = None
     kind: str = "top_down"
-    released_xyz_yaw: tuple[float, float, float, float] | None = None
+    released_xyz_yaw_deg: tuple[float, float, float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -122,8 +134,20 @@ class Cycle:
 
 
 @dataclass(frozen=True)
+class SentMove:
+    """A trajectory the planner sent to the arm: when, for what (a "place", "turn" or
+    "clear" cycle, or an "abort" straight home) and the move itself (its waypoints, its
+    suction switching; the trajectory includes the way home)."""
+
+    time: float
+    kind: str
+    placement: int
+    move: PlannedMove
+
+
+@dataclass(frozen=True)
 class TaskState:
-    phase: str
+    phase: Phase
     trajectory: PiecewisePolynomial
     suction: tuple[tuple[float, bool], ...] = ()
     ready_time: float = 0.0
@@ -135,12 +159,16 @@ class TaskState:
     avoid: tuple[tuple[float, float], ...] = ()   # sticks never to pick again
     turned: tuple[tuple[float, float], ...] = ()  # sticks turned where they lay, once a turn
     dropped_at: tuple[tuple[float, float], ...] = ()  # where the cup was when a stick was lost
-    reported: tuple[tuple[str, tuple[float, float]], ...] = ()
+    reported: tuple[tuple[str, tuple[float, float]], ...] = ()  # (kind, where): said once
+    # Counters the decisions use (never the event log):
+    fell_retried: tuple[int, ...] = ()   # placements tried again after their stick fell off
+    clear_tries: int = 0                 # picks of a lost stick off the towers
     events: tuple[Event, ...] = ()
     settle_start: float = math.nan
     done_time: float = math.nan
     stop_reason: str = ""
     last_release: float = math.nan
+    sent: tuple[SentMove, ...] = ()   # every trajectory sent to the arm, in order
 
     def __deepcopy__(self, memo):
         # Never changed once made (frozen, tuples, trajectories only ever replaced), so the
@@ -158,17 +186,6 @@ class PlannerConfig:
     limits: MotionLimits = field(default_factory=MotionLimits)
     slide_in: SlideInConfig = field(default_factory=SlideInConfig)
     friction: float = 0.0
-    # Tests: placements whose first `inject_empty_pick_count` picks are aimed this far (m)
-    # beside the stick: empty picks the physics produces (the cup seals on nothing).
-    inject_empty_pick: tuple[int, ...] = ()
-    inject_empty_pick_count: int = 1
-    empty_pick_offset: float = 0.04
-    # Tests: placements whose first carry loses its vacuum halfway (the suction command
-    # drops mid-carry): a dropped stick the physics produces (it falls where it is).
-    inject_drop: tuple[int, ...] = ()
-    # Tests: placements whose first carry loses its vacuum over the target, 5 cm above it
-    # (the stick falls onto what is built there).
-    inject_drop_over_target: tuple[int, ...] = ()
 
 
 def _cycle(placement: int, stick_xy, pick_xy, move, home, kind: str = "place") -> Cycle:
@@ -180,18 +197,16 @@ def _cycle(placement: int, stick_xy, pick_xy, move, home, kind: str = "place") -
                  home.end_time(), kind=kind)
 
 
-def _near(a, b, d=SAME_STICK) -> bool:
-    return math.hypot(a[0] - b[0], a[1] - b[1]) < d
-
-
 def _seen_whole(d) -> bool:
     """A detection with all three blocks fitted and a yaw (not one end, not unresolved)."""
     return d.resolved and len(d.blocks) == 3 and math.isfinite(d.yaw_deg)
 
 
-def _report_key(kind: str, xy) -> tuple[str, tuple[float, float]]:
-    """What a fault reported once per stick is remembered by: its kind and where (cm)."""
-    return kind, (round(xy[0], 2), round(xy[1], 2))
+def same_stick(a, b) -> bool:
+    """Whether two table positions (x, y) are the same stick: closer than SAME_STICK. The
+    one definition the planner's per-stick memory (attempts, turns, sticks to avoid, faults
+    said once) uses."""
+    return math.hypot(a[0] - b[0], a[1] - b[1]) < SAME_STICK
 
 
 class BridgePlanner(LeafSystem):
@@ -200,12 +215,13 @@ class BridgePlanner(LeafSystem):
     Input ports:
       detections: Detections from the PerceptionSystem.
       arm_state: [q, v] of the arm (12).
-      holding: the suction cup's held stick index, or -1 (1).
+      sealed: 1 while the suction cup holds something (its vacuum sensor) (1).
     Output ports:
       trajectory: the joint trajectory command (abstract PiecewisePolynomial).
       suction_on: 1 while the vacuum is commanded on (1).
       perceive: 1 while the planner is looking (observe phase), for the perception's
         `enabled` input: frames are rendered only then (1).
+      settle_start: when the settling window opened (s; NaN before) (1).
       status: the TaskState (abstract): phase, events, placements, settling window.
     State (abstract): the TaskState, advanced by periodic unrestricted updates.
     """
@@ -226,15 +242,15 @@ class BridgePlanner(LeafSystem):
         self._progress = progress
         self._targets = design.world_targets()
         ys = [t[1] for t in self._targets]
-        hx = design.home_xy[0]
+        hx = design.centre_xy[0]
         across = BRIDGE_SITE_MARGIN + lab.STICK_WIDTH / 2
         along = BRIDGE_SITE_MARGIN + lab.STICK_LENGTH / 2
         self._site = (hx - across, hx + across, min(ys) - along, max(ys) + along)
 
         self.DeclareAbstractInputPort("detections", AbstractValue.Make(Detections()))
         self.DeclareVectorInputPort("arm_state", 12)
-        self.DeclareVectorInputPort("holding", 1)
-        initial = TaskState("observe", hold_trajectory(self._q_home),
+        self.DeclareVectorInputPort("sealed", 1)
+        initial = TaskState(Phase.OBSERVE, hold_trajectory(self._q_home),
                             ready_time=self._cfg.settle_before_observe)
         self._state = self.DeclareAbstractState(AbstractValue.Make(initial))
         self.DeclarePeriodicUnrestrictedUpdateEvent(self._cfg.update_period, 0.0, self._update)
@@ -246,7 +262,11 @@ class BridgePlanner(LeafSystem):
             {self.abstract_state_ticket(self._state), self.time_ticket()})
         self.DeclareVectorOutputPort(
             "perceive", 1, lambda context, out: out.SetAtIndex(
-                0, 1.0 if self._task(context).phase == "observe" else 0.0),
+                0, 1.0 if self._task(context).phase is Phase.OBSERVE else 0.0),
+            {self.abstract_state_ticket(self._state)})
+        self.DeclareVectorOutputPort(
+            "settle_start", 1, lambda context, out: out.SetAtIndex(
+                0, self._task(context).settle_start),
             {self.abstract_state_ticket(self._state)})
         self.DeclareStateOutputPort("status", self._state)
 
@@ -270,16 +290,16 @@ class BridgePlanner(LeafSystem):
     def _update(self, context, state) -> None:
         s = self._task(context)
         t = context.get_time()
-        if s.phase == "observe":
+        if s.phase is Phase.OBSERVE:
             detections: Detections = self.get_input_port(0).Eval(context)
             if t + 1e-9 < s.ready_time or not detections.time >= s.ready_time - 1e-9:
                 return
             q = self.get_input_port(1).Eval(context)[:6]
             s = self._observe_and_plan(s, detections, q, t)
-        elif s.phase == "execute":
+        elif s.phase is Phase.EXECUTE:
             s = self._watch(s, context, t)
-        elif s.phase == "settle" and t >= s.done_time - 1e-9:
-            s = dataclasses.replace(s, phase="done")
+        elif s.phase is Phase.SETTLE and t >= s.done_time - 1e-9:
+            s = dataclasses.replace(s, phase=Phase.DONE)
             self._say(f"done at t = {t:.1f} s: {s.stop_reason}")
         else:
             return
@@ -294,17 +314,25 @@ class BridgePlanner(LeafSystem):
         self._say(f"t = {t:6.1f} s  {kind}: {detail}")
         return dataclasses.replace(s, events=s.events + (Event(t, kind, detail, placement),))
 
+    def _send(self, s: TaskState, t: float, kind: str, placement: int, move: PlannedMove,
+              trajectory, home_end: float) -> TaskState:
+        """Record a trajectory sent to the arm: `move`'s waypoints and suction, then home."""
+        waypoints = list(move.waypoints) + [
+            Waypoint("home", home_end, self._q_home, self._kin.fk(self._q_home))]
+        sent = SentMove(t, kind, placement, PlannedMove(
+            f"{kind}_{placement}", move.kind, trajectory, waypoints, list(move.suction)))
+        return dataclasses.replace(s, sent=s.sent + (sent,))
+
     def _report_once(self, s: TaskState, t, kind, xy, detail, placement=None) -> TaskState:
-        key = _report_key(kind, xy)
-        if key in s.reported:
+        if any(k == kind and same_stick(xy, where) for k, where in s.reported):
             return s
-        s = dataclasses.replace(s, reported=s.reported + (key,))
+        s = dataclasses.replace(s, reported=s.reported + ((kind, tuple(xy)),))
         return self._event(s, t, kind, detail, placement)
 
     def _stop(self, s: TaskState, t: float, reason: str) -> TaskState:
         """Into the settling window: from now (the arm home, after the last release) for
         settle_window seconds; the outcome is measured over it."""
-        return dataclasses.replace(s, phase="settle", settle_start=t, stop_reason=reason,
+        return dataclasses.replace(s, phase=Phase.SETTLE, settle_start=t, stop_reason=reason,
                                    done_time=t + self._cfg.settle_window, cycle=None)
 
     # -- observe: measure, re-solve, choose, plan --
@@ -327,8 +355,9 @@ class BridgePlanner(LeafSystem):
         release pose decides: a stick seen where it was released is the new one.)"""
         c = s.cycle
         record = s.records[-1]
-        x, y, z, _ = record.target_xyz_yaw
-        ref = record.released_xyz_yaw[:2] if record.released_xyz_yaw is not None else (x, y)
+        x, y, z, _ = record.target_xyz_yaw_rad
+        released = record.released_xyz_yaw_deg
+        ref = released[:2] if released is not None else (x, y)
         top_z = z + lab.STICK_HEIGHT / 2
         best, nearest = None, math.inf
         for d in detections.sticks:
@@ -343,16 +372,15 @@ class BridgePlanner(LeafSystem):
             below = [d for d in detections.sticks if d.resolved and
                      math.dist(self._at_height(d, top_z), (x, y)) < 0.03 and
                      self._built_seen(d, s) < BUILT_SEEN]
-            lost_before = sum(e.kind == "placement_fell" and e.placement == c.placement
-                              for e in s.events)
-            if below and lost_before < 1:
+            if below and c.placement not in s.fell_retried:
                 s = self._event(s, t, "placement_fell",
                                 f"placement {c.placement}: no stick seen within "
                                 f"{1000 * RELEASE_GATE:.0f} mm of its release (nearest "
                                 f"{1000 * nearest:.0f} mm), and the stick below is seen whole "
                                 "where it was built: the new one fell off; the placement is "
                                 "tried again", c.placement)
-                return dataclasses.replace(s, records=s.records[:-1], cycle=None)
+                return dataclasses.replace(s, records=s.records[:-1], cycle=None,
+                                           fell_retried=s.fell_retried + (c.placement,))
             unresolved = [d.reason for d in detections.sticks if not d.resolved and
                           math.dist(self._at_height(d, top_z), (x, y)) < 0.03]
             s = self._event(s, t, "placement_not_seen",
@@ -374,7 +402,7 @@ class BridgePlanner(LeafSystem):
     def _observe_and_plan(self, s: TaskState, detections: Detections, q, t: float) -> TaskState:
         if s.cycle is not None and not s.cycle.aborted and s.cycle.kind == "place":
             s = self._measure_last(s, detections, t)
-            if s.phase != "observe":
+            if s.phase is not Phase.OBSERVE:
                 return s
         s = dataclasses.replace(s, cycle=None)
         index = s.next_placement
@@ -383,7 +411,7 @@ class BridgePlanner(LeafSystem):
             d = foreign[0]
             where = (f"seen at ({d.x:.3f}, {d.y:.3f}) m"
                      + (f", yaw {d.yaw_deg:.0f} deg" if d.resolved else f" ({d.reason})"))
-            tries = sum(e.kind == "stick_off_bridge" for e in s.events)
+            tries = s.clear_tries
             planned = None
             if _seen_whole(d) and tries < 2:
                 planned, s = self._plan_clear(s, d, index, q, t, detections.sticks, where)
@@ -416,7 +444,7 @@ class BridgePlanner(LeafSystem):
             xy = (d.x, d.y)
             if self._on_bridge(d, s) and not self._lost_on_site(d, s):
                 continue
-            if any(_near(xy, a) for a in s.avoid):
+            if any(same_stick(xy, a) for a in s.avoid):
                 continue
             if not d.resolved:
                 s = self._report_once(s, t, "unresolved_stick", xy,
@@ -430,7 +458,7 @@ class BridgePlanner(LeafSystem):
             if planned is not None:
                 return planned
         for d in candidates:  # none places as it lies: turn one where it lies first
-            if sum(_near((d.x, d.y), a) for a in s.turned) >= MAX_TURNS:
+            if sum(same_stick((d.x, d.y), a) for a in s.turned) >= MAX_TURNS:
                 continue
             planned, s = self._plan_turn(s, d, target, index, q, t, detections.sticks)
             if planned is not None:
@@ -475,7 +503,7 @@ class BridgePlanner(LeafSystem):
     def _built_centres(self, s: TaskState) -> list:
         """The built sticks as measured, as world (x, y, z, yaw) centres (what a carry clears)."""
         return BridgeDesign(self._design.name, measured_placements(self._design, list(s.built)),
-                            self._design.home_xy).world_targets()
+                            self._design.centre_xy).world_targets()
 
     def _resting_level(self, d, s: TaskState) -> int:
         """The level a stick lying on the towers rests at: one above the highest built
@@ -525,7 +553,9 @@ class BridgePlanner(LeafSystem):
                             f"placement {index}: a stick lost in the carry lies on the built "
                             f"towers ({where}, resting at level {level}); it is picked off "
                             f"and put down at ({sx:.3f}, {sy:.3f}) m", index)
-            return dataclasses.replace(s, phase="execute", trajectory=trajectory,
+            s = dataclasses.replace(s, clear_tries=s.clear_tries + 1)
+            s = self._send(s, t, "clear", index, move, trajectory, home.end_time())
+            return dataclasses.replace(s, phase=Phase.EXECUTE, trajectory=trajectory,
                                        suction=tuple(move.suction), cycle=cycle), s
         return None, s
 
@@ -547,11 +577,10 @@ class BridgePlanner(LeafSystem):
             math.hypot(d.x - p[0], d.y - p[1]) < DROP_SEARCH for p in s.dropped_at)
 
     def _attempts(self, s: TaskState, xy) -> int:
-        return max([n for key, n in s.attempts if _near(key, xy)], default=0)
+        return max([n for key, n in s.attempts if same_stick(key, xy)], default=0)
 
     def _plan_cycle(self, s: TaskState, d, target: NextTarget, index: int, q, t: float):
         """(the new state in 'execute', s) if the stick could be planned, else (None, s)."""
-        cfg = self._cfg
         x, y, z, yaw = target_pose(self._design, target.placement)
         top_z = z + lab.STICK_HEIGHT / 2
         stick = StickPose(d.x, d.y, d.yaw_deg)
@@ -571,14 +600,10 @@ class BridgePlanner(LeafSystem):
             s = dataclasses.replace(s, avoid=s.avoid + ((d.x, d.y),))
             return None, s
         pick = (d.x, d.y)
-        empty_so_far = sum(e.kind == "empty_pick" and e.placement == index for e in s.events)
-        if index in cfg.inject_empty_pick and empty_so_far < cfg.inject_empty_pick_count:
-            a = math.radians(d.yaw_deg)  # beside the stick, across its axis
-            pick = (d.x - cfg.empty_pick_offset * math.sin(a), d.y + cfg.empty_pick_offset * math.cos(a))
         built_design = BridgeDesign(self._design.name,
                                     measured_placements(self._design, list(s.built))
                                     + [target.placement],
-                                    self._design.home_xy)
+                                    self._design.centre_xy)
         found, errors = self._find_move(stick, pick, splits, (x, y, top_z), built_design,
                                         index, q, t)
         if found is None:
@@ -593,13 +618,6 @@ class BridgePlanner(LeafSystem):
                             note, index)
         cycle = _cycle(index, (d.x, d.y), pick, move, home)
         suction = tuple(move.suction)
-        first_carry = not any(e.kind == "dropped" and e.placement == index for e in s.events)
-        if index in cfg.inject_drop and first_carry:
-            mid_carry = 0.5 * (cycle.grip_check_time + cycle.release_time)
-            suction = tuple(sorted(suction + ((mid_carry, False),)))
-        if index in cfg.inject_drop_over_target and first_carry:
-            over = next(w.time for w in move.waypoints if w.label == "above_place")
-            suction = tuple(sorted(suction + ((over, False),)))
         design_pose = self._targets[index]
         record = PlacementRecord(index, target.placement.level, tuple(design_pose),
                                  (x, y, z, yaw), target.shift_mm, target.predicted_margin_mm,
@@ -607,9 +625,10 @@ class BridgePlanner(LeafSystem):
         self._say(f"t = {t:6.1f} s  placement {index + 1} of {len(self._targets)}: stick at "
                   f"({d.x:.3f}, {d.y:.3f}) m, turn {split.turn_deg:+.0f} deg, {kind}"
                   + (f" (attempt {attempt})" if attempt > 1 else ""))
-        attempts = tuple((k, n) for k, n in s.attempts if not _near(k, (d.x, d.y))) + \
+        attempts = tuple((k, n) for k, n in s.attempts if not same_stick(k, (d.x, d.y))) + \
             (((d.x, d.y), attempt),)
-        return dataclasses.replace(s, phase="execute", trajectory=trajectory,
+        sent = self._send(s, t, "place", index, move, trajectory, home.end_time())
+        return dataclasses.replace(sent, phase=Phase.EXECUTE, trajectory=trajectory,
                                    suction=suction, cycle=cycle,
                                    records=s.records + (record,), attempts=attempts), s
 
@@ -660,11 +679,13 @@ class BridgePlanner(LeafSystem):
                             f"{d.y:.3f}) m from its yaw {d.yaw_deg:.0f} deg; it is turned "
                             f"{delta:+.0f} deg where it lies first", index)
             # A failed plan from the new yaw is news: report it again.
-            here_key = _report_key("plan_failed", (d.x, d.y))
+            here = (d.x, d.y)
+            s = self._send(s, t, "turn", index, move, trajectory, home.end_time())
             return dataclasses.replace(
-                s, phase="execute", trajectory=trajectory, suction=tuple(move.suction),
+                s, phase=Phase.EXECUTE, trajectory=trajectory, suction=tuple(move.suction),
                 cycle=cycle, turned=s.turned + ((d.x, d.y),),
-                reported=tuple(k for k in s.reported if k != here_key)), s
+                reported=tuple((k, w) for k, w in s.reported
+                               if not (k == "plan_failed" and same_stick(w, here)))), s
         return None, s
 
     def _splits(self, d, place_xyz, target_yaw_deg: float, pick_z: float = lab.STICK_HEIGHT):
@@ -674,7 +695,7 @@ class BridgePlanner(LeafSystem):
 
     def _watch(self, s: TaskState, context, t: float) -> TaskState:
         c = s.cycle
-        holding = self.get_input_port(2).Eval(context)[0] >= 0
+        holding = self.get_input_port(2).Eval(context)[0] > 0.5
         if c.grip_check_time <= t < c.release_time:
             if holding and not c.grip_confirmed:
                 X = self._kin.fk(self.get_input_port(1).Eval(context)[:6])
@@ -713,10 +734,10 @@ class BridgePlanner(LeafSystem):
                     float(X[2, 3] - HOVER - lab.STICK_HEIGHT / 2),
                     math.degrees(math.atan2(X[1, 0], X[0, 0])))
             records = s.records[:-1] + (dataclasses.replace(s.records[-1],
-                                                            released_xyz_yaw=held),)
+                                                            released_xyz_yaw_deg=held),)
             s = dataclasses.replace(s, last_release=c.release_time, records=records)
         if t >= c.end_time - 1e-9:
-            return dataclasses.replace(s, phase="observe",
+            return dataclasses.replace(s, phase=Phase.OBSERVE,
                                        ready_time=t + self._cfg.settle_before_observe)
         return s
 
@@ -734,7 +755,10 @@ class BridgePlanner(LeafSystem):
             home = time_parameterize(self._arm_plant, np.linspace(q, self._q_home, 25),
                                      self._cfg.limits, t)
         cycle = dataclasses.replace(s.cycle, aborted=True, end_time=home.end_time())
+        start = Waypoint("start", t, np.asarray(q, dtype=float), self._kin.fk(q))
+        s = self._send(s, t, "abort", s.cycle.placement,
+                       PlannedMove("abort", "way_home", home, [start]), home, home.end_time())
         return dataclasses.replace(
             s, trajectory=home, suction=((t, False),), cycle=cycle,
             records=s.records[:-1] if s.cycle.kind == "place" else s.records,
-            phase="observe", ready_time=home.end_time() + self._cfg.settle_before_observe)
+            phase=Phase.OBSERVE, ready_time=home.end_time() + self._cfg.settle_before_observe)

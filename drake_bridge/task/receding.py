@@ -40,7 +40,7 @@ def measured_placements(design: BridgeDesign, built: list[MeasuredStick]) -> lis
     Two sticks of one level measured a fraction of a millimetre into each other (the
     camera's error on sticks that touch end to end) are moved apart to touching: solid
     sticks cannot overlap, and the 2-D model rejects overlaps."""
-    hy = design.home_xy[1]
+    hy = design.centre_xy[1]
     out = [Placement(b.level, 1000 * (b.y - hy), design.placements[b.placement].yaw_deg)
            for b in built]
     for i, a in enumerate(out):
@@ -99,7 +99,7 @@ def next_target(design: BridgeDesign, built: list[MeasuredStick], index: int,
 
 def target_pose(design: BridgeDesign, placement: Placement) -> tuple[float, float, float, float]:
     """(x, y, z, yaw rad) of a placement's stick centre in the world."""
-    hx, hy = design.home_xy
+    hx, hy = design.centre_xy
     from drake_bridge import lab
     return (hx, hy + placement.y_mm / 1000, (placement.level - 0.5) * lab.STICK_HEIGHT,
             math.radians(placement.yaw_deg))

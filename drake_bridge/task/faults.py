@@ -1,0 +1,119 @@
+"""Faults injected by systems in the diagram, between the planner and the station, so that
+the planner meets them as it would on the real robot: through what its sensors report.
+
+VacuumFault sits between the planner's suction command and the cup: for the cycles it is
+told to spoil it holds the vacuum off over part of the cycle, and the physics does the rest
+(the cup seals on nothing, or the stick falls where it is).
+
+  no_seal          the vacuum does not come on at the pick: an empty pick (the first
+                   `count` picks of the placement)
+  lost_mid_carry   the vacuum goes halfway through the carry (the first carry)
+  lost_over_target the vacuum goes at the waypoint 5 cm above the target, so the stick falls
+                   onto what is built there (the first carry)
+
+Tests and the ablation use it through BuildOptions(faults=(VacuumFaultSpec(...), ...)).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from drake_bridge.errors import UsageError
+from drake_bridge.motion.primitives import SUCTION_DWELL
+
+FAULT_KINDS = ("no_seal", "lost_mid_carry", "lost_over_target")
+
+
+@dataclass(frozen=True)
+class VacuumFaultSpec:
+    """A vacuum fault on placement `placement`'s first `count` pick-place cycles."""
+
+    kind: str
+    placement: int
+    count: int = 1
+
+    def __post_init__(self):
+        if self.kind not in FAULT_KINDS:
+            raise UsageError(f"fault kind must be one of {', '.join(FAULT_KINDS)}, got "
+                             f"{self.kind!r}")
+        if self.placement < 0 or self.count < 1:
+            raise UsageError(f"fault placement must be >= 0 and count >= 1, got "
+                             f"{self.placement} and {self.count}")
+
+
+@dataclass(frozen=True)
+class Spoiled:
+    """The cycles chosen so far: (fault index, the cycle's grip-check time) pairs."""
+
+    cycles: tuple[tuple[int, float], ...] = ()
+
+
+def choose_cycle(faults, spoiled: Spoiled, cycle) -> Spoiled:
+    """The faults' choice once the planner has started `cycle`: a place cycle not seen
+    before is taken by the first fault of its placement with picks left."""
+    if cycle is None or cycle.kind != "place" or \
+            any(key == cycle.grip_check_time for _, key in spoiled.cycles):
+        return spoiled
+    for i, f in enumerate(faults):
+        taken = sum(j == i for j, _ in spoiled.cycles)
+        if f.placement == cycle.placement and taken < f.count:
+            return Spoiled(spoiled.cycles + ((i, cycle.grip_check_time),))
+    return spoiled
+
+
+def vacuum_off_from(fault: VacuumFaultSpec, status) -> float:
+    """When `fault` takes the vacuum away in the planner's current cycle (s)."""
+    c = status.cycle
+    if fault.kind == "no_seal":
+        return c.grip_check_time - SUCTION_DWELL    # when it would have come on
+    if fault.kind == "lost_mid_carry":
+        return 0.5 * (c.grip_check_time + c.release_time)
+    move = status.sent[-1].move
+    return next(w.time for w in move.waypoints if w.label == "above_place")
+
+
+class VacuumFault(LeafSystem):
+    """The vacuum command, spoiled on the cycles of its faults.
+
+    Input ports:
+      suction_on: the planner's command (1).
+      status: the planner's TaskState (abstract). Simulation only: which cycle is under
+        way and when its pick, carry and release are (a real fault needs no such port).
+    Output ports:
+      suction_on: the command to the cup (1).
+    State (abstract): the cycles each fault has spoiled (a fault takes the first `count`
+    place cycles of its placement, as the planner starts them).
+    """
+
+    def __init__(self, faults, model_status, period: float):
+        super().__init__()
+        self._faults = tuple(faults)
+        self.DeclareVectorInputPort("suction_on", 1)
+        self.DeclareAbstractInputPort("status", AbstractValue.Make(model_status))
+        self._state = self.DeclareAbstractState(AbstractValue.Make(Spoiled()))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._choose)
+        self.DeclareVectorOutputPort("suction_on", 1, self._calc,
+                                     {self.all_input_ports_ticket(), self.time_ticket(),
+                                      self.abstract_state_ticket(self._state)})
+
+    def _choose(self, context, state) -> None:
+        spoiled = context.get_abstract_state(self._state).get_value()
+        chosen = choose_cycle(self._faults, spoiled, self.get_input_port(1).Eval(context).cycle)
+        if chosen is not spoiled:
+            state.get_mutable_abstract_state(self._state).set_value(chosen)
+
+    def _calc(self, context, output: BasicVector) -> None:
+        on = self.get_input_port(0).Eval(context)[0]
+        status = self.get_input_port(1).Eval(context)
+        c = status.cycle
+        if c is not None:
+            spoiled: Spoiled = context.get_abstract_state(self._state).get_value()
+            for i, key in spoiled.cycles:
+                if key == c.grip_check_time and context.get_time() >= \
+                        vacuum_off_from(self._faults[i], status) - 1e-9:
+                    on = 0.0
+        output.SetAtIndex(0, on if math.isfinite(on) else 0.0)
