@@ -226,6 +226,11 @@ def _check(tp, value, path: str) -> None:
             return
         if all(dataclasses.is_dataclass(a) for a in options):
             names = {a.__name__: a for a in options}
+            if isinstance(value, dict):
+                # Untagged: the first alternative, as Drake's yaml_load_typed reads it (and
+                # yaml_dump_typed writes it: the effective scenario beside a report).
+                _check(options[0], value, path)
+                return
             if not isinstance(value, _Tagged) or value.tag not in names:
                 raise ScenarioError(f"scenario field '{path}' must be tagged with one of "
                                     + ", ".join(f"!{n}" for n in names))

@@ -6,7 +6,7 @@ import pytest
 from drake_bridge.errors import UsageError
 from drake_bridge.station.arm_controller import hold_trajectory
 from drake_bridge.task.faults import VacuumFault, VacuumFaultSpec, choose_cycle
-from drake_bridge.task.planner import Cycle, Phase, TaskState
+from drake_bridge.task.state import Cycle, Phase, TaskState
 
 
 def status(placement, grip_check, release=None, kind="place"):

@@ -14,8 +14,10 @@ from drake_bridge.design import get_design
 from drake_bridge.design.bridge import BridgeDesign
 from drake_bridge.scenario import load_scenario_text
 from drake_bridge.task.build import BuildOptions, build
+from drake_bridge.task.choose import observe_and_plan
 from drake_bridge.task.faults import VacuumFaultSpec
-from drake_bridge.task.planner import Phase
+from drake_bridge.task.measure import measure_last
+from drake_bridge.task.state import Phase
 
 
 def one_placement() -> BridgeDesign:
@@ -108,8 +110,8 @@ def _planner_state(default_scenario, detections_xy):
     from drake_bridge.perception.detection import DetectedStick
     from drake_bridge.perception.system import Detections
     from drake_bridge.station.arm_controller import hold_trajectory
-    from drake_bridge.task.planner import Cycle, PlacementRecord, TaskState
     from drake_bridge.task.receding import MeasuredStick
+    from drake_bridge.task.state import Cycle, PlacementRecord, TaskState
 
     design = get_design("lab")
     planner, q_home = home_planner(default_scenario, design)
@@ -127,7 +129,7 @@ def _planner_state(default_scenario, detections_xy):
 
 def test_a_stick_seen_where_it_was_released_is_measured(default_scenario):
     planner, state, frame = _planner_state(default_scenario, [(0.2705, 0.3285)])
-    s = planner._measure_last(state, frame, 10.0)
+    s = measure_last(planner.context, state, frame, 10.0)
     assert s.next_placement == 5 and s.built[-1].placement == 4
     assert abs(s.built[-1].y - 0.3285) < 1e-9 and s.records[-1].measured is not None
 
@@ -137,11 +139,11 @@ def test_a_stick_that_fell_off_the_tower_is_placed_again_once(default_scenario):
     # built (measured in a seeded build: the cup had sealed 11 mm off centre, the stick fell
     # off, and the uncovered stick below was taken for it, 12 mm off).
     planner, state, frame = _planner_state(default_scenario, [(0.27, 0.338)])
-    s = planner._measure_last(state, frame, 10.0)
+    s = measure_last(planner.context, state, frame, 10.0)
     assert [e.kind for e in s.events] == ["placement_fell"]
     assert s.phase is Phase.OBSERVE and s.next_placement == 4 and s.records == ()
     assert len(s.built) == 2 and s.cycle is None
-    again = planner._measure_last(
+    again = measure_last(planner.context, 
         dataclasses.replace(s, cycle=state.cycle, records=state.records), frame, 20.0)
     assert [e.kind for e in again.events][-1] == "placement_not_seen"
     assert again.phase is Phase.SETTLE
@@ -168,12 +170,12 @@ def _plan_from(default_scenario, design_name, detections, next_placement=0, buil
     """The planner's decision (no simulation) at home with one frame of detections."""
     from drake_bridge.perception.system import Detections
     from drake_bridge.station.arm_controller import hold_trajectory
-    from drake_bridge.task.planner import TaskState
+    from drake_bridge.task.state import TaskState
 
     planner, q_home = home_planner(default_scenario, get_design(design_name))
     state = TaskState(Phase.OBSERVE, hold_trajectory(q_home), next_placement=next_placement,
                       built=tuple(built), turned=tuple(turned), dropped_at=tuple(dropped_at))
-    return planner._observe_and_plan(state, Detections(1.0, 1, tuple(detections)), q_home,
+    return observe_and_plan(planner.context, state, Detections(1.0, 1, tuple(detections)), q_home,
                                      1.0)
 
 

@@ -54,7 +54,8 @@ def test_partial_scenario_keeps_defaults():
     ("camera: {width: wide}\n", "'camera.width' must be an integer"),
     ("physics: {time_step: fast}\n", "'physics.time_step' must be a number"),
     ("robot: {joint6_window_deg: 170}\n", "'robot.joint6_window_deg' must be a list"),
-    ("sticks: {poses: []}\n", "'sticks' must be tagged with one of !Explicit, !Random"),
+    ("sticks: [1, 2]\n", "'sticks' must be tagged with one of !Explicit, !Random"),
+    ("sticks: !Grid {poses: []}\n", "'sticks' must be tagged with one of !Explicit, !Random"),
     ("sticks: !Explicit {poses: [{x: 0.1, y: a}]}\n", "'sticks.poses[0].y' must be a number"),
     ("camera: {width: 8}\n", "'camera.width' = 8 px is out of range [16, 4096] px"),
     ("physics: {time_step: 0.5}\n", "'physics.time_step' = 0.5 s is out of range"),
@@ -151,3 +152,15 @@ def test_stick_fits_where_the_scenario_checks_allow_a_stick(default_scenario):
     assert not stick_fits(StickPose(0.79, 0.0, 0.0), markers)     # off the table
     m = markers[0]
     assert not stick_fits(StickPose(m[0] + 0.05, m[1], 0.0), markers)  # on a marker's margin
+
+
+def test_an_untagged_layout_is_explicit_as_drake_reads_and_writes_it():
+    """yaml_dump_typed leaves the first alternative of a variant untagged; the effective
+    scenario written beside a report loads back equal."""
+    from pydrake.common.yaml import yaml_dump_typed
+
+    from drake_bridge.scenario import Explicit, load_scenario
+    s = load_scenario_text("sticks: {poses: [{x: 0.1, y: -0.1, yaw_deg: 0}]}\n")
+    assert isinstance(s.sticks, Explicit) and len(s.sticks.poses) == 1
+    default = load_scenario()
+    assert load_scenario_text(yaml_dump_typed(default)) == default

@@ -38,7 +38,8 @@ from drake_bridge.sessions.calibration import calibration_for
 from drake_bridge.station import add_station
 from drake_bridge.task.faults import VacuumFault, VacuumFaultSpec
 from drake_bridge.task.outcome import OutcomeRecorder, measure_outcome
-from drake_bridge.task.planner import BridgePlanner, Phase, PlannerConfig
+from drake_bridge.task.planner import BridgePlanner
+from drake_bridge.task.state import Phase, PlannerConfig
 from drake_bridge.visualization import rgb_array
 
 PERCEPTION_RATE_HZ = 4.0  # while the planner looks; no frames otherwise

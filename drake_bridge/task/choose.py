@@ -1,0 +1,260 @@
+"""Choosing and planning the next stick: a lost stick on the towers first, then the
+re-solved next placement with the nearest stick that plans (as it lies, or turned where it
+lies first)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from drake_bridge import lab
+from drake_bridge.design.bridge import BridgeDesign
+from drake_bridge.motion.primitives import (
+    PlanningError,
+)
+from drake_bridge.motion.rotation import RotationError, plan_rotation
+from drake_bridge.perception.system import Detections
+from drake_bridge.robot import MIN_PICK_RADIUS, base_radius
+from drake_bridge.scenario import Random, StickPose, footprint_gap, stick_fits
+from drake_bridge.task.context import PlanningContext
+from drake_bridge.task.measure import measure_last
+from drake_bridge.task.receding import (
+    NextTarget,
+    measured_placements,
+    next_target,
+    target_pose,
+)
+from drake_bridge.task.state import (
+    CLEAR_GRID,
+    MAX_TURNS,
+    TURN_CLEARANCE,
+    TURN_STEPS_DEG,
+    Phase,
+    PlacementRecord,
+    TaskState,
+    make_cycle,
+    same_stick,
+    seen_whole,
+)
+
+
+def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections, q, t: float) -> TaskState:
+    if s.cycle is not None and not s.cycle.aborted and s.cycle.kind == "place":
+        s = measure_last(ctx, s, detections, t)
+        if s.phase is not Phase.OBSERVE:
+            return s
+    s = dataclasses.replace(s, cycle=None)
+    index = s.next_placement
+    foreign = ctx.dropped_on_towers(detections, s)
+    if foreign:
+        d = foreign[0]
+        where = (f"seen at ({d.x:.3f}, {d.y:.3f}) m"
+                 + (f", yaw {d.yaw_deg:.0f} deg" if d.resolved else f" ({d.reason})"))
+        tries = s.clear_tries
+        planned = None
+        if seen_whole(d) and tries < 2:
+            planned, s = plan_clear(ctx, s, d, index, q, t, detections.sticks, where)
+        if planned is not None:
+            return planned
+        s = ctx.event(s, t, "stick_on_bridge",
+                        f"placement {index}: a stick lost in the carry lies on the built "
+                        f"towers, {where}; it cannot be picked off"
+                        + (f" ({tries} tries)" if tries else
+                           " (not seen whole, or no move lifts it clear)")
+                        + ": the build stops", index)
+        return ctx.stop(s, t, "a dropped stick lies on the built towers")
+    if index >= len(ctx.targets):
+        return ctx.stop(s, t, "built")
+    target = next_target(ctx.design, list(s.built), index, ctx.cfg.friction)
+    if target.collapse_predicted:
+        s = ctx.event(s, t, "predicted_collapse",
+                        f"placement {index}: the analysis predicts the build falls with "
+                        f"any placement within 3 mm (best margin "
+                        f"{target.predicted_margin_mm:.2f} mm); the build stops", index)
+        return ctx.stop(s, t, "predicted collapse")
+    if target.shift_mm:
+        s = ctx.event(s, t, "replanned",
+                        f"placement {index}: shifted {target.shift_mm:+.0f} mm to keep "
+                        f"{target.predicted_margin_mm:.2f} mm margin (design offset: "
+                        f"{target.design_margin_mm:.2f} mm)", index)
+    x, y, z, yaw = target_pose(ctx.design, target.placement)
+    candidates = []
+    for d in detections.sticks:
+        xy = (d.x, d.y)
+        if ctx.on_bridge(d, s) and not ctx.lost_on_site(d, s):
+            continue
+        if any(same_stick(xy, a) for a in s.avoid):
+            continue
+        if not d.resolved:
+            s = ctx.report_once(s, t, "unresolved_stick", xy,
+                                  f"stick at ({d.x:.3f}, {d.y:.3f}) m not resolved by "
+                                  f"perception ({d.reason}); not picked")
+            continue
+        candidates.append(d)
+    candidates.sort(key=lambda d: math.hypot(d.x - x, d.y - y))
+    for d in candidates:
+        planned, s = plan_cycle(ctx, s, d, target, index, q, t)
+        if planned is not None:
+            return planned
+    for d in candidates:  # none places as it lies: turn one where it lies first
+        if sum(same_stick((d.x, d.y), a) for a in s.turned) >= MAX_TURNS:
+            continue
+        planned, s = plan_turn(ctx, s, d, target, index, q, t, detections.sticks)
+        if planned is not None:
+            return planned
+    s = ctx.event(s, t, "no_stick",
+                    f"placement {index}: no detected stick can be picked and placed there",
+                    index)
+    return ctx.stop(s, t, f"no stick left for placement {index}")
+
+
+def plan_clear(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, others, where: str):
+    """Pick a stick lying on the towers off them (its top at its resting level) and put
+    it down on the table at the nearest free spot, out of the bridge's site and clear
+    of the other sticks: (the new state in 'execute', s) or (None, s)."""
+    level = ctx.resting_level(d, s)
+    top_z = level * lab.STICK_HEIGHT
+    px, py = ctx.at_height(d, top_z)
+    built = ctx.built_centres(s)
+    x0, x1, y0, y1 = Random().region   # where random layouts put sticks to pick
+    spots = [(x, y) for x in np.arange(x0, x1 + 1e-9, CLEAR_GRID)
+             for y in np.arange(y0, y1 + 1e-9, CLEAR_GRID)]
+    spots.sort(key=lambda p: math.hypot(p[0] - px, p[1] - py))
+    site = ctx.site
+    tried = 0
+    for sx, sy in spots:
+        if site[0] - 0.05 <= sx <= site[1] + 0.05 and site[2] - 0.05 <= sy <= site[3] + 0.05:
+            continue
+        if base_radius(ctx.kin, sx, sy) < MIN_PICK_RADIUS + 0.02:
+            continue
+        footprint = StickPose(float(sx), float(sy), d.yaw_deg)
+        if not stick_fits(footprint, ctx.scenario.markers) or any(
+                footprint_gap(footprint, StickPose(o.x, o.y, o.yaw_deg)) < TURN_CLEARANCE
+                for o in others if o is not d and math.isfinite(o.yaw_deg)):
+            continue
+        place_xyz = (float(sx), float(sy), lab.STICK_HEIGHT)
+        splits = ctx.splits(d, place_xyz, d.yaw_deg, pick_z=top_z)
+        found, _ = ctx.find_move(StickPose(px, py, d.yaw_deg), (px, py), splits,
+                                   place_xyz, ctx.design, 0, q, t, slide_in=False,
+                                   built=built, pick_top_z=top_z)
+        tried += 1
+        if found is None:
+            if tried >= 8:
+                break
+            continue
+        move, home, trajectory = found.move, found.home, found.trajectory
+        cycle = make_cycle(index, (d.x, d.y), (px, py), move, home, kind="clear")
+        s = ctx.event(s, t, "stick_off_bridge",
+                        f"placement {index}: a stick lost in the carry lies on the built "
+                        f"towers ({where}, resting at level {level}); it is picked off "
+                        f"and put down at ({sx:.3f}, {sy:.3f}) m", index)
+        s = dataclasses.replace(s, clear_tries=s.clear_tries + 1)
+        s = ctx.send(s, t, "clear", index, move, trajectory, home.end_time())
+        return dataclasses.replace(s, phase=Phase.EXECUTE, trajectory=trajectory,
+                                   suction=tuple(move.suction), cycle=cycle), s
+    return None, s
+
+
+def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: NextTarget, index: int, q, t: float):
+    """(the new state in 'execute', s) if the stick could be planned, else (None, s)."""
+    x, y, z, yaw = target_pose(ctx.design, target.placement)
+    top_z = z + lab.STICK_HEIGHT / 2
+    stick = StickPose(d.x, d.y, d.yaw_deg)
+    attempt = ctx.attempts(s, (d.x, d.y)) + 1
+    r = base_radius(ctx.kin, d.x, d.y)
+    if r < MIN_PICK_RADIUS:
+        s = ctx.report_once(s, t, "unreachable_stick", (d.x, d.y),
+                              f"stick at ({d.x:.3f}, {d.y:.3f}) m is {r:.3f} m from the "
+                              f"arm's base axis (< {MIN_PICK_RADIUS} m: a top-down pick "
+                              "there folds the arm onto its base)")
+        return None, dataclasses.replace(s, avoid=s.avoid + ((d.x, d.y),))
+    splits = ctx.splits(d, (x, y, top_z), math.degrees(yaw))
+    if not splits:
+        s = ctx.report_once(s, t, "unreachable_stick", (d.x, d.y),
+                              f"stick at ({d.x:.3f}, {d.y:.3f}) m: no pick/place split "
+                              "turns it onto the placement within the joint limits")
+        s = dataclasses.replace(s, avoid=s.avoid + ((d.x, d.y),))
+        return None, s
+    pick = (d.x, d.y)
+    built_design = BridgeDesign(ctx.design.name,
+                                measured_placements(ctx.design, list(s.built))
+                                + [target.placement],
+                                ctx.design.centre_xy)
+    found, errors = ctx.find_move(stick, pick, splits, (x, y, top_z), built_design,
+                                    index, q, t)
+    if found is None:
+        s = ctx.report_once(s, t, "plan_failed", (d.x, d.y),
+                              f"placement {index} with the stick at ({d.x:.3f}, {d.y:.3f})"
+                              f" m: {'; '.join(errors)}", index)
+        return None, s
+    move, home, trajectory = found.move, found.home, found.trajectory
+    kind, note, split = found.kind, found.note, found.split
+    if note:
+        s = ctx.event(s, t, "slide_in" if kind == "slide_in" else "slide_in_fallback",
+                        note, index)
+    cycle = make_cycle(index, (d.x, d.y), pick, move, home)
+    suction = tuple(move.suction)
+    design_pose = ctx.targets[index]
+    record = PlacementRecord(index, target.placement.level, tuple(design_pose),
+                             (x, y, z, yaw), target.shift_mm, target.predicted_margin_mm,
+                             None, kind)
+    ctx.say(f"t = {t:6.1f} s  placement {index + 1} of {len(ctx.targets)}: stick at "
+              f"({d.x:.3f}, {d.y:.3f}) m, turn {split.turn_deg:+.0f} deg, {kind}"
+              + (f" (attempt {attempt})" if attempt > 1 else ""))
+    attempts = tuple((k, n) for k, n in s.attempts if not same_stick(k, (d.x, d.y))) + \
+        (((d.x, d.y), attempt),)
+    sent = ctx.send(s, t, "place", index, move, trajectory, home.end_time())
+    return dataclasses.replace(sent, phase=Phase.EXECUTE, trajectory=trajectory,
+                               suction=suction, cycle=cycle,
+                               records=s.records + (record,), attempts=attempts), s
+
+
+def plan_turn(ctx: PlanningContext, s: TaskState, d, target: NextTarget, index: int, q, t: float,
+               others):
+    """Turn a stick no split can place where it lies (pick, turn by TURN_STEPS_DEG,
+    put down), when the placement then plans from its new yaw and its turned footprint
+    keeps clear of the other sticks: (the new state in 'execute', s) or (None, s)."""
+    x, y, z, yaw = target_pose(ctx.design, target.placement)
+    place_xyz = (x, y, z + lab.STICK_HEIGHT / 2)
+    here = (d.x, d.y, lab.STICK_HEIGHT)
+    built = ctx.built_centres(s)
+    for delta in TURN_STEPS_DEG:
+        turned = dataclasses.replace(d, yaw_deg=d.yaw_deg + delta)
+        footprint = StickPose(d.x, d.y, turned.yaw_deg)
+        if not stick_fits(footprint, ctx.scenario.markers) or any(
+                footprint_gap(footprint, StickPose(o.x, o.y, o.yaw_deg)) < TURN_CLEARANCE
+                for o in others if o is not d and math.isfinite(o.yaw_deg)):
+            continue
+        if ctx.find_move(StickPose(d.x, d.y, turned.yaw_deg), (d.x, d.y),
+                           ctx.splits(turned, place_xyz, math.degrees(yaw)), place_xyz,
+                           ctx.design, 0, q, t, slide_in=False, built=built)[0] is None:
+            continue
+        # Every bias: the rule's own split can turn the cup through a yaw out of reach.
+        splits = []
+        for bias in np.arange(-180.0, 180.0, 30.0):
+            try:
+                splits.append(plan_rotation(ctx.kin, here, here, d.yaw_deg,
+                                            turned.yaw_deg, bias, False, biases=[bias]))
+            except (RotationError, PlanningError):
+                continue
+        found, _ = ctx.find_move(StickPose(d.x, d.y, d.yaw_deg), (d.x, d.y), splits,
+                                   here, ctx.design, 0, q, t, slide_in=False, built=built)
+        if found is None:
+            continue
+        move, home, trajectory = found.move, found.home, found.trajectory
+        cycle = make_cycle(index, (d.x, d.y), (d.x, d.y), move, home, kind="turn")
+        s = ctx.event(s, t, "turned_stick",
+                        f"placement {index}: no split places the stick at ({d.x:.3f}, "
+                        f"{d.y:.3f}) m from its yaw {d.yaw_deg:.0f} deg; it is turned "
+                        f"{delta:+.0f} deg where it lies first", index)
+        # A failed plan from the new yaw is news: report it again.
+        here = (d.x, d.y)
+        s = ctx.send(s, t, "turn", index, move, trajectory, home.end_time())
+        return dataclasses.replace(
+            s, phase=Phase.EXECUTE, trajectory=trajectory, suction=tuple(move.suction),
+            cycle=cycle, turned=s.turned + ((d.x, d.y),),
+            reported=tuple((k, w) for k, w in s.reported
+                           if not (k == "plan_failed" and same_stick(w, here)))), s
+    return None, s

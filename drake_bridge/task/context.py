@@ -1,0 +1,179 @@
+"""PlanningContext: what the planner's policies (measure.py, choose.py, grip.py) share."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from drake_bridge import lab
+from drake_bridge.design.bridge import BridgeDesign
+from drake_bridge.motion.placement import PlacementPlanner
+from drake_bridge.motion.primitives import (
+    PlannedMove,
+    Waypoint,
+)
+from drake_bridge.perception.system import Detections
+from drake_bridge.scenario import Scenario, StickPose
+from drake_bridge.task.receding import (
+    measured_placements,
+)
+from drake_bridge.task.state import (
+    BRIDGE_SITE_MARGIN,
+    BUILT_MATCH,
+    BUILT_SEEN,
+    DROP_SEARCH,
+    FOREIGN_YAW_DEG,
+    SAME_STICK,
+    Event,
+    Phase,
+    PlannerConfig,
+    SentMove,
+    TaskState,
+    same_stick,
+    seen_whole,
+)
+
+
+class PlanningContext:
+    """What the planner's policies know and share: the scenario, the design and its world
+    targets, the bridge's site (where no stick is picked), the camera centre (to carry a
+    detection along its ray to a stack's height), the placement planner, the progress
+    callback; and the state helpers every policy uses (events, faults said once, sent
+    trajectories, stopping) and its ways of looking at detections against what is built."""
+
+    def __init__(self, scenario: Scenario, design: BridgeDesign, camera_centre=None,
+                 config: PlannerConfig | None = None, progress=None,
+                 placements: PlacementPlanner | None = None):
+        self.cfg = config or PlannerConfig()
+        # Plans every move (the open-loop plan's own path); made here unless given.
+        self.placements = placements or PlacementPlanner(
+            scenario, len(design.placements), self.cfg.limits, self.cfg.slide_in)
+        self.scenario, self.design = scenario, design
+        self.kin = self.placements.kin
+        self.arm_plant = self.placements.arm_plant
+        self.q_home = self.placements.q_home
+        self.camera_centre = None if camera_centre is None else np.asarray(camera_centre, float)
+        self.progress = progress
+        self.targets = design.world_targets()
+        ys = [t[1] for t in self.targets]
+        hx = design.centre_xy[0]
+        across = BRIDGE_SITE_MARGIN + lab.STICK_WIDTH / 2
+        along = BRIDGE_SITE_MARGIN + lab.STICK_LENGTH / 2
+        self.site = (hx - across, hx + across, min(ys) - along, max(ys) + along)
+
+    def say(self, text: str) -> None:
+        if self.progress is not None:
+            self.progress(text)
+
+    def event(self, s: TaskState, t: float, kind: str, detail: str,
+               placement: int | None = None) -> TaskState:
+        self.say(f"t = {t:6.1f} s  {kind}: {detail}")
+        return dataclasses.replace(s, events=s.events + (Event(t, kind, detail, placement),))
+
+    def send(self, s: TaskState, t: float, kind: str, placement: int, move: PlannedMove,
+              trajectory, home_end: float) -> TaskState:
+        """Record a trajectory sent to the arm: `move`'s waypoints and suction, then home."""
+        waypoints = list(move.waypoints) + [
+            Waypoint("home", home_end, self.q_home, self.kin.fk(self.q_home))]
+        sent = SentMove(t, kind, placement, PlannedMove(
+            f"{kind}_{placement}", move.kind, trajectory, waypoints, list(move.suction)))
+        return dataclasses.replace(s, sent=s.sent + (sent,))
+
+    def report_once(self, s: TaskState, t, kind, xy, detail, placement=None) -> TaskState:
+        if any(k == kind and same_stick(xy, where) for k, where in s.reported):
+            return s
+        s = dataclasses.replace(s, reported=s.reported + ((kind, tuple(xy)),))
+        return self.event(s, t, kind, detail, placement)
+
+    def stop(self, s: TaskState, t: float, reason: str) -> TaskState:
+        """Into the settling window: from now (the arm home, after the last release) for
+        settle_window seconds; the outcome is measured over it."""
+        return dataclasses.replace(s, phase=Phase.SETTLE, settle_start=t, stop_reason=reason,
+                                   done_time=t + self.cfg.settle_window, cycle=None)
+
+    def at_height(self, d, top_z: float) -> tuple[float, float]:
+        """A detection (seen on the block-top plane at table level) moved along its camera
+        ray to the plane z = top_z: where a stick on a stack really is."""
+        if self.camera_centre is None:
+            return d.x, d.y
+        c = self.camera_centre
+        k = (top_z - c[2]) / (lab.STICK_HEIGHT - c[2])
+        return c[0] + k * (d.x - c[0]), c[1] + k * (d.y - c[1])
+
+    def built_seen(self, d, s: TaskState) -> float:
+        """How far (m) a detection is from the nearest built stick, carried along its camera
+        ray to that stick's top."""
+        return min((math.dist(self.at_height(d, m.level * lab.STICK_HEIGHT), (m.x, m.y))
+                    for m in s.built), default=math.inf)
+
+    def on_bridge(self, d, s: TaskState) -> bool:
+        """Whether a detection is part of what is built: inside the bridge's footprint, or,
+        carried along its camera ray to a built level's height, on a built stick (a stick
+        on a stack is seen off the footprint on the table-level plane)."""
+        site = self.site
+        if site[0] <= d.x <= site[1] and site[2] <= d.y <= site[3]:
+            return True
+        return self.built_seen(d, s) < SAME_STICK + 0.005
+
+    def is_built(self, d, s: TaskState) -> bool:
+        """Whether a detection is one of the built sticks seen again: a stick seen whole
+        within BUILT_SEEN of where one was measured (carried along its ray to that
+        stick's level) with its axis; a stick not seen whole (a built one partly hidden
+        by those above it) near one. A stick lying on top of a built one, seen whole a few
+        mm off it, is not."""
+        for m in s.built:
+            dist = math.dist(self.at_height(d, m.level * lab.STICK_HEIGHT), (m.x, m.y))
+            if not seen_whole(d):
+                if dist < BUILT_MATCH:
+                    return True
+                continue
+            axis = abs((d.yaw_deg - m.yaw_deg + 90.0) % 180.0 - 90.0)
+            if dist < BUILT_SEEN and axis < FOREIGN_YAW_DEG:
+                return True
+        return False
+
+    def built_centres(self, s: TaskState) -> list:
+        """The built sticks as measured, as world (x, y, z, yaw) centres (what a carry clears)."""
+        return BridgeDesign(self.design.name, measured_placements(self.design, list(s.built)),
+                            self.design.centre_xy).world_targets()
+
+    def resting_level(self, d, s: TaskState) -> int:
+        """The level a stick lying on the towers rests at: one above the highest built
+        stick it is seen over (carried along its ray to that stick's top)."""
+        under = [m.level for m in s.built
+                 if math.dist(self.at_height(d, m.level * lab.STICK_HEIGHT), (m.x, m.y))
+                 < lab.STICK_LENGTH / 2]
+        return max(under, default=0) + 1
+
+    def dropped_on_towers(self, detections: Detections, s: TaskState) -> list:
+        """Sticks lost in the carry that lie on the built towers: detections on the bridge,
+        within DROP_SEARCH of where a stick was lost, that are not a built stick seen
+        again and not lying on the table at the site (those are picked up)."""
+        if not s.dropped_at or not s.built:
+            return []
+        return [d for d in detections.sticks
+                if any(math.hypot(d.x - p[0], d.y - p[1]) < DROP_SEARCH for p in s.dropped_at)
+                and self.on_bridge(d, s) and not self.lost_on_site(d, s)
+                and not self.is_built(d, s)]
+
+    def lost_on_site(self, d, s: TaskState) -> bool:
+        """Whether a detection on the bridge's site is a stick lost from the cup there, not a
+        built one: it must be picked up (it lies where the bridge goes)."""
+        return d.resolved and self.built_seen(d, s) > SAME_STICK + 0.005 and any(
+            math.hypot(d.x - p[0], d.y - p[1]) < DROP_SEARCH for p in s.dropped_at)
+
+    def attempts(self, s: TaskState, xy) -> int:
+        return max([n for key, n in s.attempts if same_stick(key, xy)], default=0)
+
+    def find_move(self, stick: StickPose, pick, splits, place_xyz, built_design, index: int,
+                   q, t: float, slide_in: bool = True, built=None,
+                   pick_top_z: float = lab.STICK_HEIGHT):
+        """PlacementPlanner.plan: (PlannedPlacement, errors) or (None, errors)."""
+        return self.placements.plan(stick, pick, splits, place_xyz, built_design, index, q,
+                                     t, slide_in=slide_in, built=built,
+                                     pick_top_z=pick_top_z)
+
+    def splits(self, d, place_xyz, target_yaw_deg: float, pick_z: float = lab.STICK_HEIGHT):
+        return self.placements.splits((d.x, d.y), d.yaw_deg, place_xyz, target_yaw_deg, pick_z)

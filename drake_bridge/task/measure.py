@@ -1,0 +1,73 @@
+"""Measuring the last placement: where the stick the arm released landed, seen by the
+camera (or that it fell off, or was not seen)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from drake_bridge import lab
+from drake_bridge.perception.system import Detections
+from drake_bridge.task.context import PlanningContext
+from drake_bridge.task.receding import (
+    MeasuredStick,
+)
+from drake_bridge.task.state import (
+    BUILT_SEEN,
+    RELEASE_GATE,
+    TaskState,
+)
+
+
+def measure_last(ctx: PlanningContext, s: TaskState, detections: Detections, t: float) -> TaskState:
+    """Where the last stick landed: the resolved detection nearest to where the arm
+    released it (within RELEASE_GATE). None there, but the stick below seen whole
+    where it was built: the new one fell off, and the placement is tried again (once).
+    (Position alone cannot tell a stick from the one below it when the level's offset
+    equals the camera's parallax over one level, ~8 mm at the default camera; the
+    release pose decides: a stick seen where it was released is the new one.)"""
+    c = s.cycle
+    record = s.records[-1]
+    x, y, z, _ = record.target_xyz_yaw_rad
+    released = record.released_xyz_yaw_deg
+    ref = released[:2] if released is not None else (x, y)
+    top_z = z + lab.STICK_HEIGHT / 2
+    best, nearest = None, math.inf
+    for d in detections.sticks:
+        p = ctx.at_height(d, top_z)
+        dist = math.hypot(p[0] - ref[0], p[1] - ref[1])
+        if not d.resolved:
+            continue
+        nearest = min(nearest, dist)
+        if dist < RELEASE_GATE and (best is None or dist < best[0]):
+            best = (dist, p, d.yaw_deg)
+    if best is None:
+        below = [d for d in detections.sticks if d.resolved and
+                 math.dist(ctx.at_height(d, top_z), (x, y)) < 0.03 and
+                 ctx.built_seen(d, s) < BUILT_SEEN]
+        if below and c.placement not in s.fell_retried:
+            s = ctx.event(s, t, "placement_fell",
+                            f"placement {c.placement}: no stick seen within "
+                            f"{1000 * RELEASE_GATE:.0f} mm of its release (nearest "
+                            f"{1000 * nearest:.0f} mm), and the stick below is seen whole "
+                            "where it was built: the new one fell off; the placement is "
+                            "tried again", c.placement)
+            return dataclasses.replace(s, records=s.records[:-1], cycle=None,
+                                       fell_retried=s.fell_retried + (c.placement,))
+        unresolved = [d.reason for d in detections.sticks if not d.resolved and
+                      math.dist(ctx.at_height(d, top_z), (x, y)) < 0.03]
+        s = ctx.event(s, t, "placement_not_seen",
+                        f"placement {c.placement}: no stick seen within "
+                        f"{1000 * RELEASE_GATE:.0f} mm of where it was released "
+                        f"(nearest {1000 * nearest:.0f} mm; frame at "
+                        f"t = {detections.time:.2f} s"
+                        + (f"; unresolved there: {unresolved[0]}" if unresolved else "")
+                        + ")", c.placement)
+        return ctx.stop(s, t, f"placement {c.placement} was not where it was put")
+    _, (mx, my), yaw = best
+    m = MeasuredStick(c.placement, record.level, mx, my, yaw)
+    records = s.records[:-1] + (dataclasses.replace(record, measured=m),)
+    ctx.say(f"t = {t:6.1f} s  placed {c.placement + 1} of {len(ctx.targets)}: seen "
+              f"{1000 * (my - y):+.1f} mm along the axis, {1000 * (mx - x):+.1f} mm across")
+    return dataclasses.replace(s, built=s.built + (m,), records=records,
+                               next_placement=c.placement + 1, cycle=None)

@@ -1,0 +1,167 @@
+"""The planner's state (declared abstract state of the BridgePlanner: frozen, replaced
+whole at every update), its phases, its records, its configuration, and the tolerances its
+policies use."""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+
+from pydrake.trajectories import PiecewisePolynomial
+
+from drake_bridge.motion.primitives import (
+    SUCTION_DWELL,
+    MotionLimits,
+    PlannedMove,
+)
+from drake_bridge.motion.slide_in import SlideInConfig
+from drake_bridge.task.receding import (
+    MeasuredStick,
+)
+
+SAME_STICK = 0.015       # m: detections this close are the same stick
+BRIDGE_SITE_MARGIN = 0.015  # m around the design's footprint where no stick is picked
+OFF_CENTRE = 0.003       # m: a seal farther than this from the stick is let go
+RELEASE_GATE = 0.006     # m: the placed stick is seen this close to where it was released
+BUILT_SEEN = 0.003       # m: a detection this close to a built stick is that stick
+TURN_STEPS_DEG = (90.0, -90.0, 45.0, -45.0, 135.0, -135.0)  # a stick turned where it lies
+TURN_CLEARANCE = 0.005   # m: a turned stick's footprint keeps this far from the others
+# A stick may be turned where it lies this many times: the placement is planned from the
+# yaw the turn aims at, and the yaw it lands at can fall in a narrow pocket where the IK
+# branch flips (measured: optimal seed 24 at 2 ms, turned to 177.29 deg, plans from 177.0
+# and 178.0 deg but not from there).
+MAX_TURNS = 2
+DROP_SEARCH = 0.10       # m: a stick lost in the carry is looked for this far from the cup
+# A detection not seen whole (a built stick partly hidden by the ones above it) is that
+# built stick if, carried along its camera ray to its level, it is this close to where it
+# was measured (SAME_STICK plus the 5 mm a stick on a stack is seen off its true place);
+# one seen whole must be within BUILT_SEEN, its axis within FOREIGN_YAW_DEG.
+BUILT_MATCH = SAME_STICK + 0.005
+FOREIGN_YAW_DEG = 15.0
+CLEAR_GRID = 0.02        # m: spacing of the table spots tried for a stick picked off the towers
+
+
+class Phase(enum.Enum):
+    """Where the task is (see the module docstring)."""
+
+    OBSERVE = "observe"
+    EXECUTE = "execute"
+    SETTLE = "settle"
+    DONE = "done"
+
+
+@dataclass(frozen=True)
+class Event:
+    time: float
+    kind: str
+    detail: str
+    placement: int | None = None
+
+
+@dataclass(frozen=True)
+class PlacementRecord:
+    """One placement as planned and as seen: design, re-solved target, where the arm held
+    it at release (the arm's measured joints through the kinematics, the stick centred
+    under the cup as picked), and where the camera then saw it."""
+
+    placement: int
+    level: int
+    design_xyz_yaw_rad: tuple[float, float, float, float]
+    target_xyz_yaw_rad: tuple[float, float, float, float]
+    shift_mm: float
+    predicted_margin_mm: float
+    measured: MeasuredStick | None = None
+    kind: str = "top_down"
+    released_xyz_yaw_deg: tuple[float, float, float, float] | None = None
+
+
+@dataclass(frozen=True)
+class Cycle:
+    """One pick-place in progress."""
+
+    placement: int
+    stick_xy: tuple[float, float]    # where the camera saw the stick
+    pick_xy: tuple[float, float]     # where the cup went down (the same, unless injected)
+    grip_check_time: float     # the suction has had its dwell: something must be held
+    release_time: float
+    end_time: float            # back home
+    aborted: bool = False
+    grip_confirmed: bool = False
+    kind: str = "place"        # or "turn": the stick is put back down where it lay, turned;
+
+
+@dataclass(frozen=True)
+class SentMove:
+    """A trajectory the planner sent to the arm: when, for what (a "place", "turn" or
+    "clear" cycle, or an "abort" straight home) and the move itself (its waypoints, its
+    suction switching; the trajectory includes the way home)."""
+
+    time: float
+    kind: str
+    placement: int
+    move: PlannedMove
+
+
+@dataclass(frozen=True)
+class TaskState:
+    phase: Phase
+    trajectory: PiecewisePolynomial
+    suction: tuple[tuple[float, bool], ...] = ()
+    ready_time: float = 0.0
+    next_placement: int = 0
+    cycle: Cycle | None = None
+    built: tuple[MeasuredStick, ...] = ()
+    records: tuple[PlacementRecord, ...] = ()
+    attempts: tuple[tuple[tuple[float, float], int], ...] = ()
+    avoid: tuple[tuple[float, float], ...] = ()   # sticks never to pick again
+    turned: tuple[tuple[float, float], ...] = ()  # sticks turned where they lay, once a turn
+    dropped_at: tuple[tuple[float, float], ...] = ()  # where the cup was when a stick was lost
+    reported: tuple[tuple[str, tuple[float, float]], ...] = ()  # (kind, where): said once
+    # Counters the decisions use (never the event log):
+    fell_retried: tuple[int, ...] = ()   # placements tried again after their stick fell off
+    clear_tries: int = 0                 # picks of a lost stick off the towers
+    events: tuple[Event, ...] = ()
+    settle_start: float = math.nan
+    done_time: float = math.nan
+    stop_reason: str = ""
+    last_release: float = math.nan
+    sent: tuple[SentMove, ...] = ()   # every trajectory sent to the arm, in order
+
+    def __deepcopy__(self, memo):
+        # Never changed once made (frozen, tuples, trajectories only ever replaced), so the
+        # copies Drake makes of the abstract state at every update can share it: deep-
+        # copying the trajectory there cost ~9 % of a build's wall time.
+        return self
+
+
+@dataclass
+class PlannerConfig:
+    update_period: float = 0.05
+    settle_before_observe: float = 0.2  # s at home before a frame counts
+    settle_window: float = 3.0
+    max_pick_attempts: int = 2
+    limits: MotionLimits = field(default_factory=MotionLimits)
+    slide_in: SlideInConfig = field(default_factory=SlideInConfig)
+    friction: float = 0.0
+
+
+def make_cycle(placement: int, stick_xy, pick_xy, move, home, kind: str = "place") -> Cycle:
+    """The cycle of a planned move: the grip is checked after the suction's dwell at the
+    pick, the release is when it switches off, the cycle ends back home."""
+    on_time = next(when for when, on in move.suction if on)
+    off_time = next(when for when, on in move.suction if not on)
+    return Cycle(placement, stick_xy, pick_xy, on_time + SUCTION_DWELL, off_time,
+                 home.end_time(), kind=kind)
+
+
+def seen_whole(d) -> bool:
+    """A detection with all three blocks fitted and a yaw (not one end, not unresolved)."""
+    return d.resolved and len(d.blocks) == 3 and math.isfinite(d.yaw_deg)
+
+
+def same_stick(a, b) -> bool:
+    """Whether two table positions (x, y) are the same stick: closer than SAME_STICK. The
+    one definition the planner's per-stick memory (attempts, turns, sticks to avoid, faults
+    said once) uses."""
+    return math.hypot(a[0] - b[0], a[1] - b[1]) < SAME_STICK
