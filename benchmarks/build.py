@@ -8,7 +8,7 @@ wall time spent planning (the BridgePlanner's updates), perceiving (rendering + 
 and simulating (the rest), and the simulation's speed as a ratio to a baseline run first
 in this process (the default scene at rest, whatever F is: it measures the machine).
 Targets (lab design, 11 sticks): faster than real time overall and under 2 minutes of
-wall time on this 2-core machine.
+wall time on this 2-core machine; at most 2 s of planning per build.
 """
 
 from __future__ import annotations
@@ -79,6 +79,10 @@ def main() -> None:
           f"{report.sim_time_s / rest / baseline:.2f} of the scene at rest)")
     ok = report.sim_time_s / wall > 1.0 and wall < 120.0
     print(f"targets (faster than real time, under 120 s wall): {'met' if ok else 'NOT met'}")
+    planned = sum(1 for m in report.moves if m.name.startswith("place_"))
+    print(f"planning per build: {SPENT['planning']:.1f} s for {planned} placements "
+          f"({SPENT['planning'] / max(planned, 1):.2f} s each); target <= 2 s per build: "
+          f"{'met' if SPENT['planning'] <= 2.0 else 'NOT met'}")
 
 
 if __name__ == "__main__":

@@ -66,13 +66,13 @@ def main() -> None:
     for contact, approx, step in SETTINGS:
         scenario = copy.deepcopy(base)
         scenario.physics.contact = contact
-        scenario.physics.discrete_contact_approximation = approx
-        scenario.physics.time_step = step
+        scenario.physics.plant.discrete_contact_approximation = approx
+        scenario.physics.plant.time_step = step
         rtf_flat, _ = run(scenario, args.seconds, stacked=False)
         rtf_bridge, motion = run(scenario, args.seconds, stacked=True)
         stands = motion < 0.0005
         default = (contact, approx, step) == (base.physics.contact,
-                                              base.physics.discrete_contact_approximation,
+                                              base.physics.plant.discrete_contact_approximation,
                                               base.physics.time_step)
         print(f"{contact:15s} {approx:7s} {step * 1000:4.0f}ms | {rtf_flat:7.2f}x | "
               f"{rtf_bridge:9.2f}x {rtf_bridge / rtf_arm:6.2f} {motion * 1000:7.3f}mm "

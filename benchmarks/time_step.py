@@ -48,7 +48,7 @@ def main() -> None:
     print("| --- | --- | --- | --- |")
     for approximation, step in itertools.product(args.approximations.split(","), steps):
         scenario = copy.deepcopy(load_scenario())
-        scenario.physics.time_step = step
+        scenario.physics.plant.time_step = step
         scenario.physics.discrete_contact_approximation = approximation
         rng = np.random.default_rng(0)
         checks = [simulate_placed(design, perturbed(design, rng), args.seconds, scenario)

@@ -41,7 +41,7 @@ def sample_random_layout(rnd: Random, s: Scenario, max_tries: int = 20000) -> li
     plate, `min_gap` apart, and reachable top-down by the arm at some yaw (not too close
     to its base)."""
     kin = robot_kinematics(s)
-    rng = np.random.default_rng(rnd.seed)
+    rng = np.random.default_rng(s.random_seed)
     x0, x1, y0, y1 = rnd.region
     yaws = np.radians(np.arange(-180.0, 180.0, 30.0))
     poses: list[StickPose] = []

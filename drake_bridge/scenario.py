@@ -9,9 +9,10 @@ YAML layout (every field optional; defaults are the lab's):
     robot: {base: {translation: [-0.15, 0.15, 0.01]}, joint6_window_deg: [-170, 170]}
     camera: {pose: {translation: [0.29, 0.105, 0.92], rpy_deg: [180, 0, 90]}, width: 640}
     sticks: !Explicit {poses: [{x: 0.1, y: -0.1, yaw_deg: 30}]}
-    # or:  sticks: !Random {seed: 3, count: 11, region: [0.03, 0.36, -0.22, 0.48]}
-    physics: {time_step: 0.003, contact: corner_spheres}
-    suction: {capture_distance: 0.01}
+    # or:  sticks: !Random {count: 11, region: [0.03, 0.36, -0.22, 0.48]}
+    physics: {contact: corner_spheres, plant: {time_step: 0.003}}   # plant: Drake's own
+    suction: {capture_distance: 0.01}                               # MultibodyPlantConfig
+    random_seed: 3        # the one seed: a random layout and the lens noise
 """
 
 
@@ -25,6 +26,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_load_typed
+from pydrake.multibody.plant import MultibodyPlantConfig
 
 from drake_bridge import lab
 from drake_bridge.errors import ScenarioError, excerpt
@@ -70,13 +72,12 @@ class Lens:
     webcam's barrel distortion). tilt_deg: how far the camera is tipped away from its
     nominal mount, about the camera's own x and y axes (the report: "the camera is not
     pointing perfectly down"). noise_std: Gaussian pixel noise, as a fraction of full scale
-    (the course simulator's 0.007). seed: the noise's seed.
+    (the course simulator's 0.007), seeded by the scenario's random_seed.
     """
 
     distortion: list[float] = field(default_factory=lambda: [-0.12, 0.06, 0.0008, -0.0006, 0.0])
     tilt_deg: list[float] = field(default_factory=lambda: [2.0, -1.5])
     noise_std: float = 0.007
-    seed: int = 0
 
 
 @dataclass
@@ -115,9 +116,9 @@ class Explicit:
 
 @dataclass
 class Random:
-    """`count` sticks at seeded random poses in `region`, at least `min_gap` apart."""
+    """`count` sticks at random poses in `region` (seeded by the scenario's random_seed), at
+    least `min_gap` apart."""
 
-    seed: int = 0
     count: int = 11
     region: list[float] = field(default_factory=lambda: [0.03, 0.36, -0.22, 0.48])
     min_gap: float = 0.005
@@ -132,17 +133,37 @@ def _default_layout() -> Explicit:
     return Explicit(poses=[StickPose(x, y, yaw) for x, y, yaw in poses])
 
 
+def default_plant_config() -> MultibodyPlantConfig:
+    """3 ms, lagged: stacks stand with corner-sphere contact and the scene runs ~2x real
+    time; contact_model follows Physics.contact."""
+    return MultibodyPlantConfig(time_step=0.003, contact_model="point",
+                                discrete_contact_approximation="lagged")
+
+
 @dataclass
 class Physics:
-    """Time step (s) and the contact setting.
+    """The stick model and Drake's own plant settings.
 
     contact: `corner_spheres` (point contact on box + corner spheres; fast) or
-    `hydroelastic` (compliant hydroelastic sticks; slower, any stacking pattern stands).
+    `hydroelastic` (compliant hydroelastic sticks; slower, any stacking pattern stands); it
+    chooses the sticks' model file and the plant's contact_model (point, or
+    hydroelastic_with_fallback).
+    plant: Drake's MultibodyPlantConfig, any of its fields (time_step,
+    discrete_contact_approximation, penetration_allowance, ...); default 3 ms, lagged.
     """
 
-    time_step: float = 0.003
     contact: str = "corner_spheres"
-    discrete_contact_approximation: str = "lagged"
+    plant: MultibodyPlantConfig = field(default_factory=default_plant_config)
+
+    @property
+    def time_step(self) -> float:
+        return self.plant.time_step
+
+    def __eq__(self, other) -> bool:
+        # MultibodyPlantConfig compares by identity: compare its fields.
+        return isinstance(other, Physics) and self.contact == other.contact and all(
+            getattr(self.plant, f.name) == getattr(other.plant, f.name)
+            for f in MultibodyPlantConfig.__fields__)
 
 
 @dataclass
@@ -171,6 +192,9 @@ def _default_markers() -> list[list[float]]:
 
 @dataclass
 class Scenario:
+    # The one seed of a run: a random stick layout is sampled with it and the lens noise
+    # drawn with it (the calibration session has its own).
+    random_seed: int = 0
     robot: Robot = field(default_factory=Robot)
     camera: Camera = field(default_factory=Camera)
     sticks: typing.Union[Explicit, Random] = field(default_factory=_default_layout)
@@ -183,6 +207,8 @@ class Scenario:
 
 
 CONTACT_SETTINGS = ("corner_spheres", "hydroelastic")
+# The plant's contact_model each stick model takes.
+CONTACT_MODELS = {"corner_spheres": "point", "hydroelastic": "hydroelastic_with_fallback"}
 # The full calibration's solvePnP needs 4 points (the lab's model 2): 4 is the floor.
 MIN_MARKERS = 4
 MARKER_CLEARANCE = 0.01  # sticks keep this far from a calibration marker (m)
@@ -239,18 +265,22 @@ def _check(tp, value, path: str) -> None:
         raise ScenarioError(f"scenario field '{path}': unsupported union")
     if isinstance(value, _Tagged):
         raise ScenarioError(f"scenario field '{path}' takes no tag (got !{value.tag})")
-    if dataclasses.is_dataclass(tp):
+    if dataclasses.is_dataclass(tp) or hasattr(tp, "__fields__"):
         if not isinstance(value, dict):
             raise ScenarioError(f"scenario field '{path or '<top>'}' must be a mapping "
                                 f"of {_type_name(tp)} fields")
-        hints = typing.get_type_hints(tp)
+        # A dataclass of ours, or one of Drake's config structs (MultibodyPlantConfig).
+        hints = typing.get_type_hints(tp) if dataclasses.is_dataclass(tp) else \
+            {f.name: f.type for f in tp.__fields__}
         for key, item in value.items():
             sub = f"{path}.{key}" if path else str(key)
             if key not in hints:
                 name = str(key) if len(str(key)) <= 40 else str(key)[:35] + " ..."
                 sub = f"{path}.{name}" if path else name
+                hint = ("; the scenario has one seed, 'random_seed', at the top"
+                        if key == "seed" else "")
                 raise ScenarioError(f"scenario field '{sub}' is unknown; {_type_name(tp)} "
-                                    f"has: {', '.join(hints)}")
+                                    f"has: {', '.join(hints)}{hint}")
             _check(hints[key], item, sub)
         return
     if origin is list:
@@ -265,6 +295,11 @@ def _check(tp, value, path: str) -> None:
             return
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ScenarioError(f"scenario field '{path}' must be a number, got "
+                                f"{excerpt(value)}")
+        return
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ScenarioError(f"scenario field '{path}' must be true or false, got "
                                 f"{excerpt(value)}")
         return
     if tp is int:
@@ -321,6 +356,13 @@ def load_scenario_text(text: str) -> Scenario:
     if data is None:
         data = {}
     _check(Scenario, data, "")
+    physics = data.get("physics") if isinstance(data.get("physics"), dict) else {}
+    plant = physics.get("plant") if isinstance(physics.get("plant"), dict) else {}
+    contact = physics.get("contact", Physics().contact)
+    if "contact_model" in plant and plant["contact_model"] != CONTACT_MODELS.get(contact):
+        raise ScenarioError("scenario field 'physics.plant.contact_model' follows "
+                            "'physics.contact' (corner_spheres: point, hydroelastic: "
+                            "hydroelastic_with_fallback); set physics.contact instead")
     scenario = yaml_load_typed(schema=Scenario, data=text, defaults=Scenario()) if data \
         else Scenario()
     validate(scenario)
@@ -529,19 +571,20 @@ def validate(s: Scenario) -> None:
     for i, v in enumerate(c.lens.tilt_deg):
         _in_range(v, -10.0, 10.0, f"camera.lens.tilt_deg[{i}]", " deg")
     _in_range(c.lens.noise_std, 0.0, 0.1, "camera.lens.noise_std")
-    _in_range(c.lens.seed, 0, 2**32 - 1, "camera.lens.seed")
     _require(camera_table_fraction(c) > 0.0,
              "scenario field 'camera.pose': the camera sees nothing of the table (no image ray "
              "hits the table top within camera.far)")
 
     p = s.physics
-    _in_range(p.time_step, 1e-4, 0.01, "physics.time_step", " s")
+    _in_range(p.plant.time_step, 1e-4, 0.01, "physics.plant.time_step", " s")
     _require(p.contact in CONTACT_SETTINGS,
              f"scenario field 'physics.contact' = {p.contact!r}; allowed: "
              + ", ".join(CONTACT_SETTINGS))
-    _require(p.discrete_contact_approximation in DISCRETE_APPROXIMATIONS,
-             f"scenario field 'physics.discrete_contact_approximation' = "
-             f"{p.discrete_contact_approximation!r}; allowed: " + ", ".join(DISCRETE_APPROXIMATIONS))
+    _require(p.plant.discrete_contact_approximation in DISCRETE_APPROXIMATIONS,
+             f"scenario field 'physics.plant.discrete_contact_approximation' = "
+             f"{p.plant.discrete_contact_approximation!r}; allowed: "
+             + ", ".join(DISCRETE_APPROXIMATIONS))
+    _in_range(s.random_seed, 0, 2**32 - 1, "random_seed")
 
     u = s.suction
     _in_range(u.capture_distance, 0.0005, 0.05, "suction.capture_distance", " m")
@@ -554,7 +597,8 @@ def validate(s: Scenario) -> None:
     omega = math.sqrt(u.stiffness / lab.STICK_MASS)
     limit = 1.6 / (omega * max(1.0, 2.0 * u.damping_ratio))
     _require(p.time_step <= limit,
-             f"scenario fields 'suction.stiffness' = {u.stiffness:g} N/m and 'physics.time_step' "
+             f"scenario fields 'suction.stiffness' = {u.stiffness:g} N/m and "
+             f"'physics.plant.time_step' "
              f"= {p.time_step:g} s: the suction hold is unstable at this step; with this "
              f"stiffness and damping ratio the time step must be <= {limit:.4f} s")
 
@@ -580,7 +624,6 @@ def validate(s: Scenario) -> None:
     else:
         rnd = s.sticks
         _in_range(rnd.count, 0, MAX_STICKS, "sticks.count")
-        _in_range(rnd.seed, 0, 2**32 - 1, "sticks.seed")
         _in_range(rnd.min_gap, 0.0, 0.2, "sticks.min_gap", " m")
         _check_vector(rnd.region, 4, "sticks.region")
         x0, x1, y0, y1 = rnd.region

@@ -26,7 +26,7 @@ def render(scenario):
     return settled_frame(scenario, settle_s=0.1)
 
 
-@pytest.mark.parametrize("layout", ["default", "!Random {seed: 4, count: 11, min_gap: 0.005}"])
+@pytest.mark.parametrize("layout", ["default", "!Random {count: 11, min_gap: 0.005}\nrandom_seed: 4"])
 def test_robust_detection_with_full_calibration_meets_its_tolerances(default_scenario,
                                                                     full_calibration, layout):
     """Tilted, distorted, noisy camera; the calibration recovered from images only."""

@@ -77,3 +77,22 @@ def test_turn_and_clear_cycles_are_not_spoiled():
 def test_bad_fault_specs(args, message):
     with pytest.raises(UsageError, match=message):
         VacuumFaultSpec(*args)
+
+
+def test_lost_over_target_goes_at_the_waypoint_above_the_target_even_after_an_abort():
+    from drake_bridge.motion.primitives import PlannedMove, Waypoint
+    from drake_bridge.task.state import SentMove
+
+    fault, context = make(VacuumFaultSpec("lost_over_target", 0))
+    place = PlannedMove("place_0", "top_down", hold_trajectory(np.zeros(6)),
+                        [Waypoint("above_place", 6.5, np.zeros(6), np.eye(4))])
+    home = PlannedMove("abort", "way_home", hold_trajectory(np.zeros(6)), [])
+    s = status(0, 3.0)
+    s = TaskState(Phase.EXECUTE, s.trajectory, cycle=s.cycle,
+                  sent=(SentMove(1.0, "place", 0, place),))
+    context = advance(fault, context, s, 0.1)
+    assert command(fault, context, 6.4) == 1.0 and command(fault, context, 6.5) == 0.0
+    aborted = TaskState(Phase.OBSERVE, s.trajectory, cycle=s.cycle,
+                        sent=s.sent + (SentMove(6.6, "abort", 0, home),))
+    fault.get_input_port(1).FixValue(context, aborted)
+    assert command(fault, context, 6.7) == 0.0

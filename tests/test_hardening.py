@@ -71,7 +71,7 @@ def test_resume_refuses_a_file_it_cannot_read(tmp_path, content, message):
 def test_resume_refuses_another_scenario_and_trials_it_would_drop(tmp_path):
     _campaign_file(tmp_path / "c")
     other = tmp_path / "other.yaml"
-    other.write_text("physics: {time_step: 0.002}\n")
+    other.write_text("physics: {plant: {time_step: 0.002}}\n")
     line = one_error_line(run_cli("campaign", "--trials", "3", "--resume", "--scenario",
                                   str(other), "--out", str(tmp_path / "c")))
     assert "was run on scenario 'default'" in line
@@ -92,7 +92,7 @@ def test_a_folder_output_that_is_a_file_is_refused_before_any_work(tmp_path, com
 
 def test_calibrate_replaces_only_its_own_files_and_never_its_input(tmp_path):
     scenario = tmp_path / "s.yaml"
-    scenario.write_text("physics: {time_step: 0.003}\n")
+    scenario.write_text("physics: {plant: {time_step: 0.003}}\n")
     line = one_error_line(run_cli("calibrate", "--scenario", str(scenario), "--out",
                                   str(scenario), "--force"))
     assert "is this run's own input" in line and scenario.read_text().startswith("physics")
@@ -222,8 +222,10 @@ def test_a_yaml_alias_bomb_is_refused_quickly(tmp_path):
      + "]\n", "'sticks.poses' has 481 sticks; at most 40 fit the table"),
     ("long.yaml", "camera: {width: '" + "x" * 5000 + "'}\n",
      "'camera.width' must be an integer, got 'xxxxxxxx"),
-    ("negative.yaml", "sticks: !Random {seed: -1}\n", "'sticks.seed' = -1 is out of range"),
-    ("lens.yaml", "camera: {lens: {seed: -3}}\n", "'camera.lens.seed' = -3 is out of range"),
+    ("negative.yaml", "random_seed: -1\n", "'random_seed' = -1 is out of range"),
+    ("lens.yaml", "camera: {lens: {seed: -3}}\n",
+     "'camera.lens.seed' is unknown; Lens has: distortion, tilt_deg, noise_std; the scenario "
+     "has one seed, 'random_seed', at the top"),
     ("markers.yaml", "markers: []\n", "'markers' has 0 markers; the calibration needs 4"),
     ("folder", "dir", "is a folder"),
 ])
@@ -363,7 +365,7 @@ def test_a_nan_offset_is_a_named_design_error():
 
 def test_yaml_1_2_numbers_are_numbers():
     from drake_bridge.scenario import load_scenario_text
-    s = load_scenario_text("physics: {time_step: 1e-3}\nsuction: {stiffness: 1e3}\n")
+    s = load_scenario_text("physics: {plant: {time_step: 1e-3}}\nsuction: {stiffness: 1e3}\n")
     assert s.physics.time_step == 0.001 and s.suction.stiffness == 1000.0
 
 
@@ -371,7 +373,7 @@ def test_yaml_1_2_numbers_are_numbers():
 
 def test_internal_failures_exit_3_with_a_hint(monkeypatch, capsys, tmp_path):
     from drake_bridge import cli
-    from drake_bridge.perception import job
+    from drake_bridge.sessions import perceive as job
 
     def broken(*args, **kwargs):
         raise ValueError("operands could not be broadcast together")

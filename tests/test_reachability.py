@@ -37,5 +37,5 @@ def test_a_stick_close_to_the_base_is_out_of_reach_and_never_sampled(default_sce
     assert not top_down_reach(kin, "near", 0.06, 0.20, 0.025).reachable
     assert top_down_reach(kin, "ok", 0.09, 0.20, 0.025).reachable
     for seed in range(5):
-        s = load_scenario_text(f"sticks: !Random {{seed: {seed}, count: 11}}\n")
+        s = load_scenario_text(f"sticks: !Random {{count: 11}}\nrandom_seed: {seed}\n")
         assert min(base_radius(kin, p.x, p.y) for p in stick_poses(s)) >= MIN_PICK_RADIUS

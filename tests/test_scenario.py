@@ -37,12 +37,12 @@ def test_the_fine_step_scenario_is_the_default_at_2_ms(default_scenario):
     from drake_bridge.paths import model_file
     s = load_scenario(model_file("scenarios/fine_step.yaml"))
     assert s.physics.time_step == 0.002
-    s.physics.time_step = default_scenario.physics.time_step
+    s.physics.plant.time_step = default_scenario.physics.time_step
     assert s == default_scenario
 
 
 def test_partial_scenario_keeps_defaults():
-    s = load_scenario_text("physics: {time_step: 0.002}\n")
+    s = load_scenario_text("physics: {plant: {time_step: 0.002}}\n")
     assert s.physics.time_step == 0.002
     assert s.physics.contact == "corner_spheres"
     assert s.camera.width == 640
@@ -52,13 +52,18 @@ def test_partial_scenario_keeps_defaults():
     ("camera:\n  widht: 3\n", "'camera.widht' is unknown"),
     ("colour: red\n", "'colour' is unknown"),
     ("camera: {width: wide}\n", "'camera.width' must be an integer"),
-    ("physics: {time_step: fast}\n", "'physics.time_step' must be a number"),
+    ("physics: {plant: {time_step: fast}}\n", "'physics.plant.time_step' must be a number"),
+    ("physics: {time_step: 0.002}\n", "'physics.time_step' is unknown; Physics has: contact, plant"),
+    ("physics: {plant: {contact_model: hydroelastic}}\n",
+     "'physics.plant.contact_model' follows 'physics.contact'"),
+    ("physics: {plant: {use_sampled_output_ports: 3}}\n",
+     "'physics.plant.use_sampled_output_ports' must be true or false"),
     ("robot: {joint6_window_deg: 170}\n", "'robot.joint6_window_deg' must be a list"),
     ("sticks: [1, 2]\n", "'sticks' must be tagged with one of !Explicit, !Random"),
     ("sticks: !Grid {poses: []}\n", "'sticks' must be tagged with one of !Explicit, !Random"),
     ("sticks: !Explicit {poses: [{x: 0.1, y: a}]}\n", "'sticks.poses[0].y' must be a number"),
     ("camera: {width: 8}\n", "'camera.width' = 8 px is out of range [16, 4096] px"),
-    ("physics: {time_step: 0.5}\n", "'physics.time_step' = 0.5 s is out of range"),
+    ("physics: {plant: {time_step: 0.5}}\n", "'physics.plant.time_step' = 0.5 s is out of range"),
     ("physics: {contact: soft}\n", "'physics.contact' = 'soft'; allowed: corner_spheres, hydroelastic"),
     ("robot: {joint6_window_deg: [100, 50]}\n", "'robot.joint6_window_deg[1]'"),
     ("robot: {home_q_deg: [0, 0, 0]}\n", "'robot.home_q_deg' needs 6 numbers, got 3"),
@@ -112,7 +117,7 @@ def test_footprint_gap():
 
 
 def test_random_layout_is_seeded_spaced_and_clear_of_the_bridge_site():
-    text = "sticks: !Random {seed: 7, count: 11, min_gap: 0.005}\n"
+    text = "sticks: !Random {count: 11, min_gap: 0.005}\nrandom_seed: 7\n"
     a = stick_poses(load_scenario_text(text))
     b = stick_poses(load_scenario_text(text))
     c = stick_poses(load_scenario_text(text.replace("seed: 7", "seed: 8")))
@@ -127,7 +132,7 @@ def test_random_layout_is_seeded_spaced_and_clear_of_the_bridge_site():
 
 
 def test_random_layout_that_cannot_fit():
-    text = "sticks: !Random {seed: 1, count: 30, region: [0.05, 0.15, 0.0, 0.1]}\n"
+    text = "sticks: !Random {count: 30, region: [0.05, 0.15, 0.0, 0.1]}\nrandom_seed: 1\n"
     scenario = load_scenario_text(text)   # the data is fine; sampling it is not
     with pytest.raises(ScenarioError, match="'sticks.count': could not place 30 sticks"):
         stick_poses(scenario)

@@ -8,7 +8,6 @@ all the calibration sees.
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 import math
@@ -95,8 +94,7 @@ def calibration_images(scenario: Scenario, with_boards: bool = True):
     """(board images, marker image): the camera's view of the board in each of
     board_poses(), and of the bare table with its markers (the board put away). The
     noise is the calibration session's (CALIBRATION_NOISE_SEED), not the scenario's."""
-    camera = dataclasses.replace(scenario.camera, lens=dataclasses.replace(
-        scenario.camera.lens, seed=CALIBRATION_NOISE_SEED))
+    camera = scenario.camera
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
     parser = Parser(plant)
@@ -105,7 +103,7 @@ def calibration_images(scenario: Scenario, with_boards: bool = True):
     add_markers(plant, scenario.markers)
     (board,) = parser.AddModelsFromString(board_sdf(), "sdf")
     plant.Finalize()
-    _, lens = add_camera(builder, scene_graph, camera)
+    _, lens = add_camera(builder, scene_graph, camera, CALIBRATION_NOISE_SEED)
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyMutableContextFromRoot(context)
@@ -144,11 +142,10 @@ def _scenario_key(scenario: Scenario, kind: str) -> str:
     import drake_bridge.perception.calibration as model
 
     code = Path(model.__file__).read_bytes() + Path(__file__).read_bytes()
-    # What the calibration depends on: the camera and its lens, the markers; not the lens
-    # noise's seed (a calibration is made once and used for every run after it, as in
-    # the lab: keyed by the seed, every seeded build calibrated again).
+    # What the calibration depends on: the camera and its lens, the markers; not the run's
+    # random_seed (a calibration is made once and used for every run after it, as in the
+    # lab; its session draws its own noise, CALIBRATION_NOISE_SEED).
     camera = asdict(scenario.camera)
-    camera["lens"].pop("seed")
     setup = json.dumps({"camera": camera, "markers": scenario.markers, "kind": kind},
                        sort_keys=True)
     return hashlib.sha256(setup.encode() + code).hexdigest()[:20]

@@ -26,13 +26,10 @@ from drake_bridge.sessions.calibration import calibration_for
 
 
 def with_seed(scenario: Scenario, seed: int) -> Scenario:
-    """The scenario with a seeded random layout (its own random settings if it has them,
-    else the defaults) and the lens noise seeded the same."""
+    """The scenario with a random layout (its own random settings if it has them, else the
+    defaults) and its one random_seed set to `seed` (the layout and the lens noise)."""
     layout = scenario.sticks if isinstance(scenario.sticks, Random) else Random()
-    camera = dataclasses.replace(scenario.camera,
-                                 lens=dataclasses.replace(scenario.camera.lens, seed=seed))
-    seeded = dataclasses.replace(scenario, sticks=dataclasses.replace(layout, seed=seed),
-                                 camera=camera)
+    seeded = dataclasses.replace(scenario, sticks=layout, random_seed=seed)
     validate(seeded)
     return seeded
 

@@ -52,10 +52,11 @@ def render_camera_info(camera: Camera) -> CameraInfo:
                       center_y=g.render_height / 2)
 
 
-def add_camera(builder: DiagramBuilder, scene_graph: SceneGraph,
-               camera: Camera) -> tuple[RgbdSensor, LensStage]:
-    """Add the overhead RgbdSensor at the real (tilted) camera pose and its lens stage.
-    The lens stage's `image` is the camera image; the sensor's depth image is ideal."""
+def add_camera(builder: DiagramBuilder, scene_graph: SceneGraph, camera: Camera,
+               noise_seed: int = 0) -> tuple[RgbdSensor, LensStage]:
+    """Add the overhead RgbdSensor at the real (tilted) camera pose and its lens stage
+    (its noise drawn with `noise_seed`). The lens stage's `image` is the camera image; the
+    sensor's depth image is ideal."""
     if not scene_graph.HasRenderer(RENDERER):
         scene_graph.AddRenderer(RENDERER, MakeRenderEngineVtk(RenderEngineVtkParams(
             lights=lights(), default_clear_color=[0.55, 0.55, 0.55])))
@@ -68,7 +69,8 @@ def add_camera(builder: DiagramBuilder, scene_graph: SceneGraph,
                                           true_camera_pose(camera), color, depth))
     sensor.set_name("overhead_camera")
     builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
-    lens = builder.AddNamedSystem("camera_lens", LensStage(camera, lens_geometry(camera)))
+    lens = builder.AddNamedSystem("camera_lens", LensStage(camera, lens_geometry(camera),
+                                                                  noise_seed))
     builder.Connect(sensor.color_image_output_port(), lens.get_input_port(0))
     return sensor, lens
 

@@ -14,6 +14,7 @@ Exported ports of `build_station`:
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 from pydrake.geometry import (
@@ -34,7 +35,7 @@ from pydrake.systems.sensors import RgbdSensor
 
 from drake_bridge.gripper.suction import SuctionCup
 from drake_bridge.kinematics import JOINT_NAMES
-from drake_bridge.scenario import Scenario
+from drake_bridge.scenario import CONTACT_MODELS, Scenario
 from drake_bridge.station.arm_controller import ArmController
 from drake_bridge.station.camera import add_camera
 from drake_bridge.station.lens import LensStage
@@ -42,12 +43,10 @@ from drake_bridge.station.world import LabModels, add_lab
 
 
 def plant_config(scenario: Scenario) -> MultibodyPlantConfig:
-    p = scenario.physics
-    return MultibodyPlantConfig(
-        time_step=p.time_step,
-        contact_model="point" if p.contact == "corner_spheres" else "hydroelastic_with_fallback",
-        discrete_contact_approximation=p.discrete_contact_approximation,
-    )
+    """The scenario's MultibodyPlantConfig, its contact_model the one its stick model takes."""
+    config = copy.copy(scenario.physics.plant)
+    config.contact_model = CONTACT_MODELS[scenario.physics.contact]
+    return config
 
 
 @dataclass
@@ -92,7 +91,7 @@ def add_station(builder: DiagramBuilder, scenario: Scenario,
     models = add_lab(plant, scenario)
     plant.Finalize()
 
-    camera, lens = add_camera(builder, scene_graph, scenario.camera)
+    camera, lens = add_camera(builder, scene_graph, scenario.camera, scenario.random_seed)
 
     velocity_limits = [plant.GetJointByName(n, models.arm).velocity_upper_limits()[0]
                        for n in JOINT_NAMES]

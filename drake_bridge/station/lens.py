@@ -88,15 +88,15 @@ class LensStage(LeafSystem):
       ideal_image: ImageRgba8U (render_width x render_height) from the RgbdSensor.
     Output ports:
       image: ImageRgba8U (camera.width x camera.height), distorted and noisy.
-    The noise is a function of (lens.seed, the context time): the same run gives the same
+    The noise is a function of (seed, the context time): the same run gives the same
     images, and no state is needed.
     """
 
-    def __init__(self, camera: Camera, geometry: LensGeometry):
+    def __init__(self, camera: Camera, geometry: LensGeometry, seed: int = 0):
         super().__init__()
         self._geometry = geometry
         self._sigma = camera.lens.noise_std * 255.0
-        self._seed = camera.lens.seed
+        self._seed = int(seed)
         self._size = (camera.width, camera.height)
         self.DeclareAbstractInputPort(
             "ideal_image", AbstractValue.Make(ImageRgba8U(geometry.render_width,

@@ -72,7 +72,8 @@ def vacuum_off_from(fault: VacuumFaultSpec, status) -> float:
         return c.grip_check_time - SUCTION_DWELL    # when it would have come on
     if fault.kind == "lost_mid_carry":
         return 0.5 * (c.grip_check_time + c.release_time)
-    move = status.sent[-1].move
+    # The place move of this cycle (an abort may have been sent since).
+    move = next(m.move for m in reversed(status.sent) if m.kind == "place")
     return next(w.time for w in move.waypoints if w.label == "above_place")
 
 

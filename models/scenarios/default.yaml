@@ -27,10 +27,13 @@ sticks: !Explicit
     - {x: 0.13, y: 0.46, yaw_deg: -20}
     - {x: 0.19, y: 0.38, yaw_deg: 60}
 physics:
-  # 3 ms: stacks stand (corner-sphere contact, lagged) and the scene runs ~2.5x real time.
-  time_step: 0.003
-  contact: corner_spheres
-  discrete_contact_approximation: lagged
+  contact: corner_spheres   # the sticks' model; the plant's contact_model follows it
+  plant:                    # Drake's MultibodyPlantConfig: any of its fields
+    # 3 ms: stacks stand (corner-sphere contact, lagged) and the scene runs ~2x real time.
+    time_step: 0.003
+    discrete_contact_approximation: lagged
+# The one seed of a run: a random layout (sticks: !Random) and the lens noise.
+random_seed: 0
 suction:
   capture_distance: 0.010
   stiffness: 2000.0

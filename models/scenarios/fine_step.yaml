@@ -4,4 +4,4 @@
 # slower. Use it to judge tight designs:
 #   drake-bridge build --scenario models/scenarios/fine_step.yaml --design optimal
 physics:
-  time_step: 0.002
+  plant: {time_step: 0.002}
