@@ -1,0 +1,64 @@
+"""One placement planner for the open loop and the closed loop."""
+
+import numpy as np
+import pytest
+
+from drake_bridge import lab
+from drake_bridge.design.bridge import lab_design
+from drake_bridge.layout import stick_poses
+from drake_bridge.motion.build_plan import plan_build
+from drake_bridge.motion.placement import CARRY_UP, PlacementPlanner
+from drake_bridge.scenario import StickPose
+
+
+@pytest.fixture(scope="module")
+def planner(default_scenario):
+    return PlacementPlanner(default_scenario, 11)
+
+
+def test_the_open_loop_plan_is_the_placement_planners(default_scenario, planner):
+    design = lab_design()
+    plan = plan_build(default_scenario, design, planner=planner)
+    k = plan.assignments[0].stick
+    stick = stick_poses(default_scenario)[k]
+    x, y, z, yaw = design.world_targets()[0]
+    split = planner.splits((stick.x, stick.y), stick.yaw_deg, (x, y, z + lab.STICK_HEIGHT / 2),
+                           np.degrees(yaw))[0]
+    found, errors = planner.plan(stick, (stick.x, stick.y), [split],
+                                 (x, y, z + lab.STICK_HEIGHT / 2), design, 0, planner.q_home,
+                                 0.0)
+    assert not errors and found.kind == "top_down"
+    first = plan.moves[0]
+    assert [w.label for w in first.waypoints] == [w.label for w in found.move.waypoints]
+    for a, b in zip(first.waypoints, found.move.waypoints):
+        assert np.allclose(a.q, b.q) and abs(a.time - b.time) < 1e-9
+
+
+def test_a_plan_ends_home_high_above_the_table(default_scenario, planner):
+    design = lab_design()
+    stick = stick_poses(default_scenario)[0]
+    x, y, z, yaw = design.world_targets()[0]
+    place = (x, y, z + lab.STICK_HEIGHT / 2)
+    splits = planner.splits((stick.x, stick.y), stick.yaw_deg, place, np.degrees(yaw))
+    found, _ = planner.plan(stick, (stick.x, stick.y), splits, place, design, 0,
+                            planner.q_home, 2.0)
+    t = found.trajectory
+    assert t.start_time() == pytest.approx(2.0)
+    assert np.allclose(t.value(t.end_time()).ravel(), planner.q_home)
+    # Straight up from above the placed stick to CARRY_UP, then home.
+    home = found.home
+    tips = np.array([planner.kin.fk(home.value(t).ravel())[:3, 3]
+                     for t in np.linspace(home.start_time(), home.end_time(), 300)])
+    risen = int(np.argmax(tips[:, 2] >= CARRY_UP - 1e-4))
+    assert risen > 0 and tips[risen, 2] >= CARRY_UP - 1e-4
+    assert np.abs(tips[:risen, :2] - tips[0, :2]).max() < 0.001
+
+
+def test_no_split_is_an_answer_with_the_reasons(default_scenario, planner):
+    design = lab_design()
+    far = StickPose(0.45, 0.30, 0.0)      # beyond the UR3's reach (0.62 m from its base)
+    x, y, z, yaw = design.world_targets()[0]
+    place = (x, y, z + lab.STICK_HEIGHT / 2)
+    assert planner.splits((far.x, far.y), far.yaw_deg, place, np.degrees(yaw)) == []
+    found, errors = planner.plan(far, (far.x, far.y), [], place, design, 0, planner.q_home, 0.0)
+    assert found is None and errors == []

@@ -1,0 +1,83 @@
+"""The planning world made once per build: moving the held and built sticks' geometry in its
+context gives the distances a world built with them welded in place gives."""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.systems.framework import DiagramBuilder
+
+from drake_bridge.design.bridge import lab_design
+from drake_bridge.kinematics import top_down_pose
+from drake_bridge.motion.planning_world import PlanningWorld
+from drake_bridge.paths import model_file
+from drake_bridge.robot import home_q, robot_kinematics
+from drake_bridge.station.world import add_lab
+
+
+def welded_world(scenario, built, X_TS):
+    """The reference: a plant parsed with the held stick welded at X_TS and the built
+    sticks welded where they are (what the planner rebuilt per candidate before)."""
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
+    add_lab(plant, scenario, with_sticks=False, with_servo=False)
+    (held,) = Parser(plant, "held").AddModels(model_file("stick.sdf"))
+    plant.WeldFrames(plant.GetFrameByName("cup_tip"), plant.GetFrameByName("stick", held), X_TS)
+    for k, (x, y, z, yaw) in enumerate(built):
+        (inst,) = Parser(plant, f"built_{k}").AddModels(model_file("stick.sdf"))
+        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("stick", inst),
+                         RigidTransform(RotationMatrix.MakeZRotation(yaw), [x, y, z]))
+    plant.Finalize()
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+
+    def distance(q):
+        plant.SetPositions(plant.GetMyMutableContextFromRoot(context), q)
+        query = scene_graph.get_query_output_port().Eval(
+            scene_graph.GetMyContextFromRoot(context))
+        pairs = query.ComputeSignedDistancePairwiseClosestPoints(0.05)
+        return min((p.distance for p in pairs), default=0.05)
+    return distance
+
+
+def arm_over(kin, scenario, target, heights, offsets=(-0.003, 0.0, 0.003)):
+    x, y, z, yaw = target
+    return [kin.ik(top_down_pose(x + dx, y, z + 0.0135 + dz, yaw), home_q(scenario))[0]
+            for dz in heights for dx in offsets]
+
+
+@pytest.mark.parametrize("index, grasp_yaw", [(9, 0.3), (4, -1.2)])
+def test_moved_geometry_gives_the_welded_worlds_distances(default_scenario, index, grasp_yaw):
+    targets = lab_design().world_targets()
+    kin = robot_kinematics(default_scenario)
+    # The stick centred 13.5 mm below the cup tip (the tip frame's z points down).
+    X_TS = RigidTransform(RotationMatrix.MakeZRotation(grasp_yaw), [0.0, 0.0, 0.0135])
+    world = PlanningWorld(default_scenario, 11)
+    world.set(targets[:7], RigidTransform())       # another stage first: it is undone
+    world.set(targets[:index], X_TS)
+    reference = welded_world(default_scenario, targets[:index], X_TS)
+    qs = arm_over(kin, default_scenario, targets[index], np.linspace(-0.012, 0.06, 10))
+    got = [world.min_distance(q) for q in qs]
+    want = [reference(q) for q in qs]
+    assert np.allclose(got, want, atol=1e-12)
+    assert min(want) < 0.0   # the check reaches contact: the held stick meets a built one
+
+
+def test_collision_filters_survive_the_moves(default_scenario):
+    world = PlanningWorld(default_scenario, 3)
+    inspector = world.scene_graph.model_inspector()
+    before = len(inspector.GetCollisionCandidates())
+    world.set(lab_design().world_targets()[:3], RigidTransform([0, 0, 0.0135]))
+    query = world.scene_graph.get_query_output_port().Eval(
+        world.scene_graph.GetMyContextFromRoot(world.context))
+    assert len(query.inspector().GetCollisionCandidates()) == before
+
+
+def test_more_built_sticks_than_slots_is_an_error(default_scenario):
+    world = PlanningWorld(default_scenario, 2)
+    with pytest.raises(ValueError, match="3 built sticks, but the world has 2 slots"):
+        world.set(lab_design().world_targets()[:3], RigidTransform())
+    assert math.isfinite(world.min_distance(home_q(default_scenario)))
