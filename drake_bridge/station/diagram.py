@@ -31,6 +31,7 @@ from pydrake.multibody.plant import (
     MultibodyPlantConfig,
 )
 from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 from pydrake.systems.sensors import RgbdSensor
 
 from drake_bridge.gripper.suction import SuctionCup
@@ -61,6 +62,9 @@ class Station:
     controller: ArmController
     suction: SuctionCup
     meshcat_visualizer: MeshcatVisualizer | None = None
+    # The scene the cameras render (see _add_render_scene) and the model plant it poses.
+    render_scene_graph: SceneGraph | None = None
+    render_plant: MultibodyPlant | None = None
 
 
 def make_planning_plant(scenario: Scenario) -> tuple[Diagram, MultibodyPlant, SceneGraph, LabModels]:
@@ -85,13 +89,34 @@ def _control_plant(scenario: Scenario) -> MultibodyPlant:
     return plant
 
 
+def _add_render_scene(builder: DiagramBuilder, scenario: Scenario, plant: MultibodyPlant):
+    """A SceneGraph that only renders: a model plant of the same lab (never simulated) is
+    its geometry source, posed from the simulation plant's positions, and only when an image
+    is rendered (the pose port is pulled by the camera). With the render engine in the
+    contact SceneGraph, every contact query of every step also updated the render engine's
+    poses: measured, the plant alone ran at 2.09x real time, 1.69x with the camera added."""
+    render_plant = MultibodyPlant(0.0)
+    render_scene_graph = builder.AddNamedSystem("render_scene_graph", SceneGraph())
+    render_plant.RegisterAsSourceForSceneGraph(render_scene_graph)
+    add_lab(render_plant, scenario, with_servo=False)
+    render_plant.Finalize()
+    poses = builder.AddNamedSystem("render_poses", MultibodyPositionToGeometryPose(
+        render_plant, input_multibody_state=True))
+    builder.Connect(plant.get_state_output_port(), poses.get_input_port())
+    builder.Connect(poses.get_output_port(),
+                    render_scene_graph.get_source_pose_port(render_plant.get_source_id()))
+    return render_plant, render_scene_graph
+
+
 def add_station(builder: DiagramBuilder, scenario: Scenario,
                 meshcat: Meshcat | None = None) -> Station:
     plant, scene_graph = AddMultibodyPlant(plant_config(scenario), builder)
     models = add_lab(plant, scenario)
     plant.Finalize()
 
-    camera, lens = add_camera(builder, scene_graph, scenario.camera, scenario.random_seed)
+    render_plant, render_scene_graph = _add_render_scene(builder, scenario, plant)
+    camera, lens = add_camera(builder, render_scene_graph, scenario.camera,
+                              scenario.random_seed)
 
     velocity_limits = [plant.GetJointByName(n, models.arm).velocity_upper_limits()[0]
                        for n in JOINT_NAMES]
@@ -117,7 +142,8 @@ def add_station(builder: DiagramBuilder, scenario: Scenario,
     if meshcat is not None:
         visualizer = MeshcatVisualizer.AddToBuilder(
             builder, scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration))
-    return Station(plant, scene_graph, models, camera, lens, controller, suction, visualizer)
+    return Station(plant, scene_graph, models, camera, lens, controller, suction, visualizer,
+                   render_scene_graph, render_plant)
 
 
 def build_station(scenario: Scenario, meshcat: Meshcat | None = None) -> tuple[Diagram, Station]:

@@ -134,7 +134,7 @@ def build_diagram(scenario: Scenario, design: BridgeDesign, options: BuildOption
     builder.Connect(station.plant.get_body_poses_output_port(), recorder.GetInputPort("body_poses"))
     builder.Connect(planner.GetOutputPort("settle_start"),
                     recorder.GetInputPort("settle_start"))
-    side = _add_side_camera(builder, station.scene_graph, design)
+    side = _add_side_camera(builder, station.render_scene_graph, design)
     diagram = builder.Build()
     diagram.set_name("drake_bridge_lab")
     return BuildHandles(diagram, station, perception, planner, recorder, side, calibration)
