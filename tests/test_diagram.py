@@ -36,6 +36,28 @@ def test_station_ports(default_scenario):
     assert station.plant.time_step() == default_scenario.physics.time_step
 
 
+def test_the_cameras_render_their_own_scene_following_the_plant(default_scenario):
+    """The contact SceneGraph has no render engine (its poses would be updated at every
+    contact query); the render scene's model plant is posed from the simulation plant, so a
+    stick moved in the simulation is rendered where it was moved."""
+    from drake_bridge.station.camera import RENDERER
+    from drake_bridge.station.placement import place_sticks
+
+    diagram, station = build_station(default_scenario)
+    assert not station.scene_graph.HasRenderer(RENDERER)
+    assert station.render_scene_graph.HasRenderer(RENDERER)
+    assert station.render_plant.num_positions() == station.plant.num_positions()
+    context = diagram.CreateDefaultContext()
+    depth = diagram.GetOutputPort("depth_image")
+    before = np.array(depth.Eval(context).data, copy=True)
+    pc = station.plant.GetMyMutableContextFromRoot(context)
+    place_sticks(station.plant, pc, station.models, [(0.27, 0.26, 0.2, 0.0)])  # raised 0.2 m
+    after = np.array(depth.Eval(context).data, copy=True)
+    finite = np.isfinite(before) & np.isfinite(after)
+    closer = (before - after)[finite]
+    assert (closer > 0.15).sum() > 100    # the raised stick: seen 0.19 m nearer the camera
+
+
 def project(scenario, p_W):
     """Pixel (u, v) of a world point in the camera image (the true camera: tilted,
     with its lens distortion), OpenCV convention (pixel centres at integers)."""
