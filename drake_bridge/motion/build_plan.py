@@ -20,9 +20,7 @@ from drake_bridge.motion.placement import PlacementPlanner
 from drake_bridge.motion.primitives import MotionLimits, PlannedMove, PlanningError
 from drake_bridge.motion.reachability import Reach, stick_reach
 from drake_bridge.motion.rotation import REPORT_BIAS_DEG, RotationError, plan_rotation
-from drake_bridge.motion.slide_in import (
-    SlideInConfig,
-)
+from drake_bridge.motion.slide_in import SlideInConfig
 from drake_bridge.scenario import Scenario
 
 

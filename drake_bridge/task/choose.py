@@ -11,9 +11,7 @@ import numpy as np
 
 from drake_bridge import lab
 from drake_bridge.design.bridge import BridgeDesign
-from drake_bridge.motion.primitives import (
-    PlanningError,
-)
+from drake_bridge.motion.primitives import PlanningError
 from drake_bridge.motion.rotation import RotationError, plan_rotation
 from drake_bridge.perception.system import Detections
 from drake_bridge.robot import MIN_PICK_RADIUS, base_radius

@@ -10,15 +10,10 @@ import numpy as np
 from drake_bridge import lab
 from drake_bridge.design.bridge import BridgeDesign
 from drake_bridge.motion.placement import PlacementPlanner
-from drake_bridge.motion.primitives import (
-    PlannedMove,
-    Waypoint,
-)
+from drake_bridge.motion.primitives import PlannedMove, Waypoint
 from drake_bridge.perception.system import Detections
 from drake_bridge.scenario import Scenario, StickPose
-from drake_bridge.task.receding import (
-    measured_placements,
-)
+from drake_bridge.task.receding import measured_placements
 from drake_bridge.task.state import (
     BRIDGE_SITE_MARGIN,
     BUILT_MATCH,

@@ -17,12 +17,7 @@ from drake_bridge.motion.primitives import (
     time_parameterize,
 )
 from drake_bridge.task.context import PlanningContext
-from drake_bridge.task.state import (
-    OFF_CENTRE,
-    Cycle,
-    Phase,
-    TaskState,
-)
+from drake_bridge.task.state import OFF_CENTRE, Cycle, Phase, TaskState
 
 
 def watch_grip(ctx: PlanningContext, s: TaskState, sealed: bool, q, t: float) -> TaskState:

@@ -9,14 +9,8 @@ import math
 from drake_bridge import lab
 from drake_bridge.perception.system import Detections
 from drake_bridge.task.context import PlanningContext
-from drake_bridge.task.receding import (
-    MeasuredStick,
-)
-from drake_bridge.task.state import (
-    BUILT_SEEN,
-    RELEASE_GATE,
-    TaskState,
-)
+from drake_bridge.task.receding import MeasuredStick
+from drake_bridge.task.state import BUILT_SEEN, RELEASE_GATE, TaskState
 
 
 def measure_last(ctx: PlanningContext, s: TaskState, detections: Detections, t: float) -> TaskState:

@@ -10,15 +10,9 @@ from dataclasses import dataclass, field
 
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_bridge.motion.primitives import (
-    SUCTION_DWELL,
-    MotionLimits,
-    PlannedMove,
-)
+from drake_bridge.motion.primitives import SUCTION_DWELL, MotionLimits, PlannedMove
 from drake_bridge.motion.slide_in import SlideInConfig
-from drake_bridge.task.receding import (
-    MeasuredStick,
-)
+from drake_bridge.task.receding import MeasuredStick
 
 SAME_STICK = 0.015       # m: detections this close are the same stick
 BRIDGE_SITE_MARGIN = 0.015  # m around the design's footprint where no stick is picked
