@@ -76,7 +76,8 @@ class Cycle:
 
     placement: int
     stick_xy: tuple[float, float]    # where the camera saw the stick
-    pick_xy: tuple[float, float]     # where the cup went down (the same, unless injected)
+    pick_xy: tuple[float, float]     # where the cup went down (for a stick on the towers,
+    #                                  the detection carried along its ray to its level)
     grip_check_time: float     # the suction has had its dwell: something must be held
     release_time: float
     end_time: float            # back home
