@@ -317,7 +317,8 @@ def make_parser() -> argparse.ArgumentParser:
                      help="replace the campaign already in OUT (its campaign.json is lost)")
     cam.set_defaults(run=_campaign)
 
-    gold = sub.add_parser("golden", help="compare the default build's plan and moves with the goldens")
+    gold = sub.add_parser("golden",
+                          help="compare the default build's plan and moves with the goldens")
     gold.add_argument("--update", action="store_true", help="rewrite the golden files")
     gold.add_argument("--dir", default=None, help="golden folder (default tests/golden)")
     gold.set_defaults(run=_golden)

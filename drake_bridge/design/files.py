@@ -63,7 +63,7 @@ def design_from_data(data, where: str = "design") -> BridgeDesign:
         raise DesignError(f"{where}: field 'centre_xy' must be [x, y] in m, got {centre_xy!r}")
     x0, x1, y0, y1 = lab.TABLE_BOUNDS
     centre_xy = (_number(centre_xy[0], "centre_xy[0]", x0, x1, where),
-               _number(centre_xy[1], "centre_xy[1]", y0, y1, where))
+                 _number(centre_xy[1], "centre_xy[1]", y0, y1, where))
     raw = data.get("placements")
     if not isinstance(raw, list) or not 1 <= len(raw) <= MAX_PLACEMENTS:
         raise DesignError(f"{where}: field 'placements' must be a list of 1 to "

@@ -118,17 +118,15 @@ def build_diagram(scenario: Scenario, design: BridgeDesign, options: BuildOption
     builder.Connect(station.suction.GetOutputPort("sealed"), planner.GetInputPort("sealed"))
     builder.Connect(planner.GetOutputPort("trajectory"),
                     station.controller.GetInputPort("trajectory"))
-    if options.faults:
+    suction_on = planner.GetOutputPort("suction_on")
+    if options.faults:   # between the planner's command and the cup
         fault = builder.AddNamedSystem("vacuum_fault", VacuumFault(
             options.faults, planner.GetOutputPort("status").Allocate().get_value(),
             options.planner.update_period))
-        builder.Connect(planner.GetOutputPort("suction_on"), fault.GetInputPort("suction_on"))
+        builder.Connect(suction_on, fault.GetInputPort("suction_on"))
         builder.Connect(planner.GetOutputPort("status"), fault.GetInputPort("status"))
-        builder.Connect(fault.GetOutputPort("suction_on"),
-                        station.suction.GetInputPort("suction_on"))
-    else:
-        builder.Connect(planner.GetOutputPort("suction_on"),
-                        station.suction.GetInputPort("suction_on"))
+        suction_on = fault.GetOutputPort("suction_on")
+    builder.Connect(suction_on, station.suction.GetInputPort("suction_on"))
     sticks = [station.plant.GetBodyByName("stick", m).index() for m in station.models.sticks]
     recorder = builder.AddNamedSystem("outcome_recorder", OutcomeRecorder(sticks))
     builder.Connect(station.plant.get_body_poses_output_port(), recorder.GetInputPort("body_poses"))
@@ -256,7 +254,8 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
         events.append({"time": context.get_time(), "kind": "simulation_failed",
                        "detail": failure, "placement": None})
     elif status.phase is not Phase.DONE:
-        stop_reason = f"time limit: {options.max_sim_time_s:.0f} s simulated, phase {status.phase.value}"
+        stop_reason = (f"time limit: {options.max_sim_time_s:.0f} s simulated, phase "
+                       f"{status.phase.value}")
         events.append({"time": context.get_time(), "kind": "time_limit", "detail": stop_reason,
                        "placement": None})
     plant = h.station.plant

@@ -38,7 +38,8 @@ from drake_bridge.task.state import (
 )
 
 
-def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections, q, t: float) -> TaskState:
+def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections, q,
+                     t: float) -> TaskState:
     if s.cycle is not None and not s.cycle.aborted and s.cycle.kind == "place":
         s = measure_last(ctx, s, detections, t)
         if s.phase is not Phase.OBSERVE:
@@ -108,7 +109,8 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
     return ctx.stop(s, t, f"no stick left for placement {index}")
 
 
-def plan_clear(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, others, where: str):
+def plan_clear(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, others,
+               where: str):
     """Pick a stick lying on the towers off them (its top at its resting level) and put
     it down on the table at the nearest free spot, out of the bridge's site and clear
     of the other sticks: (the new state in 'execute', s) or (None, s)."""
@@ -134,9 +136,9 @@ def plan_clear(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, o
             continue
         place_xyz = (float(sx), float(sy), lab.STICK_HEIGHT)
         splits = ctx.splits(d, place_xyz, d.yaw_deg, pick_z=top_z)
-        found, _ = ctx.find_move(StickPose(px, py, d.yaw_deg), (px, py), splits,
-                                   place_xyz, ctx.design, 0, q, t, slide_in=False,
-                                   built=built, pick_top_z=top_z)
+        found, _ = ctx.placements.plan(StickPose(px, py, d.yaw_deg), (px, py), splits,
+                                       place_xyz, ctx.design, 0, q, t, slide_in=False,
+                                       built=built, pick_top_z=top_z)
         tried += 1
         if found is None:
             if tried >= 8:
@@ -155,7 +157,8 @@ def plan_clear(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, o
     return None, s
 
 
-def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: NextTarget, index: int, q, t: float):
+def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: NextTarget, index: int, q,
+               t: float):
     """(the new state in 'execute', s) if the stick could be planned, else (None, s)."""
     x, y, z, yaw = target_pose(ctx.design, target.placement)
     top_z = z + lab.STICK_HEIGHT / 2
@@ -180,8 +183,8 @@ def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: NextTarget, index:
                                 measured_placements(ctx.design, list(s.built))
                                 + [target.placement],
                                 ctx.design.centre_xy)
-    found, errors = ctx.find_move(stick, pick, splits, (x, y, top_z), built_design,
-                                    index, q, t)
+    found, errors = ctx.placements.plan(stick, pick, splits, (x, y, top_z), built_design,
+                                        index, q, t)
     if found is None:
         s = ctx.report_once(s, t, "plan_failed", (d.x, d.y),
                               f"placement {index} with the stick at ({d.x:.3f}, {d.y:.3f})"
@@ -209,8 +212,8 @@ def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: NextTarget, index:
                                records=s.records + (record,), attempts=attempts), s
 
 
-def plan_turn(ctx: PlanningContext, s: TaskState, d, target: NextTarget, index: int, q, t: float,
-               others):
+def plan_turn(ctx: PlanningContext, s: TaskState, d, target: NextTarget, index: int, q,
+              t: float, others):
     """Turn a stick no split can place where it lies (pick, turn by TURN_STEPS_DEG,
     put down), when the placement then plans from its new yaw and its turned footprint
     keeps clear of the other sticks: (the new state in 'execute', s) or (None, s)."""
@@ -225,9 +228,9 @@ def plan_turn(ctx: PlanningContext, s: TaskState, d, target: NextTarget, index: 
                 footprint_gap(footprint, StickPose(o.x, o.y, o.yaw_deg)) < TURN_CLEARANCE
                 for o in others if o is not d and math.isfinite(o.yaw_deg)):
             continue
-        if ctx.find_move(StickPose(d.x, d.y, turned.yaw_deg), (d.x, d.y),
-                           ctx.splits(turned, place_xyz, math.degrees(yaw)), place_xyz,
-                           ctx.design, 0, q, t, slide_in=False, built=built)[0] is None:
+        if ctx.placements.plan(StickPose(d.x, d.y, turned.yaw_deg), (d.x, d.y),
+                               ctx.splits(turned, place_xyz, math.degrees(yaw)), place_xyz,
+                               ctx.design, 0, q, t, slide_in=False, built=built)[0] is None:
             continue
         # Every bias: the rule's own split can turn the cup through a yaw out of reach.
         splits = []
@@ -237,8 +240,8 @@ def plan_turn(ctx: PlanningContext, s: TaskState, d, target: NextTarget, index: 
                                             turned.yaw_deg, bias, False, biases=[bias]))
             except (RotationError, PlanningError):
                 continue
-        found, _ = ctx.find_move(StickPose(d.x, d.y, d.yaw_deg), (d.x, d.y), splits,
-                                   here, ctx.design, 0, q, t, slide_in=False, built=built)
+        found, _ = ctx.placements.plan(StickPose(d.x, d.y, d.yaw_deg), (d.x, d.y), splits,
+                                       here, ctx.design, 0, q, t, slide_in=False, built=built)
         if found is None:
             continue
         move, home, trajectory = found.move, found.home, found.trajectory

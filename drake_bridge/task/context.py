@@ -12,7 +12,7 @@ from drake_bridge.design.bridge import BridgeDesign
 from drake_bridge.motion.placement import PlacementPlanner
 from drake_bridge.motion.primitives import PlannedMove, Waypoint
 from drake_bridge.perception.system import Detections
-from drake_bridge.scenario import Scenario, StickPose
+from drake_bridge.scenario import Scenario
 from drake_bridge.task.receding import measured_placements
 from drake_bridge.task.state import (
     BRIDGE_SITE_MARGIN,
@@ -20,7 +20,6 @@ from drake_bridge.task.state import (
     BUILT_SEEN,
     DROP_SEARCH,
     FOREIGN_YAW_DEG,
-    SAME_STICK,
     Event,
     Phase,
     PlannerConfig,
@@ -63,12 +62,12 @@ class PlanningContext:
             self.progress(text)
 
     def event(self, s: TaskState, t: float, kind: str, detail: str,
-               placement: int | None = None) -> TaskState:
+              placement: int | None = None) -> TaskState:
         self.say(f"t = {t:6.1f} s  {kind}: {detail}")
         return dataclasses.replace(s, events=s.events + (Event(t, kind, detail, placement),))
 
     def send(self, s: TaskState, t: float, kind: str, placement: int, move: PlannedMove,
-              trajectory, home_end: float) -> TaskState:
+             trajectory, home_end: float) -> TaskState:
         """Record a trajectory sent to the arm: `move`'s waypoints and suction, then home."""
         waypoints = list(move.waypoints) + [
             Waypoint("home", home_end, self.q_home, self.kin.fk(self.q_home))]
@@ -110,7 +109,7 @@ class PlanningContext:
         site = self.site
         if site[0] <= d.x <= site[1] and site[2] <= d.y <= site[3]:
             return True
-        return self.built_seen(d, s) < SAME_STICK + 0.005
+        return self.built_seen(d, s) < BUILT_MATCH
 
     def is_built(self, d, s: TaskState) -> bool:
         """Whether a detection is one of the built sticks seen again: a stick seen whole
@@ -156,19 +155,11 @@ class PlanningContext:
     def lost_on_site(self, d, s: TaskState) -> bool:
         """Whether a detection on the bridge's site is a stick lost from the cup there, not a
         built one: it must be picked up (it lies where the bridge goes)."""
-        return d.resolved and self.built_seen(d, s) > SAME_STICK + 0.005 and any(
+        return d.resolved and self.built_seen(d, s) > BUILT_MATCH and any(
             math.hypot(d.x - p[0], d.y - p[1]) < DROP_SEARCH for p in s.dropped_at)
 
     def attempts(self, s: TaskState, xy) -> int:
         return max([n for key, n in s.attempts if same_stick(key, xy)], default=0)
-
-    def find_move(self, stick: StickPose, pick, splits, place_xyz, built_design, index: int,
-                   q, t: float, slide_in: bool = True, built=None,
-                   pick_top_z: float = lab.STICK_HEIGHT):
-        """PlacementPlanner.plan: (PlannedPlacement, errors) or (None, errors)."""
-        return self.placements.plan(stick, pick, splits, place_xyz, built_design, index, q,
-                                     t, slide_in=slide_in, built=built,
-                                     pick_top_z=pick_top_z)
 
     def splits(self, d, place_xyz, target_yaw_deg: float, pick_z: float = lab.STICK_HEIGHT):
         return self.placements.splits((d.x, d.y), d.yaw_deg, place_xyz, target_yaw_deg, pick_z)

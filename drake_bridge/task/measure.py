@@ -13,7 +13,8 @@ from drake_bridge.task.receding import MeasuredStick
 from drake_bridge.task.state import BUILT_SEEN, RELEASE_GATE, TaskState
 
 
-def measure_last(ctx: PlanningContext, s: TaskState, detections: Detections, t: float) -> TaskState:
+def measure_last(ctx: PlanningContext, s: TaskState, detections: Detections,
+                 t: float) -> TaskState:
     """Where the last stick landed: the resolved detection nearest to where the arm
     released it (within RELEASE_GATE). None there, but the stick below seen whole
     where it was built: the new one fell off, and the placement is tried again (once).
