@@ -7,6 +7,7 @@ from drake_bridge.motion.primitives import (
     MotionLimits,
     PlanningError,
     cartesian_segment,
+    hermite_limit_ratios,
     limit_ratios,
     tip_pose,
 )
@@ -67,6 +68,23 @@ def test_unreachable_segment_is_a_planning_error(default_scenario):
     with pytest.raises(PlanningError, match="no IK solution"):
         cartesian_segment(kin, tip_pose(0.3, 0.1, 0.1, 0), tip_pose(0.8, 0.1, 0.1, 0),
                           kin.top_down_ik(0.3, 0.1, 0.1, 0.0)[0])
+
+
+def test_the_exact_limit_check_finds_what_a_dense_check_finds():
+    # A cubic Hermite spline through random knots: the exact peaks (segment ends, and the
+    # velocity where the acceleration crosses zero) are at least the densest sampled ones
+    # and within what 100k samples miss between them.
+    from pydrake.trajectories import PiecewisePolynomial
+    rng = np.random.default_rng(3)
+    times = np.cumsum(rng.uniform(0.01, 0.03, 40))
+    q = rng.normal(size=(40, 6)) * 0.02
+    qdot = rng.normal(size=(40, 6))
+    limits = MotionLimits()
+    exact = hermite_limit_ratios(times, q, qdot, limits)
+    spline = PiecewisePolynomial.CubicHermite(times, q.T, qdot.T)
+    dense = limit_ratios(spline, limits, samples_per_s=100_000)
+    assert exact[0] >= dense[0] - 1e-9 and exact[0] == pytest.approx(dense[0], rel=1e-3)
+    assert exact[1] >= dense[1] - 1e-9 and exact[1] == pytest.approx(dense[1], rel=1e-3)
 
 
 def test_a_timing_that_never_ends_is_a_planning_error(default_scenario, monkeypatch):

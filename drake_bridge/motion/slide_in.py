@@ -54,7 +54,10 @@ class SlideInConfig:
     clearance: float = 0.003         # kept until the final contact approach (m)
     # The last part of the diagonal, where the stick comes into contact (m). None: as short
     # as geometry allows, the length over which moving along the diagonal away from the
-    # stick below and the neighbour opens the clearance, plus 1.5 mm.
+    # stick below and the neighbour opens the clearance, plus 2.5 mm: the last distance
+    # sample then keeps 1.8 mm more than the clearance at 45 deg. With 1.5 mm (1.1 mm more)
+    # SNOPT stalled (info 41, ~1 s each) in 6 of 112 solves of benchmarks/planning.py and
+    # at the default build's slide-in; with 2.5 mm in none, median solve 0.16 -> 0.10 s.
     contact_approach: float | None = None
     corridor: float = 0.002          # half-width of the corridor around the diagonal (m)
     control_points: int = 10
@@ -67,7 +70,7 @@ class SlideInConfig:
         if self.contact_approach is not None:
             return self.contact_approach
         a = math.radians(self.angle_deg)
-        return self.clearance / min(math.sin(a), math.cos(a)) + 0.0015
+        return self.clearance / min(math.sin(a), math.cos(a)) + 0.0025
 
     def contact_fraction(self) -> float:
         """The path fraction (of the diagonal) after which contact is allowed."""
@@ -163,13 +166,17 @@ def solve_slide_in(world: PlanningWorld, q_start, q_end, start, end, yaw_deg,
 def solve_slide_in_with_restarts(world: PlanningWorld, q_start, q_end, start, end,
                                  yaw_deg, limits: MotionLimits, cfg: SlideInConfig,
                                  guess_path=None):
-    """solve_slide_in, restarted from the other seed and with a longer final contact
-    approach when the solver fails (trajectory optimization with distance constraints is
-    sensitive to its start). Raises the last PlanningError when every restart fails."""
+    """solve_slide_in, restarted with a longer final contact approach and then from the
+    other seed when the solver fails (trajectory optimization with distance constraints is
+    sensitive to its start). The IK seed with a longer approach is tried before the
+    joint-space seed: measured on the default build (with a 1 mm shorter approach), the IK
+    seed 1 mm longer solved in 0.14 s where the joint-space seed ran 2.5 s into SNOPT's
+    iteration limit. Raises the last PlanningError when every restart fails."""
     error = None
-    for extra in (0.0, 0.001, 0.002):
-        attempt_cfg = dataclasses.replace(cfg, contact_approach=cfg.contact_length() + extra)
-        for seed in ((guess_path, None) if guess_path is not None else (None,)):
+    for seed in ((guess_path, None) if guess_path is not None else (None,)):
+        for extra in (0.0, 0.001, 0.002):
+            attempt_cfg = dataclasses.replace(cfg,
+                                              contact_approach=cfg.contact_length() + extra)
             try:
                 trajectory, clearance, note = solve_slide_in(
                     world, q_start, q_end, start, end, yaw_deg, limits, attempt_cfg, seed)
