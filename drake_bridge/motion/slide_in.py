@@ -27,7 +27,7 @@ from pydrake.multibody.inverse_kinematics import (
     PositionConstraint,
 )
 from pydrake.planning import KinematicTrajectoryOptimization
-from pydrake.solvers import SnoptSolver
+from pydrake.solvers import SnoptSolver, SolverOptions
 from pydrake.trajectories import BsplineTrajectory, PiecewisePolynomial
 
 from drake_bridge import lab
@@ -132,7 +132,13 @@ def solve_slide_in(world: PlanningWorld, q_start, q_end, start, end, yaw_deg,
     trajopt.SetInitialGuess(BsplineTrajectory(trajopt.basis(),
                                               [guess[:, [i]] for i in range(guess.shape[1])]))
     solver = SnoptSolver()
-    result = solver.Solve(prog)
+    # The cost (duration and path energy) only shapes the path; SNOPT's default optimality
+    # tolerance polishes it for long: measured on the default build at 2 ms, 2.75 s at the
+    # default and 1.10 s at 1e-4, the same cost to 4 digits. Feasibility (the corridor, the
+    # clearance) keeps its tolerance, and the dense check below re-checks the clearance.
+    options = SolverOptions()
+    options.SetOption(SnoptSolver.id(), "Major optimality tolerance", 1e-4)
+    result = solver.Solve(prog, None, options)
     if not result.is_success():
         raise PlanningError("the slide-in has no solution even without distance constraints")
     free_solution = trajopt.ReconstructTrajectory(result)
@@ -145,7 +151,7 @@ def solve_slide_in(world: PlanningWorld, q_start, q_end, start, end, yaw_deg,
                 MinimumDistanceLowerBoundConstraint(plant, cfg.clearance, plant_context,
                                                     None, cfg.influence), s)
         trajopt.SetInitialGuess(free_solution)
-        result = solver.Solve(prog)
+        result = solver.Solve(prog, None, options)
         if not result.is_success():
             raise PlanningError(f"the slide-in with {cfg.clearance * 1000:.0f} mm clearance "
                                 f"failed to solve ({result.get_solution_result()})")
