@@ -111,11 +111,9 @@ def _golden(args) -> int:
 
 
 def _perceive(args) -> int:
-    from drake_bridge.perception.detection import METHODS
     from drake_bridge.sessions.perceive import run_perceive
 
-    if args.method not in METHODS:
-        raise UsageError(f"--method must be one of {', '.join(METHODS)}; got {args.method!r}")
+    _perception_method(args.method)
     _calibration_kind(args.calibration)
     scenario = _scenario_of(args)
     prepare_out_dir(args.out)
@@ -168,9 +166,11 @@ def _design_name(name: str) -> str:
 
 
 def _build(args) -> int:
-    from drake_bridge.task.build import run_build
+    from drake_bridge.task.build import BuildOptions, run_build
 
     design = _design_name(args.design)
+    options = BuildOptions(method=_perception_method(args.method),
+                           calibration=_calibration_kind(args.calibration))
     if args.html and not args.out:
         raise UsageError("--html needs --out (the folder replay.html is written to)")
     scenario = _scenario_of(args)
@@ -181,7 +181,7 @@ def _build(args) -> int:
     def progress(line: str) -> None:
         print(f"build [{time.perf_counter() - t0:5.0f} s wall] {line}", flush=True)
 
-    report = run_build(scenario, design, args.seed, None, args.out, args.html, progress)
+    report = run_build(scenario, design, args.seed, options, args.out, args.html, progress)
     print(f"build: {report.outcome_line()}")
     if args.out:
         print(f"build: wrote {', '.join(sorted(report.files.values()))}")
@@ -192,6 +192,8 @@ def _campaign(args) -> int:
     from drake_bridge.task.campaign import run_campaign
 
     designs = list(dict.fromkeys(_design_name(d) for d in args.design))
+    method = _perception_method(args.method)
+    calibration = _calibration_kind(args.calibration)
     _bounded(args.trials, 1, MAX_TRIALS, "--trials")
     _bounded(args.first_seed, 0, MAX_SEED - args.trials + 1, "--first-seed")
     if args.workers is not None and args.workers < 1:
@@ -199,7 +201,8 @@ def _campaign(args) -> int:
     load_scenario(args.scenario)  # a bad scenario is reported before any worker starts
     prepare_out_dir(args.out)
     data = run_campaign(args.trials, designs, args.workers, args.out, args.scenario,
-                        args.first_seed, resume=args.resume, force=args.force)
+                        args.first_seed, resume=args.resume, force=args.force,
+                        method=method, calibration=calibration)
     if not data["complete"]:
         print(f"campaign: incomplete: {data['trials_done']} of "
               f"{args.trials * len(designs)} trials")
@@ -250,6 +253,22 @@ def _calibration_kind(kind: str) -> str:
     return kind
 
 
+def _perception_method(method: str) -> str:
+    from drake_bridge.perception.detection import METHODS
+
+    if method not in METHODS:
+        raise UsageError(f"--perception must be one of {', '.join(METHODS)}; got {method!r}")
+    return method
+
+
+def _pipeline_options(parser) -> None:
+    """The perception pipeline: the detection method and the calibration it uses."""
+    parser.add_argument("--perception", "--method", dest="method", default="robust",
+                        help="robust | lab (the report's yaw method); default robust")
+    parser.add_argument("--calibration", default="full",
+                        help="full | lab (the report's planar model); default full")
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="drake-bridge", description=__doc__.splitlines()[0])
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
@@ -279,8 +298,7 @@ def make_parser() -> argparse.ArgumentParser:
 
     per = sub.add_parser("perceive", help="detect the sticks in one camera frame")
     _scenario_options(per, seed=True)
-    per.add_argument("--method", default="robust", help="robust | lab (default robust)")
-    per.add_argument("--calibration", default="full", help="full | lab (default full)")
+    _pipeline_options(per)
     per.add_argument("--calibration-file", default=None,
                      help="use this saved calibration (drake-bridge calibrate) instead")
     per.add_argument("--out", required=True, help="output folder")
@@ -298,6 +316,7 @@ def make_parser() -> argparse.ArgumentParser:
     _scenario_options(bld, seed=True)
     bld.add_argument("--design", default="lab",
                      help="lab | harmonic | optimal | FILE.yaml/.json of your own (default lab)")
+    _pipeline_options(bld)
     bld.add_argument("--out", default=None, help="output folder (report.json and pictures)")
     bld.add_argument("--html", action="store_true", help="also write the Meshcat replay")
     bld.set_defaults(run=_build)
@@ -309,6 +328,7 @@ def make_parser() -> argparse.ArgumentParser:
                      help="a design to run: lab | harmonic | optimal | FILE.yaml/.json "
                           "(repeat for several; default lab)")
     _scenario_options(cam)
+    _pipeline_options(cam)
     cam.add_argument("--first-seed", type=int, default=0, help="seed of the first trial")
     cam.add_argument("--out", default="out/campaign", help="output folder")
     cam.add_argument("--resume", action="store_true",

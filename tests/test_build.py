@@ -82,3 +82,14 @@ def test_a_build_writes_a_self_contained_meshcat_replay(default_scenario, full_c
     html = (tmp_path / "replay.html").read_text()
     assert report.files["replay"].endswith("replay.html")
     assert 'src="http' not in html and len(html) > 1_000_000
+
+
+def test_build_options_refuse_a_pipeline_they_do_not_know():
+    from drake_bridge.errors import UsageError
+    from drake_bridge.task.build import BuildOptions
+
+    with pytest.raises(UsageError, match="BuildOptions.method must be one of robust, lab; "
+                                         "got 'hough'"):
+        BuildOptions(method="hough")
+    with pytest.raises(UsageError, match="BuildOptions.calibration must be one of lab, full"):
+        BuildOptions(calibration="none")

@@ -1,3 +1,4 @@
+import json
 import os
 import subprocess
 import sys
@@ -138,7 +139,8 @@ def test_calibrate_then_perceive_with_the_saved_file(tmp_path, lab_calibration):
 
 
 def test_perceive_bad_options_get_one_line_errors(tmp_path):
-    for args, message in ((["--method", "hough"], "--method must be one of robust, lab"),
+    for args, message in ((["--method", "hough"], "--perception must be one of robust, lab"),
+                          (["--perception", "hough"], "--perception must be one of robust, lab"),
                           (["--calibration", "none"], "--calibration must be one of lab, full"),
                           (["--calibration-file", str(tmp_path / "no.json")],
                            "cannot read calibration file"),
@@ -151,7 +153,9 @@ def test_perceive_bad_options_get_one_line_errors(tmp_path):
 def test_build_bad_options_get_one_line_errors(tmp_path):
     for args, message in ((["--design", "arch"], "--design must be one of harmonic, lab, optimal"),
                           (["--seed", "-2"], "--seed must be in [0, 4294967295], got -2"),
-                          (["--html"], "--html needs --out")):
+                          (["--html"], "--html needs --out"),
+                          (["--perception", "hough"], "--perception must be one of robust, lab"),
+                          (["--calibration", "none"], "--calibration must be one of lab, full")):
         result = run_cli("build", *args)
         assert result.returncode == 2, result.stderr
         assert message in result.stderr and "Traceback" not in result.stderr
@@ -160,7 +164,26 @@ def test_build_bad_options_get_one_line_errors(tmp_path):
 def test_campaign_bad_options_get_one_line_errors(tmp_path):
     for args, message in ((["--trials", "0"], "--trials must be in [1, 10000], got 0"),
                           (["--trials", "2", "--workers", "0"], "--workers must be >= 1"),
-                          (["--trials", "2", "--design", "tower"], "--design must be one of")):
+                          (["--trials", "2", "--design", "tower"], "--design must be one of"),
+                          (["--trials", "2", "--perception", "hough"],
+                           "--perception must be one of robust, lab"),
+                          (["--trials", "2", "--calibration", "none"],
+                           "--calibration must be one of lab, full")):
         result = run_cli("campaign", *args, "--out", str(tmp_path))
         assert result.returncode == 2, result.stderr
         assert message in result.stderr and "Traceback" not in result.stderr
+
+
+def test_build_runs_the_pipeline_it_is_given(tmp_path, lab_calibration):
+    # One stick of the lab design, perceived the report's way with the report's
+    # calibration: the report says which pipeline ran, and the build reaches an outcome
+    # with the stick placed (that the lab's pipeline then sees it is the closed loop's
+    # part: today its arcsin leaves the placed stick unresolved and the build stops).
+    design = tmp_path / "one.yaml"
+    design.write_text("name: one\nplacements:\n  - {level: 1, y_mm: 83}\n")
+    out = tmp_path / "out"
+    assert main(["build", "--design", str(design), "--perception", "lab", "--calibration",
+                 "lab", "--out", str(out)]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["perception"] == "lab" and report["calibration"]["kind"] == "lab"
+    assert report["sticks_placed"] == 1 and report["placements"][0]["error_mm"] < 10.0

@@ -78,6 +78,10 @@ def test_resume_refuses_another_scenario_and_trials_it_would_drop(tmp_path):
     line = one_error_line(run_cli("campaign", "--trials", "2", "--resume", "--out",
                                   str(tmp_path / "c")))
     assert "holds 1 trials this campaign would not keep (e.g. lab seed 2)" in line
+    line = one_error_line(run_cli("campaign", "--trials", "3", "--resume", "--perception",
+                                  "lab", "--out", str(tmp_path / "c")))
+    assert ("was run with --perception robust --calibration full, not --perception lab "
+            "--calibration full") in line
 
 
 @pytest.mark.parametrize("command", [["build"], ["perceive"], ["snapshot"]])

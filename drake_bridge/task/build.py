@@ -48,13 +48,23 @@ MAX_SIM_TIME_S = 600.0
 
 @dataclass
 class BuildOptions:
-    method: str = "robust"            # perception's assembly
-    calibration: str = "full"
+    method: str = "robust"            # perception's assembly: robust | lab (the report's)
+    calibration: str = "full"         # full | lab (the report's planar model)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     max_sim_time_s: float = MAX_SIM_TIME_S
     perception_rate_hz: float = PERCEPTION_RATE_HZ
     # Faults injected between the planner and the cup (faults.py): tests, ablations.
     faults: tuple[VacuumFaultSpec, ...] = ()
+
+    def __post_init__(self):
+        from drake_bridge.perception.calibration import KINDS
+        from drake_bridge.perception.detection import METHODS
+        if self.method not in METHODS:
+            raise UsageError(f"BuildOptions.method must be one of {', '.join(METHODS)}; "
+                             f"got {self.method!r}")
+        if self.calibration not in KINDS:
+            raise UsageError(f"BuildOptions.calibration must be one of {', '.join(KINDS)}; "
+                             f"got {self.calibration!r}")
 
 
 @dataclass

@@ -23,13 +23,14 @@ from drake_bridge.outputs import write_text
 
 
 def _trial(args):
-    design, seed, scenario_path = args
+    design, seed, scenario_path, method, calibration = args
     from drake_bridge.scenario import load_scenario
-    from drake_bridge.task.build import build
+    from drake_bridge.task.build import BuildOptions, build
 
     t0 = time.perf_counter()
     try:
-        r = build(load_scenario(scenario_path), design, seed)
+        r = build(load_scenario(scenario_path), design, seed,
+                  options=BuildOptions(method=method, calibration=calibration))
     except Exception as e:  # a crash is a result too; the campaign goes on
         return {"design": design, "seed": seed, "stands": False, "levels": 0,
                 "span_mm": 0.0, "sticks_placed": 0, "failure": f"crash: {type(e).__name__}: {e}",
@@ -117,15 +118,17 @@ def _write(out_dir: Path, results: list[dict], trials: int, first_seed: int, des
     return data
 
 
-def _scenario_identity(scenario_path) -> dict:
+def _scenario_identity(scenario_path, method: str = "robust",
+                       calibration: str = "full") -> dict:
     """What a campaign's trials depend on besides design and seed: the scenario (its
-    file's bytes; the default scenario by name)."""
+    file's bytes; the default scenario by name) and the perception pipeline."""
     import hashlib
 
     from drake_bridge.paths import default_scenario_file
     path = Path(scenario_path) if scenario_path else Path(default_scenario_file())
     return {"scenario": str(scenario_path) if scenario_path else "default",
-            "scenario_sha256": hashlib.sha256(path.read_bytes()).hexdigest()[:16]}
+            "scenario_sha256": hashlib.sha256(path.read_bytes()).hexdigest()[:16],
+            "perception": method, "calibration": calibration}
 
 
 def _previous(out_dir: Path, resume: bool, force: bool, wanted, identity) -> tuple[list, list]:
@@ -155,6 +158,13 @@ def _previous(out_dir: Path, resume: bool, force: bool, wanted, identity) -> tup
         raise UsageError(f"--resume: {path} was run on scenario {data.get('scenario')!r} "
                          f"(sha {sha}), not on {identity['scenario']!r} "
                          f"(sha {identity['scenario_sha256']}); give another --out")
+    # Campaigns written before the pipeline options ran the only pipeline there was.
+    pipeline = (data.get("perception", "robust"), data.get("calibration", "full"))
+    if pipeline != (identity["perception"], identity["calibration"]):
+        raise UsageError(f"--resume: {path} was run with --perception {pipeline[0]} "
+                         f"--calibration {pipeline[1]}, not --perception "
+                         f"{identity['perception']} --calibration {identity['calibration']}; "
+                         "give the same options or another --out")
     extra = sorted(keys - wanted)
     if extra:
         raise UsageError(f"--resume: {path} holds {len(extra)} trials this campaign would not "
@@ -198,16 +208,20 @@ def worker_count(requested: int | None, jobs: int) -> tuple[int, str]:
 def run_campaign(trials: int, designs: list[str], workers: int | None = None,
                  out_dir: str | Path = "out/campaign", scenario_path: str | None = None,
                  first_seed: int = 0, stream=sys.stdout, resume: bool = False,
-                 force: bool = False) -> dict:
+                 force: bool = False, method: str = "robust",
+                 calibration: str = "full") -> dict:
     """Run the trials; with `resume`, the trials already in out_dir/campaign.json (an
     interrupted run with the same designs and seeds) are kept and not run again. Ctrl-C or
     SIGTERM stops every worker within seconds and keeps the finished trials."""
     import signal
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    jobs = [(d, first_seed + k, scenario_path) for d in designs for k in range(trials)]
-    wanted = {(d, seed) for d, seed, _ in jobs}
-    identity = _scenario_identity(scenario_path)
+    from drake_bridge.task.build import BuildOptions
+    BuildOptions(method=method, calibration=calibration)  # bad names: before any worker
+    jobs = [(d, first_seed + k, scenario_path, method, calibration)
+            for d in designs for k in range(trials)]
+    wanted = {(job[0], job[1]) for job in jobs}
+    identity = _scenario_identity(scenario_path, method, calibration)
     results, runs = _previous(out_dir, resume, force, wanted, identity)
     have = {(r["design"], r["seed"]) for r in results}
     todo = [job for job in jobs if (job[0], job[1]) not in have]
@@ -218,7 +232,7 @@ def run_campaign(trials: int, designs: list[str], workers: int | None = None,
     from drake_bridge.design import get_design
     from drake_bridge.scenario import load_scenario
     from drake_bridge.sessions.calibration import calibration_for
-    calibration_for(load_scenario(scenario_path), "full")
+    calibration_for(load_scenario(scenario_path), calibration)
     for d in designs:
         get_design(d)
     t0 = time.perf_counter()
