@@ -102,3 +102,21 @@ def test_hidden_markers_give_a_clear_error(default_scenario, full_calibration):
 def test_report_defaults_say_what_was_not_measured():
     r = Calibration(LabCalibration(750.0, 0.0, (0.0, 0.0)), CalibrationReport("lab")).report
     assert math.isnan(r.intrinsics_rms_px) and r.views_used == 0
+
+
+@pytest.mark.parametrize("method, kind", [("robust", "full"), ("robust", "lab"),
+                                          ("lab", "full"), ("lab", "lab")])
+def test_a_pipelines_expected_error_covers_what_it_measures(default_scenario, tmp_path,
+                                                            method, kind):
+    # The bound comes from the calibration's own marker residual and the method's stated
+    # error, not from the simulator's truth; the truth checks it, on two layouts.
+    from drake_bridge.perception.calibration import expected_position_error
+    from drake_bridge.sessions.calibration import calibration_for
+    from drake_bridge.sessions.perceive import run_perceive, with_seed
+
+    bound_mm = 1000 * expected_position_error(calibration_for(default_scenario, kind), method)
+    for k, scenario in enumerate((default_scenario, with_seed(default_scenario, 5))):
+        r = run_perceive(scenario, tmp_path / str(k), method, kind, None)
+        assert r.resolved >= 5
+        assert r.position_mm_p50_max[1] <= bound_mm
+    assert bound_mm < (2.0 if (method, kind) == ("robust", "full") else 20.0)

@@ -8,6 +8,7 @@ import dataclasses
 import math
 import re
 
+import pytest
 from planner_helpers import as_built, home_planner
 
 from drake_bridge.design import get_design
@@ -103,18 +104,22 @@ sticks: !Explicit
     assert report.sticks_placed == 1 and report.placements[0]["error_mm"] < 3.0
 
 
-def _planner_state(default_scenario, detections_xy):
+def _planner_state(default_scenario, detections_xy, position_error=0.0, resolved=True):
     """A planner whose last placement (4: level 3 of the +y tower, y = 0.328 m) was released
     at its target over placements 0 and 2 (levels 1 and 2: 0.343 and 0.338 m), with one
     frame of detections (no camera parallax: the planner is given no camera centre)."""
     from drake_bridge.perception.detection import DetectedStick
     from drake_bridge.perception.system import Detections
+    from drake_bridge.robot import home_q
     from drake_bridge.station.arm_controller import hold_trajectory
+    from drake_bridge.task.planner import BridgePlanner
     from drake_bridge.task.receding import MeasuredStick
-    from drake_bridge.task.state import Cycle, PlacementRecord, TaskState
+    from drake_bridge.task.state import Cycle, PlacementRecord, PlannerConfig, TaskState
 
     design = get_design("lab")
-    planner, q_home = home_planner(default_scenario, design)
+    planner = BridgePlanner(default_scenario, design,
+                            config=PlannerConfig(position_error=position_error))
+    q_home = home_q(default_scenario)
     x, y, z, yaw = design.world_targets()[4]
     record = PlacementRecord(4, 3, (x, y, z, yaw), (x, y, z, yaw), 0.0, 9.0,
                              released_xyz_yaw_deg=(x, y, z, 90.0))
@@ -122,8 +127,11 @@ def _planner_state(default_scenario, detections_xy):
     state = TaskState(Phase.OBSERVE, hold_trajectory(q_home), next_placement=4,
                       cycle=Cycle(4, (0.1, 0.3), (0.1, 0.3), 1.0, 2.0, 3.0),
                       built=built, records=(record,))
-    frame = Detections(10.0, 1, tuple(DetectedStick(px, py, 0.025, 90.0, 0.9)
-                                      for px, py in detections_xy))
+    frame = Detections(10.0, 1, tuple(
+        DetectedStick(px, py, 0.025, 90.0, 0.9, blocks=(0, 1, 2)) if resolved else
+        DetectedStick(px, py, 0.025, math.nan, 0.0, resolved=False,
+                      reason="the report's arcsin ratio is above 1")
+        for px, py in detections_xy))
     return planner, state, frame
 
 
@@ -134,11 +142,39 @@ def test_a_stick_seen_where_it_was_released_is_measured(default_scenario):
     assert abs(s.built[-1].y - 0.3285) < 1e-9 and s.records[-1].measured is not None
 
 
-def test_a_stick_that_fell_off_the_tower_is_placed_again_once(default_scenario):
+def test_the_release_gate_follows_the_pipelines_expected_error(default_scenario):
+    # Seen 9 mm from where it was released: beyond the gate of a pipeline that sees within
+    # 1 mm (6 mm landing + 1 mm), inside that of one that may be 12 mm off (the lab's
+    # calibration: 18 mm).
+    for error, found in ((0.001, False), (0.012, True)):
+        planner, state, frame = _planner_state(default_scenario, [(0.279, 0.328)], error)
+        s = measure_last(planner.context, state, frame, 10.0)
+        assert (s.next_placement == 5) is found
+        if not found:
+            assert "no stick seen within 7 mm" in s.events[-1].detail
+
+
+def test_a_placed_stick_seen_but_not_resolved_is_measured_at_its_release_yaw(
+        default_scenario):
+    # The report's arcsin gives no yaw for a stick along the bridge axis: where it lies is
+    # still measured, and its yaw is the one it was released at.
+    planner, state, frame = _planner_state(default_scenario, [(0.2705, 0.3285)],
+                                           resolved=False)
+    s = measure_last(planner.context, state, frame, 10.0)
+    assert s.next_placement == 5 and abs(s.built[-1].y - 0.3285) < 1e-9
+    assert s.built[-1].yaw_deg == pytest.approx(math.degrees(state.records[-1]
+                                                             .target_xyz_yaw_rad[3]))
+
+
+@pytest.mark.parametrize("position_error", [0.0, 0.012])
+def test_a_stick_that_fell_off_the_tower_is_placed_again_once(default_scenario,
+                                                              position_error):
     # Nothing where the stick was released; the level-2 stick is seen whole where it was
     # built (measured in a seeded build: the cup had sealed 11 mm off centre, the stick fell
-    # off, and the uncovered stick below was taken for it, 12 mm off).
-    planner, state, frame = _planner_state(default_scenario, [(0.27, 0.338)])
+    # off, and the uncovered stick below was taken for it, 12 mm off). A gate wide enough
+    # to reach it (a pipeline that may be 12 mm off) does not take it for the new one.
+    planner, state, frame = _planner_state(default_scenario, [(0.27, 0.338)],
+                                           position_error)
     s = measure_last(planner.context, state, frame, 10.0)
     assert [e.kind for e in s.events] == ["placement_fell"]
     assert s.phase is Phase.OBSERVE and s.next_placement == 4 and s.records == ()

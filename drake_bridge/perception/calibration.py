@@ -372,3 +372,35 @@ def load_calibration(path: str | Path) -> Calibration:
         raise CalibrationError(f"calibration file {path}: a field is not a number or "
                                f"array of the right shape ({str(e)[:100]})") from None
     return Calibration(camera, report)
+
+
+# ---- What a pipeline's positions are worth ----
+
+# A detection method's own position error with an exact camera model: the largest of
+# benchmarks/perception.py with the full calibration (100 random layouts of 12 sticks; the
+# README's perception table): robust 0.75 mm, lab (the report's centroid pairing) 4.83 mm.
+METHOD_POSITION_ERROR = {"robust": 0.00075, "lab": 0.00483}
+
+
+def metres_per_pixel(calibration: Calibration) -> float:
+    """The calibrated camera's scale on the table near the bridge (m per px)."""
+    from drake_bridge import lab
+
+    cam = calibration.camera
+    p = np.asarray(cam.project(np.array([[*lab.BRIDGE_CENTRE_XY, lab.BLOCK]])),
+                   dtype=float).reshape(-1, 2)[0]
+    steps = cam.back_project(np.array([p, p + [1.0, 0.0], p + [0.0, 1.0]]), lab.BLOCK)
+    steps = np.asarray(steps)[:, :2]
+    return float((np.linalg.norm(steps[1] - steps[0]) + np.linalg.norm(steps[2] - steps[0])) / 2)
+
+
+def expected_position_error(calibration: Calibration, method: str) -> float:
+    """How far (m) this pipeline may see a stick from where it is: three times the
+    calibration's own residual on its markers (in metres at the table), plus the detection
+    method's own error (METHOD_POSITION_ERROR). Measured for comparison (the README's
+    perception table, p95 / max): robust + full 0.45 / 0.75 mm, robust + lab 7.63 / 8.31
+    mm, lab + full 3.94 / 4.83 mm."""
+    rms_px = calibration.report.markers_rms_px
+    calibration_part = 3.0 * rms_px * metres_per_pixel(calibration) \
+        if math.isfinite(rms_px) else 0.0
+    return calibration_part + METHOD_POSITION_ERROR[method]

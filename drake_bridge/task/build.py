@@ -30,7 +30,7 @@ from drake_bridge.errors import DesignError, ScenarioError, UsageError
 from drake_bridge.layout import stick_poses
 from drake_bridge.motion.trajectory_io import save_moves
 from drake_bridge.outputs import prepare_out_dir, write_text
-from drake_bridge.perception.calibration import Calibration
+from drake_bridge.perception.calibration import Calibration, expected_position_error
 from drake_bridge.perception.system import PerceptionSystem
 from drake_bridge.robot import robot_kinematics
 from drake_bridge.scenario import Scenario
@@ -119,8 +119,11 @@ def build_diagram(scenario: Scenario, design: BridgeDesign, options: BuildOption
     builder.Connect(station.lens.GetOutputPort("image"), perception.get_input_port(0))
     centre = calibration.camera.X_WC[:3, 3] if isinstance(calibration.camera, CameraModel) \
         else None
+    # The planner looks for what it placed as far as this pipeline may be off.
+    planner_config = dataclasses.replace(
+        options.planner, position_error=expected_position_error(calibration, options.method))
     planner = builder.AddNamedSystem("bridge_planner", BridgePlanner(
-        scenario, design, centre, options.planner, progress))
+        scenario, design, centre, planner_config, progress))
     builder.Connect(perception.GetOutputPort("detections"), planner.GetInputPort("detections"))
     builder.Connect(planner.GetOutputPort("perceive"), perception.GetInputPort("enabled"))
     builder.Connect(station.plant.get_state_output_port(station.models.arm),

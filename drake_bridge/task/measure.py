@@ -10,13 +10,14 @@ from drake_bridge import lab
 from drake_bridge.perception.system import Detections
 from drake_bridge.task.context import PlanningContext
 from drake_bridge.task.receding import MeasuredStick
-from drake_bridge.task.state import BUILT_SEEN, RELEASE_GATE, TaskState
+from drake_bridge.task.state import BUILT_SEEN, TaskState
 
 
 def measure_last(ctx: PlanningContext, s: TaskState, detections: Detections,
                  t: float) -> TaskState:
     """Where the last stick landed: the resolved detection nearest to where the arm
-    released it (within RELEASE_GATE). None there, but the stick below seen whole
+    released it (within the release gate: RELEASE_GATE plus the pipeline's expected
+    error). None there, but the stick below seen whole
     where it was built: the new one fell off, and the placement is tried again (once).
     (Position alone cannot tell a stick from the one below it when the level's offset
     equals the camera's parallax over one level, ~8 mm at the default camera; the
@@ -27,15 +28,23 @@ def measure_last(ctx: PlanningContext, s: TaskState, detections: Detections,
     released = record.released_xyz_yaw_deg
     ref = released[:2] if released is not None else (x, y)
     top_z = z + lab.STICK_HEIGHT / 2
+    gate = ctx.cfg.release_gate()
     best, nearest = None, math.inf
     for d in detections.sticks:
         p = ctx.at_height(d, top_z)
         dist = math.hypot(p[0] - ref[0], p[1] - ref[1])
-        if not d.resolved:
+        if not math.isfinite(dist):
             continue
+        if ctx.built_seen(d, s) < min(BUILT_SEEN, dist):
+            continue   # a built stick seen again where it was measured, not the new one
         nearest = min(nearest, dist)
-        if dist < RELEASE_GATE and (best is None or dist < best[0]):
-            best = (dist, p, d.yaw_deg)
+        # A stick seen where it was released but not resolved (the report's arcsin gives
+        # no yaw for a stick along the bridge axis) is still where it landed: its position
+        # is measured, its yaw is the one it was released at.
+        yaw = d.yaw_deg if d.resolved and math.isfinite(d.yaw_deg) else math.degrees(
+            record.target_xyz_yaw_rad[3])
+        if dist < gate and (best is None or dist < best[0]):
+            best = (dist, p, yaw)
     if best is None:
         below = [d for d in detections.sticks if d.resolved and
                  math.dist(ctx.at_height(d, top_z), (x, y)) < 0.03 and
@@ -43,7 +52,7 @@ def measure_last(ctx: PlanningContext, s: TaskState, detections: Detections,
         if below and c.placement not in s.fell_retried:
             s = ctx.event(s, t, "placement_fell",
                             f"placement {c.placement}: no stick seen within "
-                            f"{1000 * RELEASE_GATE:.0f} mm of its release (nearest "
+                            f"{1000 * gate:.0f} mm of its release (nearest "
                             f"{1000 * nearest:.0f} mm), and the stick below is seen whole "
                             "where it was built: the new one fell off; the placement is "
                             "tried again", c.placement)
@@ -53,7 +62,7 @@ def measure_last(ctx: PlanningContext, s: TaskState, detections: Detections,
                       math.dist(ctx.at_height(d, top_z), (x, y)) < 0.03]
         s = ctx.event(s, t, "placement_not_seen",
                         f"placement {c.placement}: no stick seen within "
-                        f"{1000 * RELEASE_GATE:.0f} mm of where it was released "
+                        f"{1000 * gate:.0f} mm of where it was released "
                         f"(nearest {1000 * nearest:.0f} mm; frame at "
                         f"t = {detections.time:.2f} s"
                         + (f"; unresolved there: {unresolved[0]}" if unresolved else "")

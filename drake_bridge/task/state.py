@@ -17,7 +17,9 @@ from drake_bridge.task.receding import MeasuredStick
 SAME_STICK = 0.015       # m: detections this close are the same stick
 BRIDGE_SITE_MARGIN = 0.015  # m around the design's footprint where no stick is picked
 OFF_CENTRE = 0.003       # m: a seal farther than this from the stick is let go
-RELEASE_GATE = 0.006     # m: the placed stick is seen this close to where it was released
+# m: a placed stick lands this close to where it was released; it is looked for within
+# this plus the pipeline's expected position error (PlannerConfig.position_error).
+RELEASE_GATE = 0.006
 BUILT_SEEN = 0.003       # m: a detection this close to a built stick is that stick
 TURN_STEPS_DEG = (90.0, -90.0, 45.0, -45.0, 135.0, -135.0)  # a stick turned where it lies
 TURN_CLEARANCE = 0.005   # m: a turned stick's footprint keeps this far from the others
@@ -139,6 +141,13 @@ class PlannerConfig:
     limits: MotionLimits = field(default_factory=MotionLimits)
     slide_in: SlideInConfig = field(default_factory=SlideInConfig)
     friction: float = 0.0
+    # m: how far the perception pipeline may see a stick from where it is; the build sets
+    # it from its calibration and method (perception.calibration.expected_position_error).
+    position_error: float = 0.0
+
+    def release_gate(self) -> float:
+        """How far from its release a placed stick is looked for (m)."""
+        return RELEASE_GATE + self.position_error
 
 
 def make_cycle(placement: int, stick_xy, pick_xy, move, home, kind: str = "place") -> Cycle:
