@@ -170,7 +170,7 @@ def _build(args) -> int:
 
     design = _design_name(args.design)
     options = BuildOptions(method=_perception_method(args.method),
-                           calibration=_calibration_kind(args.calibration))
+                           calibration=_calibration_kind(args.calibration), loop=_loop(args.loop))
     if args.html and not args.out:
         raise UsageError("--html needs --out (the folder replay.html is written to)")
     scenario = _scenario_of(args)
@@ -194,6 +194,7 @@ def _campaign(args) -> int:
     designs = list(dict.fromkeys(_design_name(d) for d in args.design))
     method = _perception_method(args.method)
     calibration = _calibration_kind(args.calibration)
+    loop = _loop(args.loop)
     _bounded(args.trials, 1, MAX_TRIALS, "--trials")
     _bounded(args.first_seed, 0, MAX_SEED - args.trials + 1, "--first-seed")
     if args.workers is not None and args.workers < 1:
@@ -202,7 +203,7 @@ def _campaign(args) -> int:
     prepare_out_dir(args.out)
     data = run_campaign(args.trials, designs, args.workers, args.out, args.scenario,
                         args.first_seed, resume=args.resume, force=args.force,
-                        method=method, calibration=calibration)
+                        method=method, calibration=calibration, loop=loop)
     if not data["complete"]:
         print(f"campaign: incomplete: {data['trials_done']} of "
               f"{args.trials * len(designs)} trials")
@@ -269,6 +270,20 @@ def _pipeline_options(parser) -> None:
                         help="full | lab (the report's planar model); default full")
 
 
+def _loop_option(parser) -> None:
+    parser.add_argument("--loop", default="closed",
+                        help="closed (every placement measured, the rest re-planned) | open "
+                             "(the lab's way: one frame, nothing measured); default closed")
+
+
+def _loop(loop: str) -> str:
+    from drake_bridge.task.build import LOOPS
+
+    if loop not in LOOPS:
+        raise UsageError(f"--loop must be one of {', '.join(LOOPS)}; got {loop!r}")
+    return loop
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="drake-bridge", description=__doc__.splitlines()[0])
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
@@ -317,6 +332,7 @@ def make_parser() -> argparse.ArgumentParser:
     bld.add_argument("--design", default="lab",
                      help="lab | harmonic | optimal | FILE.yaml/.json of your own (default lab)")
     _pipeline_options(bld)
+    _loop_option(bld)
     bld.add_argument("--out", default=None, help="output folder (report.json and pictures)")
     bld.add_argument("--html", action="store_true", help="also write the Meshcat replay")
     bld.set_defaults(run=_build)
@@ -329,6 +345,7 @@ def make_parser() -> argparse.ArgumentParser:
                           "(repeat for several; default lab)")
     _scenario_options(cam)
     _pipeline_options(cam)
+    _loop_option(cam)
     cam.add_argument("--first-seed", type=int, default=0, help="seed of the first trial")
     cam.add_argument("--out", default="out/campaign", help="output folder")
     cam.add_argument("--resume", action="store_true",

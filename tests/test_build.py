@@ -93,3 +93,16 @@ def test_build_options_refuse_a_pipeline_they_do_not_know():
         BuildOptions(method="hough")
     with pytest.raises(UsageError, match="BuildOptions.calibration must be one of lab, full"):
         BuildOptions(calibration="none")
+    with pytest.raises(UsageError, match="BuildOptions.loop must be one of closed, open"):
+        BuildOptions(loop="half")
+
+
+def test_the_open_loop_builds_from_one_frame_without_measuring(default_scenario,
+                                                               full_calibration):
+    from drake_bridge.task.build import BuildOptions
+
+    report = build(default_scenario, first("lab", 2), options=BuildOptions(loop="open"))
+    assert report.loop == "open" and report.sticks_placed == 2 and report.stands
+    assert all(p["error_mm"] < 3.0 for p in report.placements)
+    assert all("camera" not in p for p in report.placements)   # nothing was measured
+    assert report.stop_reason == "built"

@@ -23,8 +23,8 @@ def test_summary_counts_success_spans_and_failure_seeds(tmp_path):
 
 
 def first_run(args):
-    design, seed, _, method, calibration = args
-    assert (method, calibration) == ("robust", "full")
+    design, seed, _, method, calibration, loop = args
+    assert (method, calibration, loop) == ("robust", "full", "closed")
     return trial(design, seed, 240.0 + seed, "fell" if seed == 1 else "")
 
 

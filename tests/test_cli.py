@@ -155,7 +155,8 @@ def test_build_bad_options_get_one_line_errors(tmp_path):
                           (["--seed", "-2"], "--seed must be in [0, 4294967295], got -2"),
                           (["--html"], "--html needs --out"),
                           (["--perception", "hough"], "--perception must be one of robust, lab"),
-                          (["--calibration", "none"], "--calibration must be one of lab, full")):
+                          (["--calibration", "none"], "--calibration must be one of lab, full"),
+                          (["--loop", "half"], "--loop must be one of closed, open")):
         result = run_cli("build", *args)
         assert result.returncode == 2, result.stderr
         assert message in result.stderr and "Traceback" not in result.stderr
@@ -168,7 +169,9 @@ def test_campaign_bad_options_get_one_line_errors(tmp_path):
                           (["--trials", "2", "--perception", "hough"],
                            "--perception must be one of robust, lab"),
                           (["--trials", "2", "--calibration", "none"],
-                           "--calibration must be one of lab, full")):
+                           "--calibration must be one of lab, full"),
+                          (["--trials", "2", "--loop", "half"],
+                           "--loop must be one of closed, open")):
         result = run_cli("campaign", *args, "--out", str(tmp_path))
         assert result.returncode == 2, result.stderr
         assert message in result.stderr and "Traceback" not in result.stderr

@@ -44,6 +44,7 @@ from drake_bridge.visualization import rgb_array
 
 PERCEPTION_RATE_HZ = 4.0  # while the planner looks; no frames otherwise
 MAX_SIM_TIME_S = 600.0
+LOOPS = ("closed", "open")
 
 
 @dataclass
@@ -55,6 +56,7 @@ class BuildOptions:
     perception_rate_hz: float = PERCEPTION_RATE_HZ
     # Faults injected between the planner and the cup (faults.py): tests, ablations.
     faults: tuple[VacuumFaultSpec, ...] = ()
+    loop: str = "closed"              # closed | open (the lab's: one frame, nothing measured)
 
     def __post_init__(self):
         from drake_bridge.perception.calibration import KINDS
@@ -65,6 +67,9 @@ class BuildOptions:
         if self.calibration not in KINDS:
             raise UsageError(f"BuildOptions.calibration must be one of {', '.join(KINDS)}; "
                              f"got {self.calibration!r}")
+        if self.loop not in LOOPS:
+            raise UsageError(f"BuildOptions.loop must be one of {', '.join(LOOPS)}; "
+                             f"got {self.loop!r}")
 
 
 @dataclass
@@ -121,7 +126,8 @@ def build_diagram(scenario: Scenario, design: BridgeDesign, options: BuildOption
         else None
     # The planner looks for what it placed as far as this pipeline may be off.
     planner_config = dataclasses.replace(
-        options.planner, position_error=expected_position_error(calibration, options.method))
+        options.planner, position_error=expected_position_error(calibration, options.method),
+        loop=options.loop)
     planner = builder.AddNamedSystem("bridge_planner", BridgePlanner(
         scenario, design, centre, planner_config, progress))
     builder.Connect(perception.GetOutputPort("detections"), planner.GetInputPort("detections"))
@@ -172,6 +178,7 @@ class BuildReport:
     perception: str
     files: dict = field(default_factory=dict)
     placed_stand: bool = False   # what was placed stands (`stands`: the whole bridge does)
+    loop: str = "closed"         # closed (every placement measured) | open (the lab's)
     # Every trajectory sent to the arm (PlannedMove, the way home included), in order;
     # written to moves.json beside report.json, not into it.
     moves: list = field(default_factory=list, repr=False, compare=False)
@@ -301,7 +308,8 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
         time.perf_counter() - wall0, stop_reason, events, placements,
         outcome.predicted_margin_mm, outcome.achieved_margin_mm, outcome.max_move_mm,
         dataclasses.asdict(h.calibration.report), options.method,
-        placed_stand=outcome.placed_stand, moves=[m.move for m in status.sent])
+        placed_stand=outcome.placed_stand, loop=options.loop,
+        moves=[m.move for m in status.sent])
     if out_dir is not None:
         from drake_bridge.task.figures import write_figures
         report.files = write_figures(Path(out_dir), h, context, design, outcome, first_frame,

@@ -23,14 +23,14 @@ from drake_bridge.outputs import write_text
 
 
 def _trial(args):
-    design, seed, scenario_path, method, calibration = args
+    design, seed, scenario_path, method, calibration, loop = args
     from drake_bridge.scenario import load_scenario
     from drake_bridge.task.build import BuildOptions, build
 
     t0 = time.perf_counter()
     try:
         r = build(load_scenario(scenario_path), design, seed,
-                  options=BuildOptions(method=method, calibration=calibration))
+                  options=BuildOptions(method=method, calibration=calibration, loop=loop))
     except Exception as e:  # a crash is a result too; the campaign goes on
         return {"design": design, "seed": seed, "stands": False, "levels": 0,
                 "span_mm": 0.0, "sticks_placed": 0, "failure": f"crash: {type(e).__name__}: {e}",
@@ -118,17 +118,17 @@ def _write(out_dir: Path, results: list[dict], trials: int, first_seed: int, des
     return data
 
 
-def _scenario_identity(scenario_path, method: str = "robust",
-                       calibration: str = "full") -> dict:
+def _scenario_identity(scenario_path, method: str = "robust", calibration: str = "full",
+                       loop: str = "closed") -> dict:
     """What a campaign's trials depend on besides design and seed: the scenario (its
-    file's bytes; the default scenario by name) and the perception pipeline."""
+    file's bytes; the default scenario by name), the perception pipeline and the loop."""
     import hashlib
 
     from drake_bridge.paths import default_scenario_file
     path = Path(scenario_path) if scenario_path else Path(default_scenario_file())
     return {"scenario": str(scenario_path) if scenario_path else "default",
             "scenario_sha256": hashlib.sha256(path.read_bytes()).hexdigest()[:16],
-            "perception": method, "calibration": calibration}
+            "perception": method, "calibration": calibration, "loop": loop}
 
 
 def _previous(out_dir: Path, resume: bool, force: bool, wanted, identity) -> tuple[list, list]:
@@ -159,12 +159,14 @@ def _previous(out_dir: Path, resume: bool, force: bool, wanted, identity) -> tup
                          f"(sha {sha}), not on {identity['scenario']!r} "
                          f"(sha {identity['scenario_sha256']}); give another --out")
     # Campaigns written before the pipeline options ran the only pipeline there was.
-    pipeline = (data.get("perception", "robust"), data.get("calibration", "full"))
-    if pipeline != (identity["perception"], identity["calibration"]):
+    pipeline = (data.get("perception", "robust"), data.get("calibration", "full"),
+                data.get("loop", "closed"))
+    if pipeline != (identity["perception"], identity["calibration"], identity["loop"]):
         raise UsageError(f"--resume: {path} was run with --perception {pipeline[0]} "
-                         f"--calibration {pipeline[1]}, not --perception "
-                         f"{identity['perception']} --calibration {identity['calibration']}; "
-                         "give the same options or another --out")
+                         f"--calibration {pipeline[1]} --loop {pipeline[2]}, not "
+                         f"--perception {identity['perception']} --calibration "
+                         f"{identity['calibration']} --loop {identity['loop']}; give the "
+                         "same options or another --out")
     extra = sorted(keys - wanted)
     if extra:
         raise UsageError(f"--resume: {path} holds {len(extra)} trials this campaign would not "
@@ -209,7 +211,7 @@ def run_campaign(trials: int, designs: list[str], workers: int | None = None,
                  out_dir: str | Path = "out/campaign", scenario_path: str | None = None,
                  first_seed: int = 0, stream=sys.stdout, resume: bool = False,
                  force: bool = False, method: str = "robust",
-                 calibration: str = "full") -> dict:
+                 calibration: str = "full", loop: str = "closed") -> dict:
     """Run the trials; with `resume`, the trials already in out_dir/campaign.json (an
     interrupted run with the same designs and seeds) are kept and not run again. Ctrl-C or
     SIGTERM stops every worker within seconds and keeps the finished trials."""
@@ -217,11 +219,11 @@ def run_campaign(trials: int, designs: list[str], workers: int | None = None,
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     from drake_bridge.task.build import BuildOptions
-    BuildOptions(method=method, calibration=calibration)  # bad names: before any worker
-    jobs = [(d, first_seed + k, scenario_path, method, calibration)
+    BuildOptions(method=method, calibration=calibration, loop=loop)  # bad names: now
+    jobs = [(d, first_seed + k, scenario_path, method, calibration, loop)
             for d in designs for k in range(trials)]
     wanted = {(job[0], job[1]) for job in jobs}
-    identity = _scenario_identity(scenario_path, method, calibration)
+    identity = _scenario_identity(scenario_path, method, calibration, loop)
     results, runs = _previous(out_dir, resume, force, wanted, identity)
     have = {(r["design"], r["seed"]) for r in results}
     todo = [job for job in jobs if (job[0], job[1]) not in have]

@@ -18,6 +18,7 @@ from drake_bridge.robot import MIN_PICK_RADIUS, base_radius
 from drake_bridge.scenario import Random, StickPose, footprint_gap, stick_fits
 from drake_bridge.task.context import PlanningContext
 from drake_bridge.task.measure import measure_last
+from drake_bridge.task.open_loop import open_loop_view
 from drake_bridge.task.receding import (
     NextTarget,
     measured_placements,
@@ -40,7 +41,9 @@ from drake_bridge.task.state import (
 
 def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections, q,
                      t: float) -> TaskState:
-    if s.cycle is not None and not s.cycle.aborted and s.cycle.kind == "place":
+    if ctx.cfg.loop == "open":
+        s, detections = open_loop_view(ctx, s, detections, t)
+    elif s.cycle is not None and not s.cycle.aborted and s.cycle.kind == "place":
         s = measure_last(ctx, s, detections, t)
         if s.phase is not Phase.OBSERVE:
             return s
@@ -245,7 +248,9 @@ def plan_turn(ctx: PlanningContext, s: TaskState, d, target: NextTarget, index: 
         if found is None:
             continue
         move, home, trajectory = found.move, found.home, found.trajectory
-        cycle = make_cycle(index, (d.x, d.y), (d.x, d.y), move, home, kind="turn")
+        cycle = dataclasses.replace(
+            make_cycle(index, (d.x, d.y), (d.x, d.y), move, home, kind="turn"),
+            yaw_after_deg=turned.yaw_deg)
         s = ctx.event(s, t, "turned_stick",
                         f"placement {index}: no split places the stick at ({d.x:.3f}, "
                         f"{d.y:.3f}) m from its yaw {d.yaw_deg:.0f} deg; it is turned "

@@ -85,7 +85,8 @@ class Cycle:
     end_time: float            # back home
     aborted: bool = False
     grip_confirmed: bool = False
-    kind: str = "place"        # or "turn": the stick is put back down where it lay, turned;
+    kind: str = "place"        # or "turn" (put back down where it lay, turned) or "clear"
+    yaw_after_deg: float = math.nan  # a turn's: the yaw the stick is put down at
 
 
 @dataclass(frozen=True)
@@ -123,6 +124,7 @@ class TaskState:
     done_time: float = math.nan
     stop_reason: str = ""
     last_release: float = math.nan
+    frame: object = None   # the open loop's one frame (Detections): seen once, at the start
     sent: tuple[SentMove, ...] = ()   # every trajectory sent to the arm, in order
 
     def __deepcopy__(self, memo):
@@ -144,6 +146,9 @@ class PlannerConfig:
     # m: how far the perception pipeline may see a stick from where it is; the build sets
     # it from its calibration and method (perception.calibration.expected_position_error).
     position_error: float = 0.0
+    # "closed": every placement measured and the rest re-planned on what was built;
+    # "open": the lab's way, one frame at the start and every placement taken as planned.
+    loop: str = "closed"
 
     def release_gate(self) -> float:
         """How far from its release a placed stick is looked for (m)."""
