@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -10,8 +11,16 @@ from pydrake.systems.sensors import ImageRgba8U
 
 
 def start_meshcat() -> Meshcat:
-    """A Meshcat server bound to localhost only (the default binds every interface)."""
-    return Meshcat(MeshcatParams(host="localhost"))
+    """A Meshcat server bound to localhost only (the default binds every interface). It
+    records a replay written to a file; its "listening on http://..." line is not printed,
+    since nothing is served once the run ends."""
+    drake_logger = logging.getLogger("drake")
+    level = drake_logger.level
+    drake_logger.setLevel(logging.WARNING)
+    try:
+        return Meshcat(MeshcatParams(host="localhost"))
+    finally:
+        drake_logger.setLevel(level)
 
 
 def write_html_replay(visualizer: MeshcatVisualizer, meshcat: Meshcat, path: str | Path) -> Path:

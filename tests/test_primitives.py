@@ -181,3 +181,19 @@ def test_a_far_pick_climbs_clear_of_the_built_towers(default_scenario):
     assert climbs
     for a, m in zip(plan.assignments, plan.moves):
         assert carry_clearance(kin, _carry_samples(m), targets[:a.placement])[0] >= CARRY_CLEARANCE
+
+
+def test_toppras_line_for_a_path_it_cannot_time_is_counted_not_printed(caplog):
+    # The planner turns such a path into a PlanningError and goes on; other Drake errors
+    # still reach the terminal.
+    import logging
+
+    from drake_bridge.motion import primitives
+
+    drake_logger = logging.getLogger("drake")
+    before = primitives._UntimedPathFilter.untimed
+    with caplog.at_level(logging.INFO):
+        drake_logger.error("Toppra failed to find the maximum path acceleration at knot 3/9.")
+        drake_logger.error("Something else went wrong.")
+    assert [r.getMessage() for r in caplog.records] == ["Something else went wrong."]
+    assert primitives._UntimedPathFilter.untimed == before + 1

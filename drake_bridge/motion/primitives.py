@@ -11,6 +11,7 @@ ends at rest.
 from __future__ import annotations
 
 import copy
+import logging
 import math
 from dataclasses import dataclass, field
 
@@ -121,6 +122,25 @@ def cartesian_segment(kin: UR3Kinematics, X_a: np.ndarray, X_b: np.ndarray, q_st
         samples.append(q)
         q_prev = q
     return np.array(samples)
+
+
+class _UntimedPathFilter(logging.Filter):
+    """TOPPRA logs an ERROR for every path it cannot time. Here such a path is a candidate
+    (a split, a turn) that _toppra turns into a PlanningError, which the planner drops for
+    the next candidate or reports as an event: the line in the middle of a build that goes
+    on is noise. Kept out of the terminal and counted (`untimed`)."""
+
+    untimed = 0
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if record.getMessage().startswith("Toppra failed to find"):
+            type(self).untimed += 1
+            return False
+        return True
+
+
+if not any(isinstance(f, _UntimedPathFilter) for f in logging.getLogger("drake").filters):
+    logging.getLogger("drake").addFilter(_UntimedPathFilter())
 
 
 def _toppra(path, plant, v, a):
