@@ -1,6 +1,7 @@
 """The `drake-bridge` command line.
 
-Exit codes: 0 done; 2 bad input (a scenario, option, design or file: one line naming it and
+Exit codes: 0 done; 1 the run ended but its result is a failure (`build`: the bridge does
+not stand or is not complete; `golden`: differences); 2 bad input (a scenario, option, design or file: one line naming it and
 what is allowed); 3 an internal failure (one line; the traceback with --debug); 130
 interrupted (Ctrl-C or SIGTERM; whatever was finished is kept). Nothing prints a traceback
 unless --debug is given. Outputs are checked before any work starts.
@@ -19,6 +20,7 @@ from drake_bridge.layout import stick_poses
 from drake_bridge.outputs import check_out_file, prepare_out_dir
 from drake_bridge.scenario import load_scenario as _load_data
 
+EXIT_FAILED = 1
 EXIT_USAGE = 2
 EXIT_INTERNAL = 3
 EXIT_INTERRUPTED = 130
@@ -107,7 +109,7 @@ def _golden(args) -> int:
     print("golden: the open-loop plan and the closed-loop build's moves match the goldens"
           if not problems else
           f"golden: {len(problems)} differences (drake-bridge golden --update to accept)")
-    return 0 if not problems else 1
+    return 0 if not problems else EXIT_FAILED
 
 
 def _perceive(args) -> int:
@@ -185,7 +187,8 @@ def _build(args) -> int:
     print(f"build: {report.outcome_line()}")
     if args.out:
         print(f"build: wrote {', '.join(sorted(report.files.values()))}")
-    return 0
+    # A script (or CI) running a build learns from the exit code whether the bridge stands.
+    return 0 if report.stands and report.sticks_placed == report.sticks_total else EXIT_FAILED
 
 
 def _campaign(args) -> int:

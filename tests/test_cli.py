@@ -185,8 +185,9 @@ def test_build_runs_the_pipeline_it_is_given(tmp_path, lab_calibration):
     design = tmp_path / "one.yaml"
     design.write_text("name: one\nplacements:\n  - {level: 1, y_mm: 83}\n")
     out = tmp_path / "out"
-    assert main(["build", "--design", str(design), "--perception", "lab", "--calibration",
-                 "lab", "--out", str(out)]) == 0
+    code = main(["build", "--design", str(design), "--perception", "lab", "--calibration",
+                 "lab", "--out", str(out)])
     report = json.loads((out / "report.json").read_text())
+    assert code == (0 if report["stands"] else 1)     # the exit code says whether it stands
     assert report["perception"] == "lab" and report["calibration"]["kind"] == "lab"
     assert report["sticks_placed"] == 1 and report["placements"][0]["error_mm"] < 10.0
