@@ -307,3 +307,27 @@ def test_a_stick_on_the_towers_not_seen_whole_is_reported_and_the_build_stops(
     # With no drop near it, the same detection is not taken for a lost stick.
     s = _plan_from(default_scenario, "lab", [lying], next_placement=3, built=built)
     assert "stick_on_bridge" not in [e.kind for e in s.events]
+
+
+def test_a_stick_the_reports_arcsin_gives_no_yaw_is_turned_when_no_other_is_left(
+        default_scenario):
+    from drake_bridge.perception.detection import ARCSIN_NO_YAW, DetectedStick
+    # Only one stick, along the world y axis: the lab's method sees its blocks but gives it
+    # no yaw. It is picked at its centre and put back turned 90 deg (within 45 deg of x,
+    # where the arcsin works), to be seen again.
+    unyawed = DetectedStick(0.06, -0.18, 0.0125, math.nan, 0.0, (3, 4), False, ARCSIN_NO_YAW)
+    s = _plan_from(default_scenario, "lab", [unyawed])
+    assert s.phase is Phase.EXECUTE and s.cycle.kind == "turn"
+    assert s.cycle.stick_xy == (0.06, -0.18) and s.turned == ((0.06, -0.18),)
+    (turn,) = [e for e in s.events if e.kind == "turned_stick"]
+    assert "turned 90 deg where it lies to be seen again" in turn.detail
+    yaws = [math.degrees(math.atan2(w.X_WT[1, 0], w.X_WT[0, 0])) for w in s.sent[-1].move.waypoints
+            if w.label in ("pick", "place")]
+    assert abs((yaws[1] - yaws[0] + 180.0) % 360.0 - 180.0) == pytest.approx(90.0, abs=0.5)
+    # 50 mm from another stick (itself unusable), which the turn could sweep into: it is
+    # not turned, and the build says no stick is left.
+    neighbour = DetectedStick(0.06, -0.13, 0.0125, math.nan, 0.0, (), False,
+                              "no yellow or green block fits this purple block")
+    s = _plan_from(default_scenario, "lab", [unyawed, neighbour])
+    assert "turned_stick" not in [e.kind for e in s.events]
+    assert s.events[-1].kind == "no_stick"

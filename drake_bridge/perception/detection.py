@@ -274,7 +274,7 @@ def assemble_lab(blocks: list[Block], top_z: float = lab.STICK_HEIGHT) -> list[D
         ok = math.isfinite(yaw)
         sticks.append(DetectedStick(P.xy[0], P.xy[1], top_z - lab.STICK_HEIGHT / 2,
                                     yaw if ok else math.nan, 1.0 if ok else 0.0, used, ok,
-                                    "" if ok else "the report's arcsin ratio is above 1"))
+                                    "" if ok else ARCSIN_NO_YAW))
     return sticks
 
 
@@ -387,6 +387,9 @@ def assemble_robust(blocks: list[Block], top_z: float = lab.STICK_HEIGHT,
 
 
 METHODS = ("robust", "lab")
+# Why the report's method leaves a stick without a yaw: arcsin(dy / dx) of its blocks'
+# offsets is above 1 where |dy| > |dx|, a stick within 45 deg of the world y axis.
+ARCSIN_NO_YAW = "the report's arcsin ratio is above 1"
 
 
 def detect_sticks(rgb: np.ndarray, camera, method: str = "robust",

@@ -13,6 +13,7 @@ from drake_bridge import lab
 from drake_bridge.design.bridge import BridgeDesign
 from drake_bridge.motion.primitives import PlanningError
 from drake_bridge.motion.rotation import RotationError, plan_rotation
+from drake_bridge.perception.detection import ARCSIN_NO_YAW
 from drake_bridge.perception.system import Detections
 from drake_bridge.robot import MIN_PICK_RADIUS, base_radius
 from drake_bridge.scenario import Random, StickPose, footprint_gap, stick_fits
@@ -82,7 +83,7 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
                         f"{target.predicted_margin_mm:.2f} mm margin (design offset: "
                         f"{target.design_margin_mm:.2f} mm)", index)
     x, y, z, yaw = target_pose(ctx.design, target.placement)
-    candidates = []
+    candidates, unyawed = [], []
     for d in detections.sticks:
         xy = (d.x, d.y)
         if ctx.on_bridge(d, s) and not ctx.lost_on_site(d, s):
@@ -90,12 +91,20 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
         if any(same_stick(xy, a) for a in s.avoid):
             continue
         if not d.resolved:
+            if d.reason == ARCSIN_NO_YAW and ctx.cfg.loop == "closed":
+                s = ctx.report_once(s, t, "unresolved_stick", xy,
+                                    f"stick at ({d.x:.3f}, {d.y:.3f}) m not resolved by "
+                                    f"perception ({d.reason}); turned where it lies to be "
+                                    "seen again if no other stick is left")
+                unyawed.append(d)
+                continue
             s = ctx.report_once(s, t, "unresolved_stick", xy,
                                   f"stick at ({d.x:.3f}, {d.y:.3f}) m not resolved by "
                                   f"perception ({d.reason}); not picked")
             continue
         candidates.append(d)
     candidates.sort(key=lambda d: math.hypot(d.x - x, d.y - y))
+    unyawed.sort(key=lambda d: math.hypot(d.x - x, d.y - y))
     for d in candidates:
         planned, s = plan_cycle(ctx, s, d, target, index, q, t)
         if planned is not None:
@@ -104,6 +113,13 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
         if sum(same_stick((d.x, d.y), a) for a in s.turned) >= MAX_TURNS:
             continue
         planned, s = plan_turn(ctx, s, d, target, index, q, t, detections.sticks)
+        if planned is not None:
+            return planned
+    for d in unyawed:  # none at all: turn one the report's arcsin could not yaw (the
+        #                closed loop sees it again; the open loop could not)
+        if sum(same_stick((d.x, d.y), a) for a in s.turned) >= MAX_TURNS:
+            continue
+        planned, s = plan_blind_turn(ctx, s, d, index, q, t, detections.sticks)
         if planned is not None:
             return planned
     s = ctx.event(s, t, "no_stick",
@@ -264,3 +280,48 @@ def plan_turn(ctx: PlanningContext, s: TaskState, d, target: NextTarget, index: 
             reported=tuple((k, w) for k, w in s.reported
                            if not (k == "plan_failed" and same_stick(w, here)))), s
     return None, s
+
+
+def plan_blind_turn(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, others):
+    """Turn by 90 deg, where it lies, a stick the report's arcsin gave no yaw (its axis is
+    within 45 deg of the world y axis, so turned it is within 45 deg of x, where the
+    arcsin works): picked at its centre, put down there. Every yaw it may have is checked
+    to keep the turned footprint clear of the other sticks (a stick of unknown yaw: the
+    disc it may cover). (the new state in 'execute', s) or (None, s)."""
+    here = (d.x, d.y, lab.STICK_HEIGHT)
+    reach = math.hypot(lab.STICK_LENGTH, lab.STICK_WIDTH) / 2
+    for o in others:
+        if o is d:
+            continue
+        if math.isfinite(o.yaw_deg):
+            gaps = [footprint_gap(StickPose(d.x, d.y, a), StickPose(o.x, o.y, o.yaw_deg))
+                    for a in np.linspace(45.0, 225.0, 9)]
+            if min(gaps) < TURN_CLEARANCE:
+                return None, s
+        elif math.hypot(o.x - d.x, o.y - d.y) < 2 * reach + TURN_CLEARANCE:
+            return None, s
+    if not all(stick_fits(StickPose(d.x, d.y, a), ctx.scenario.markers)
+               for a in np.linspace(45.0, 225.0, 9)):
+        return None, s
+    built = ctx.built_centres(s)
+    splits = []
+    for bias in np.arange(-180.0, 180.0, 30.0):
+        try:
+            splits.append(plan_rotation(ctx.kin, here, here, 90.0, 180.0, bias, False,
+                                        biases=[bias]))
+        except (RotationError, PlanningError):
+            continue
+    found, _ = ctx.placements.plan(StickPose(d.x, d.y, 90.0), (d.x, d.y), splits, here,
+                                   ctx.design, 0, q, t, slide_in=False, built=built)
+    if found is None:
+        return None, s
+    move, home, trajectory = found.move, found.home, found.trajectory
+    cycle = make_cycle(index, (d.x, d.y), (d.x, d.y), move, home, kind="turn")
+    s = ctx.event(s, t, "turned_stick",
+                  f"placement {index}: no stick with a yaw is left; the stick at "
+                  f"({d.x:.3f}, {d.y:.3f}) m, which the report's arcsin gives no yaw, is "
+                  "turned 90 deg where it lies to be seen again", index)
+    s = ctx.send(s, t, "turn", index, move, trajectory, home.end_time())
+    return dataclasses.replace(
+        s, phase=Phase.EXECUTE, trajectory=trajectory, suction=tuple(move.suction),
+        cycle=cycle, turned=s.turned + ((d.x, d.y),)), s
