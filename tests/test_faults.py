@@ -96,3 +96,37 @@ def test_lost_over_target_goes_at_the_waypoint_above_the_target_even_after_an_ab
                         sent=s.sent + (SentMove(6.6, "abort", 0, home),))
     fault.get_input_port(1).FixValue(context, aborted)
     assert command(fault, context, 6.7) == 0.0
+
+
+def test_a_detection_offset_shifts_only_the_frames_after_it_starts():
+    from drake_bridge.perception.detection import DetectedStick
+    from drake_bridge.perception.system import Detections
+    from drake_bridge.task.faults import DetectionOffset, DetectionOffsetSpec
+
+    offset = DetectionOffset(DetectionOffsetSpec(dx_mm=2.0, dy_mm=-5.0, from_time_s=4.0))
+    context = offset.CreateDefaultContext()
+    stick = DetectedStick(0.1, 0.2, 0.0125, 30.0, 1.0)
+    for t, expected in ((3.9, (0.1, 0.2)), (4.0, (0.102, 0.195))):
+        offset.get_input_port(0).FixValue(context, Detections(t, 1, (stick,)))
+        (seen,) = offset.get_output_port(0).Eval(context).sticks
+        assert (seen.x, seen.y) == pytest.approx(expected) and seen.yaw_deg == 30.0
+    with pytest.raises(UsageError, match=r"dy_mm must be in \[-100, 100\] mm"):
+        DetectionOffsetSpec(dx_mm=0.0, dy_mm=250.0)
+
+
+def test_the_planner_meets_a_bumped_camera_through_its_detections(default_scenario,
+                                                                  full_calibration):
+    # The camera bumped 4 mm along +y after the pick was planned: the arm places the stick
+    # where it was sent, and the planner, which only sees detections, measures it 4 mm off.
+    from drake_bridge.design import get_design
+    from drake_bridge.design.bridge import BridgeDesign
+    from drake_bridge.task.build import BuildOptions, build
+    from drake_bridge.task.faults import DetectionOffsetSpec
+
+    lab = get_design("lab")
+    design = BridgeDesign(lab.name, lab.placements[:1], lab.centre_xy)
+    report = build(default_scenario, design, options=BuildOptions(
+        faults=(DetectionOffsetSpec(dx_mm=0.0, dy_mm=4.0, from_time_s=5.0),)))
+    (p,) = report.placements
+    assert p["error_mm"] < 3.0
+    assert p["camera"]["y"] - p["released"]["y"] == pytest.approx(0.004, abs=0.001)

@@ -36,7 +36,12 @@ from drake_bridge.robot import robot_kinematics
 from drake_bridge.scenario import Scenario
 from drake_bridge.sessions.calibration import calibration_for
 from drake_bridge.station import add_station
-from drake_bridge.task.faults import VacuumFault, VacuumFaultSpec
+from drake_bridge.task.faults import (
+    DetectionOffset,
+    DetectionOffsetSpec,
+    VacuumFault,
+    VacuumFaultSpec,
+)
 from drake_bridge.task.outcome import OutcomeRecorder, measure_outcome
 from drake_bridge.task.planner import BridgePlanner
 from drake_bridge.task.state import Phase, PlannerConfig
@@ -54,8 +59,9 @@ class BuildOptions:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     max_sim_time_s: float = MAX_SIM_TIME_S
     perception_rate_hz: float = PERCEPTION_RATE_HZ
-    # Faults injected between the planner and the cup (faults.py): tests, ablations.
-    faults: tuple[VacuumFaultSpec, ...] = ()
+    # Faults injected by systems in the diagram (faults.py): between the planner and the
+    # cup (VacuumFaultSpec), between perception and the planner (DetectionOffsetSpec).
+    faults: tuple[VacuumFaultSpec | DetectionOffsetSpec, ...] = ()
     loop: str = "closed"              # closed | open (the lab's: one frame, nothing measured)
 
     def __post_init__(self):
@@ -130,7 +136,12 @@ def build_diagram(scenario: Scenario, design: BridgeDesign, options: BuildOption
         loop=options.loop)
     planner = builder.AddNamedSystem("bridge_planner", BridgePlanner(
         scenario, design, centre, planner_config, progress))
-    builder.Connect(perception.GetOutputPort("detections"), planner.GetInputPort("detections"))
+    detections = perception.GetOutputPort("detections")
+    for i, spec in enumerate(f for f in options.faults if isinstance(f, DetectionOffsetSpec)):
+        offset = builder.AddNamedSystem(f"detection_offset_{i}", DetectionOffset(spec))
+        builder.Connect(detections, offset.get_input_port(0))
+        detections = offset.get_output_port(0)
+    builder.Connect(detections, planner.GetInputPort("detections"))
     builder.Connect(planner.GetOutputPort("perceive"), perception.GetInputPort("enabled"))
     builder.Connect(station.plant.get_state_output_port(station.models.arm),
                     planner.GetInputPort("arm_state"))
@@ -138,9 +149,10 @@ def build_diagram(scenario: Scenario, design: BridgeDesign, options: BuildOption
     builder.Connect(planner.GetOutputPort("trajectory"),
                     station.controller.GetInputPort("trajectory"))
     suction_on = planner.GetOutputPort("suction_on")
-    if options.faults:   # between the planner's command and the cup
+    vacuum_faults = tuple(f for f in options.faults if isinstance(f, VacuumFaultSpec))
+    if vacuum_faults:   # between the planner's command and the cup
         fault = builder.AddNamedSystem("vacuum_fault", VacuumFault(
-            options.faults, planner.GetOutputPort("status").Allocate().get_value(),
+            vacuum_faults, planner.GetOutputPort("status").Allocate().get_value(),
             options.planner.update_period))
         builder.Connect(suction_on, fault.GetInputPort("suction_on"))
         builder.Connect(planner.GetOutputPort("status"), fault.GetInputPort("status"))

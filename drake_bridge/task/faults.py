@@ -11,11 +11,17 @@ told to spoil it holds the vacuum off over part of the cycle, and the physics do
   lost_over_target the vacuum goes at the waypoint 5 cm above the target, so the stick falls
                    onto what is built there (the first carry)
 
-Tests and the ablation use it through BuildOptions(faults=(VacuumFaultSpec(...), ...)).
+DetectionOffset sits between perception and the planner: from a time on, every stick it
+reports is shifted by a fixed offset, as if the camera had been bumped after it was
+calibrated.
+
+Tests and the ablation use them through BuildOptions(faults=(VacuumFaultSpec(...),
+DetectionOffsetSpec(...), ...)).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -24,6 +30,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_bridge.errors import UsageError
 from drake_bridge.motion.primitives import SUCTION_DWELL
+from drake_bridge.perception.system import Detections
 
 FAULT_KINDS = ("no_seal", "lost_mid_carry", "lost_over_target")
 
@@ -118,3 +125,55 @@ class VacuumFault(LeafSystem):
                         vacuum_off_from(self._faults[i], status) - 1e-9:
                     on = 0.0
         output.SetAtIndex(0, on if math.isfinite(on) else 0.0)
+
+
+MAX_OFFSET_MM = 100.0
+
+
+@dataclass(frozen=True)
+class DetectionOffsetSpec:
+    """Every detection from `from_time_s` on shifted by (dx_mm, dy_mm) in the world."""
+
+    dx_mm: float
+    dy_mm: float
+    from_time_s: float = 0.0
+
+    def __post_init__(self):
+        for name in ("dx_mm", "dy_mm"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and abs(value) <= MAX_OFFSET_MM):
+                raise UsageError(f"detection offset {name} must be in [-{MAX_OFFSET_MM:g}, "
+                                 f"{MAX_OFFSET_MM:g}] mm, got {value!r}")
+        if not (math.isfinite(self.from_time_s) and self.from_time_s >= 0.0):
+            raise UsageError(f"detection offset from_time_s must be >= 0, got "
+                             f"{self.from_time_s!r}")
+
+
+def offset_detections(spec: DetectionOffsetSpec, detections: Detections) -> Detections:
+    """The frame as the planner gets it under `spec`."""
+    if not detections.time >= spec.from_time_s:
+        return detections
+    dx, dy = spec.dx_mm / 1000.0, spec.dy_mm / 1000.0
+    return dataclasses.replace(detections, sticks=tuple(
+        dataclasses.replace(d, x=d.x + dx, y=d.y + dy) for d in detections.sticks))
+
+
+class DetectionOffset(LeafSystem):
+    """Perception's detections, shifted from a time on (the camera bumped).
+
+    Input ports:
+      detections: perception's frame (abstract Detections).
+    Output ports:
+      detections: the same frame, every stick shifted once the frame's time is at least
+        the spec's from_time_s (abstract Detections).
+    """
+
+    def __init__(self, spec: DetectionOffsetSpec):
+        super().__init__()
+        self._spec = spec
+        self.DeclareAbstractInputPort("detections", AbstractValue.Make(Detections()))
+        self.DeclareAbstractOutputPort(
+            "detections", lambda: AbstractValue.Make(Detections()),
+            lambda context, out: out.set_value(
+                offset_detections(self._spec, self.get_input_port(0).Eval(context))),
+            {self.all_input_ports_ticket()})
