@@ -331,3 +331,17 @@ def test_a_stick_the_reports_arcsin_gives_no_yaw_is_turned_when_no_other_is_left
     s = _plan_from(default_scenario, "lab", [unyawed, neighbour])
     assert "turned_stick" not in [e.kind for e in s.events]
     assert s.events[-1].kind == "no_stick"
+
+
+def test_a_stick_on_top_seen_where_the_one_below_was_measured_is_the_new_one(
+        default_scenario):
+    # Measured (optimal seed 2): a level's offset equal to the camera's parallax over one
+    # level puts the new stick, carried to the level below, where that one was measured;
+    # it hides it, and it lies where it was released: it is the new one.
+    from drake_bridge.task.receding import MeasuredStick
+
+    planner, state, frame = _planner_state(default_scenario, [(0.2705, 0.3285)])
+    state = dataclasses.replace(state, built=(MeasuredStick(0, 1, 0.27, 0.343, 90.0),
+                                              MeasuredStick(2, 2, 0.2705, 0.3287, 90.0)))
+    s = measure_last(planner.context, state, frame, 10.0)
+    assert s.next_placement == 5 and abs(s.built[-1].y - 0.3285) < 1e-9

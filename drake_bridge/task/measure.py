@@ -10,7 +10,7 @@ from drake_bridge import lab
 from drake_bridge.perception.system import Detections
 from drake_bridge.task.context import PlanningContext
 from drake_bridge.task.receding import MeasuredStick
-from drake_bridge.task.state import BUILT_SEEN, TaskState
+from drake_bridge.task.state import BUILT_SEEN, RELEASE_GATE, TaskState
 
 
 def measure_last(ctx: PlanningContext, s: TaskState, detections: Detections,
@@ -35,8 +35,13 @@ def measure_last(ctx: PlanningContext, s: TaskState, detections: Detections,
         dist = math.hypot(p[0] - ref[0], p[1] - ref[1])
         if not math.isfinite(dist):
             continue
-        if ctx.built_seen(d, s) < min(BUILT_SEEN, dist):
-            continue   # a built stick seen again where it was measured, not the new one
+        if dist > RELEASE_GATE and ctx.built_seen(d, s) < BUILT_SEEN:
+            # A built stick seen again where it was measured, farther from the release
+            # than a stick lands: not the new one (a pipeline's wide gate must not take
+            # the stick below, uncovered when the new one fell off, for it). Nearer, the
+            # release decides: a stick on top can be seen where the one below was measured
+            # (its offset equal to the camera's parallax over a level).
+            continue
         nearest = min(nearest, dist)
         # A stick seen where it was released but not resolved (the report's arcsin gives
         # no yaw for a stick along the bridge axis) is still where it landed: its position
