@@ -249,20 +249,22 @@ def _scenario_of(args):
     return scenario
 
 
+def _one_of(value: str, allowed, option: str) -> str:
+    if value not in allowed:
+        raise UsageError(f"{option} must be one of {', '.join(allowed)}; got {value!r}")
+    return value
+
+
 def _calibration_kind(kind: str) -> str:
     from drake_bridge.perception.calibration import KINDS
 
-    if kind not in KINDS:
-        raise UsageError(f"--calibration must be one of {', '.join(KINDS)}; got {kind!r}")
-    return kind
+    return _one_of(kind, KINDS, "--calibration")
 
 
 def _perception_method(method: str) -> str:
     from drake_bridge.perception.detection import METHODS
 
-    if method not in METHODS:
-        raise UsageError(f"--perception must be one of {', '.join(METHODS)}; got {method!r}")
-    return method
+    return _one_of(method, METHODS, "--perception")
 
 
 def _pipeline_options(parser) -> None:
@@ -282,9 +284,7 @@ def _loop_option(parser) -> None:
 def _loop(loop: str) -> str:
     from drake_bridge.task.build import LOOPS
 
-    if loop not in LOOPS:
-        raise UsageError(f"--loop must be one of {', '.join(LOOPS)}; got {loop!r}")
-    return loop
+    return _one_of(loop, LOOPS, "--loop")
 
 
 def make_parser() -> argparse.ArgumentParser:

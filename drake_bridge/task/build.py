@@ -67,15 +67,11 @@ class BuildOptions:
     def __post_init__(self):
         from drake_bridge.perception.calibration import KINDS
         from drake_bridge.perception.detection import METHODS
-        if self.method not in METHODS:
-            raise UsageError(f"BuildOptions.method must be one of {', '.join(METHODS)}; "
-                             f"got {self.method!r}")
-        if self.calibration not in KINDS:
-            raise UsageError(f"BuildOptions.calibration must be one of {', '.join(KINDS)}; "
-                             f"got {self.calibration!r}")
-        if self.loop not in LOOPS:
-            raise UsageError(f"BuildOptions.loop must be one of {', '.join(LOOPS)}; "
-                             f"got {self.loop!r}")
+        for name, allowed in (("method", METHODS), ("calibration", KINDS), ("loop", LOOPS)):
+            value = getattr(self, name)
+            if value not in allowed:
+                raise UsageError(f"BuildOptions.{name} must be one of {', '.join(allowed)}; "
+                                 f"got {value!r}")
 
 
 @dataclass

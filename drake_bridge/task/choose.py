@@ -251,15 +251,8 @@ def plan_turn(ctx: PlanningContext, s: TaskState, d, target: NextTarget, index: 
                                ctx.splits(turned, place_xyz, math.degrees(yaw)), place_xyz,
                                ctx.design, 0, q, t, slide_in=False, built=built)[0] is None:
             continue
-        # Every bias: the rule's own split can turn the cup through a yaw out of reach.
-        splits = []
-        for bias in np.arange(-180.0, 180.0, 30.0):
-            try:
-                splits.append(plan_rotation(ctx.kin, here, here, d.yaw_deg,
-                                            turned.yaw_deg, bias, False, biases=[bias]))
-            except (RotationError, PlanningError):
-                continue
-        found, _ = ctx.placements.plan(StickPose(d.x, d.y, d.yaw_deg), (d.x, d.y), splits,
+        found, _ = ctx.placements.plan(StickPose(d.x, d.y, d.yaw_deg), (d.x, d.y),
+                                       turn_splits(ctx, here, d.yaw_deg, turned.yaw_deg),
                                        here, ctx.design, 0, q, t, slide_in=False, built=built)
         if found is None:
             continue
@@ -282,6 +275,20 @@ def plan_turn(ctx: PlanningContext, s: TaskState, d, target: NextTarget, index: 
     return None, s
 
 
+def turn_splits(ctx: PlanningContext, here, yaw_from_deg: float, yaw_to_deg: float) -> list:
+    """The rotation splits that turn a stick lying at `here` from one yaw to another where
+    it lies, one per bias: the rule's own split can turn the cup through a yaw out of
+    reach."""
+    splits = []
+    for bias in np.arange(-180.0, 180.0, 30.0):
+        try:
+            splits.append(plan_rotation(ctx.kin, here, here, yaw_from_deg, yaw_to_deg, bias,
+                                        False, biases=[bias]))
+        except (RotationError, PlanningError):
+            continue
+    return splits
+
+
 def plan_blind_turn(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, others):
     """Turn by 90 deg, where it lies, a stick the report's arcsin gave no yaw (its axis is
     within 45 deg of the world y axis, so turned it is within 45 deg of x, where the
@@ -290,29 +297,21 @@ def plan_blind_turn(ctx: PlanningContext, s: TaskState, d, index: int, q, t: flo
     disc it may cover). (the new state in 'execute', s) or (None, s)."""
     here = (d.x, d.y, lab.STICK_HEIGHT)
     reach = math.hypot(lab.STICK_LENGTH, lab.STICK_WIDTH) / 2
+    may_lie = [StickPose(d.x, d.y, a) for a in np.linspace(45.0, 225.0, 9)]  # before, after
     for o in others:
         if o is d:
             continue
         if math.isfinite(o.yaw_deg):
-            gaps = [footprint_gap(StickPose(d.x, d.y, a), StickPose(o.x, o.y, o.yaw_deg))
-                    for a in np.linspace(45.0, 225.0, 9)]
-            if min(gaps) < TURN_CLEARANCE:
+            other = StickPose(o.x, o.y, o.yaw_deg)
+            if min(footprint_gap(p, other) for p in may_lie) < TURN_CLEARANCE:
                 return None, s
         elif math.hypot(o.x - d.x, o.y - d.y) < 2 * reach + TURN_CLEARANCE:
             return None, s
-    if not all(stick_fits(StickPose(d.x, d.y, a), ctx.scenario.markers)
-               for a in np.linspace(45.0, 225.0, 9)):
+    if not all(stick_fits(p, ctx.scenario.markers) for p in may_lie):
         return None, s
-    built = ctx.built_centres(s)
-    splits = []
-    for bias in np.arange(-180.0, 180.0, 30.0):
-        try:
-            splits.append(plan_rotation(ctx.kin, here, here, 90.0, 180.0, bias, False,
-                                        biases=[bias]))
-        except (RotationError, PlanningError):
-            continue
-    found, _ = ctx.placements.plan(StickPose(d.x, d.y, 90.0), (d.x, d.y), splits, here,
-                                   ctx.design, 0, q, t, slide_in=False, built=built)
+    found, _ = ctx.placements.plan(StickPose(d.x, d.y, 90.0), (d.x, d.y),
+                                   turn_splits(ctx, here, 90.0, 180.0), here, ctx.design, 0,
+                                   q, t, slide_in=False, built=ctx.built_centres(s))
     if found is None:
         return None, s
     move, home, trajectory = found.move, found.home, found.trajectory
