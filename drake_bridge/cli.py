@@ -192,24 +192,52 @@ def _build(args) -> int:
 
 
 def _campaign(args) -> int:
-    from drake_bridge.task.campaign import run_campaign
+    from drake_bridge.task.campaign import (
+        Cell,
+        Matrix,
+        load_matrix,
+        run_campaign,
+        split_pipeline,
+    )
 
-    designs = list(dict.fromkeys(_design_name(d) for d in args.design))
+    loops = [_loop(x) for x in args.loop or ["closed"]]
+    pipelines = [split_pipeline(p, "--pipeline") for p in args.pipeline or []]
+    if args.matrix is not None:
+        if args.pipeline or args.loop or args.design:
+            raise UsageError("--matrix FILE gives the designs, pipelines and loops; do not "
+                             "add --design, --pipeline or --loop")
+        m = load_matrix(args.matrix)
+        for d in m.designs:
+            _design_name(d)
+    elif pipelines or len(loops) > 1:
+        m = Matrix(designs=[_design_name(d) for d in args.design or ["lab"]],
+                   pipelines=[f"{a}+{b}" for a, b in pipelines] or
+                   [f"{_perception_method(args.method)}+{_calibration_kind(args.calibration)}"],
+                   loops=loops)
+    else:
+        m = None
+    trials = args.trials if args.trials is not None else (m.trials if args.matrix else None)
+    if trials is None:
+        raise UsageError("--trials is required (seeds per design), unless --matrix gives it")
+    first_seed = m.first_seed if args.matrix and args.first_seed is None else \
+        (args.first_seed or 0)
+    designs = list(dict.fromkeys(_design_name(d) for d in (args.design or ["lab"])))
     method = _perception_method(args.method)
     calibration = _calibration_kind(args.calibration)
-    loop = _loop(args.loop)
-    _bounded(args.trials, 1, MAX_TRIALS, "--trials")
-    _bounded(args.first_seed, 0, MAX_SEED - args.trials + 1, "--first-seed")
+    loop = loops[0]
+    _bounded(trials, 1, MAX_TRIALS, "--trials")
+    _bounded(first_seed, 0, MAX_SEED - trials + 1, "--first-seed")
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
     load_scenario(args.scenario)  # a bad scenario is reported before any worker starts
     prepare_out_dir(args.out)
-    data = run_campaign(args.trials, designs, args.workers, args.out, args.scenario,
-                        args.first_seed, resume=args.resume, force=args.force,
-                        method=method, calibration=calibration, loop=loop)
+    cells: list[Cell] | None = m.cells() if m is not None else None
+    data = run_campaign(trials, designs, args.workers, args.out, args.scenario,
+                        first_seed, resume=args.resume, force=args.force,
+                        method=method, calibration=calibration, loop=loop, cells=cells)
+    jobs = trials * (len(cells) if cells else len(designs))
     if not data["complete"]:
-        print(f"campaign: incomplete: {data['trials_done']} of "
-              f"{args.trials * len(designs)} trials")
+        print(f"campaign: incomplete: {data['trials_done']} of {jobs} trials")
     for name, s in data["designs"].items():
         median = s["span_mm"]["median"]
         print(f"campaign: {name}: {s['stood']}/{s['trials']} built and standing "
@@ -341,15 +369,24 @@ def make_parser() -> argparse.ArgumentParser:
     bld.set_defaults(run=_build)
 
     cam = sub.add_parser("campaign", help="many seeded builds across processes")
-    cam.add_argument("--trials", type=int, required=True, help="seeds per design")
+    cam.add_argument("--trials", type=int, default=None,
+                     help="seeds per design (per cell of a matrix)")
+    cam.add_argument("--matrix", default=None,
+                     help="FILE.yaml: trials, first_seed, designs, pipelines "
+                          "(PERCEPTION+CALIBRATION), loops; every cell runs the same seeds")
     cam.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     cam.add_argument("--design", action="append", default=None,
                      help="a design to run: lab | harmonic | optimal | FILE.yaml/.json "
                           "(repeat for several; default lab)")
     _scenario_options(cam)
     _pipeline_options(cam)
-    _loop_option(cam)
-    cam.add_argument("--first-seed", type=int, default=0, help="seed of the first trial")
+    cam.add_argument("--pipeline", action="append", default=None,
+                     help="PERCEPTION+CALIBRATION, e.g. lab+lab (repeat for a matrix; "
+                          "replaces --perception and --calibration)")
+    cam.add_argument("--loop", action="append", default=None,
+                     help="closed | open (repeat for a matrix; default closed)")
+    cam.add_argument("--first-seed", type=int, default=None,
+                     help="seed of the first trial (default 0)")
     cam.add_argument("--out", default="out/campaign", help="output folder")
     cam.add_argument("--resume", action="store_true",
                      help="keep the trials already in OUT/campaign.json; run the rest")
@@ -375,8 +412,6 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
         signal.signal(signal.SIGTERM, _terminate)
-    if getattr(args, "command", None) == "campaign" and args.design is None:
-        args.design = ["lab"]
     try:
         return args.run(args)
     except DrakeBridgeError as e:

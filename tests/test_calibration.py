@@ -120,3 +120,27 @@ def test_a_pipelines_expected_error_covers_what_it_measures(default_scenario, tm
         assert r.resolved >= 5
         assert r.position_mm_p50_max[1] <= bound_mm
     assert bound_mm < (2.0 if (method, kind) == ("robust", "full") else 20.0)
+
+
+def test_the_lab_models_camera_centre_carries_a_stack_to_its_height(default_scenario,
+                                                                     lab_calibration):
+    from drake_bridge import lab
+    from drake_bridge.perception.calibration import LAB_FIT_HEIGHT, camera_centre
+    from drake_bridge.scenario import camera_fx
+
+    truth = true_camera_model(default_scenario.camera)
+    c = camera_centre(lab_calibration, camera_fx(default_scenario.camera))
+    # Straight down from the image centre's world point: the lens tilt (2.5 deg at 0.92 m)
+    # puts the real centre ~40 mm beside it; the barrel lens makes beta, and so the
+    # height, a few % off.
+    tilt = math.radians(math.hypot(*default_scenario.camera.lens.tilt_deg))
+    assert np.linalg.norm(c[:2] - truth.X_WC[:2, 3]) < 0.92 * math.tan(tilt) + 0.005
+    assert abs(c[2] - truth.X_WC[2, 3]) < 0.05 * truth.X_WC[2, 3]
+    # A block top 4 levels up at the bridge, seen by the lab model on its plane, is ~18 mm
+    # out; carried along the model's ray to its height, within the tilt's share (~5 mm).
+    p = np.array([*lab.BRIDGE_CENTRE_XY, 5 * lab.STICK_HEIGHT]) + [0.0, 0.08, 0.0]
+    seen = lab_calibration.camera.back_project(truth.project(p[None]), LAB_FIT_HEIGHT)[0, :2]
+    k = (p[2] - c[2]) / (LAB_FIT_HEIGHT - c[2])
+    carried = c[:2] + k * (seen - c[:2])
+    assert np.linalg.norm(seen - p[:2]) > 0.015
+    assert np.linalg.norm(carried - p[:2]) < 0.92 * math.tan(tilt) * 0.1 / 0.8 + 0.003

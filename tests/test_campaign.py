@@ -23,7 +23,7 @@ def test_summary_counts_success_spans_and_failure_seeds(tmp_path):
 
 
 def first_run(args):
-    design, seed, _, method, calibration, loop = args
+    _, design, seed, _, method, calibration, loop = args
     assert (method, calibration, loop) == ("robust", "full", "closed")
     return trial(design, seed, 240.0 + seed, "fell" if seed == 1 else "")
 
@@ -53,3 +53,63 @@ def test_a_campaign_keeps_every_finished_trial_and_resumes(tmp_path, monkeypatch
     assert data["complete"] and [t.get("run") for t in data["trials"]] == [None, None, "second"]
     on_disk = json.loads((tmp_path / "campaign.json").read_text())
     assert on_disk["complete"] and on_disk["trials_done"] == 3
+
+
+def matrix_run(args):
+    label, design, seed, _, method, calibration, loop = args
+    assert label == f"{design} {method}+{calibration} {loop}"
+    fell = method == "lab" and loop == "open" and seed == 1
+    return dict(trial(design, seed, 240.0 + seed, "fell" if fell else ""), cell=label,
+                perception=method, calibration=calibration, loop=loop,
+                placement_error_mm=[1.0 + seed, 2.0])
+
+
+def test_a_matrix_campaign_runs_every_cell_for_the_same_seeds(tmp_path, monkeypatch,
+                                                              full_calibration):
+    import io
+
+    from drake_bridge.task import campaign
+
+    path = tmp_path / "ablation.yaml"
+    path.write_text("trials: 2\nfirst_seed: 0\ndesigns: [lab]\n"
+                    "pipelines: [lab+lab, robust+full]\nloops: [open, closed]\n")
+    m = campaign.load_matrix(path)
+    assert len(m.cells()) == 4
+    monkeypatch.setattr(campaign, "_trial", matrix_run)
+    monkeypatch.setattr("drake_bridge.sessions.calibration.calibration_for",
+                        lambda scenario, kind: full_calibration)
+    data = campaign.run_campaign(m.trials, [], 1, tmp_path / "out", stream=io.StringIO(),
+                                 cells=m.cells())
+    assert data["complete"] and data["trials_done"] == 8
+    assert sorted(data["designs"]) == ["lab lab+lab closed", "lab lab+lab open",
+                                       "lab robust+full closed", "lab robust+full open"]
+    assert data["designs"]["lab lab+lab open"]["failures"] == {"fell": {"count": 1,
+                                                                        "seeds": [1]}}
+    assert data["designs"]["lab robust+full closed"]["placement_error_mm"]["placements"] == 4
+    assert data["perception"] == "matrix" and len(data["cells"]) == 4
+    # A resume with a single pipeline is refused: it would not keep the matrix's cells.
+    import pytest
+
+    from drake_bridge.errors import UsageError
+    with pytest.raises(UsageError, match="--resume"):
+        campaign.run_campaign(2, ["lab"], 1, tmp_path / "out", stream=io.StringIO(),
+                              resume=True)
+
+
+def test_a_matrix_file_with_a_bad_field_is_one_line_naming_it(tmp_path):
+    import re
+
+    import pytest
+
+    from drake_bridge.errors import UsageError
+    from drake_bridge.task.campaign import load_matrix
+
+    for text, needle in (("pipelines: [lab+best]\n", "pipelines must be PERCEPTION+CALIBRATION"),
+                         ("loops: [half]\n", "loops must be among closed, open"),
+                         ("trials: 0\n", "trials must be an integer >= 1"),
+                         ("seeds: 3\n", "unknown field 'seeds'"),
+                         ("designs: []\n", "designs must be a non-empty list")):
+        path = tmp_path / "m.yaml"
+        path.write_text(text)
+        with pytest.raises(UsageError, match=re.escape(needle)):
+            load_matrix(path)

@@ -240,9 +240,9 @@ def test_a_stick_perception_could_not_resolve_is_reported_and_not_picked(default
 
 def test_a_predicted_collapse_stops_the_build_and_says_so(default_scenario):
     from drake_bridge.perception.detection import DetectedStick
-    # Both level-2 sticks 18 mm out over the edge of level 1: no level-3 placement within
-    # 3 mm of design keeps the towers up.
-    built = as_built(get_design("lab"), [0.0, 0.0, 18.0, -18.0])
+    # Both level-2 sticks 30 mm out, their centres 12 mm from level 1's outer ends: no
+    # completion the re-optimizer finds keeps the towers up (18 mm out, one does).
+    built = as_built(get_design("lab"), [0.0, 0.0, 30.0, -30.0])
     s = _plan_from(default_scenario, "lab", [DetectedStick(0.06, -0.18, 0.0125, 10.0, 1.0)],
                    next_placement=4, built=built)
     (event,) = [e for e in s.events if e.kind == "predicted_collapse"]

@@ -3,7 +3,8 @@
 from planner_helpers import as_built
 
 from drake_bridge.design import get_design
-from drake_bridge.task.receding import MeasuredStick, next_target
+from drake_bridge.design.bridge import BridgeDesign
+from drake_bridge.task.receding import MeasuredStick, measured_placements, next_target
 
 
 def test_a_build_on_design_keeps_the_design():
@@ -39,3 +40,62 @@ def test_touching_sticks_measured_into_each_other_are_touching():
     built = [MeasuredStick(0, 1, hx, hy - 0.0372, 90.0), MeasuredStick(1, 1, hx, hy + 0.0372, 90.0)]
     a, b = measured_placements(design, built)
     assert b.y_mm - a.y_mm == 75.0 and a.y_mm == -b.y_mm
+
+
+def _stage_margins(design, built, completion):
+    """Each remaining stage's margin, by the stability analysis itself."""
+    from drake_bridge.design.stability import analyze
+    from drake_bridge.task.receding import measured_placements
+
+    sticks = measured_placements(design, built) + list(completion.placements)
+    return [analyze(sticks[:k + 1]).margin_mm for k in range(len(built), len(sticks))]
+
+
+def test_the_reoptimizer_answers_a_3_mm_error_where_one_shift_cannot():
+    from drake_bridge.task.receding import reoptimize
+
+    design = get_design("optimal")
+    # A level-2 stick of the optimal design (2.2 mm margin) landed 3 mm outward: the best
+    # of today's +-3 mm shifts of the next placement keeps 0.4 mm; moving the rest too
+    # keeps the required margin in every stage, at the design's span.
+    built = as_built(design, [0.0, 0.0, 3.0, 0.0])
+    one_step = next_target(design, built, 4)
+    assert one_step.predicted_margin_mm < 1.0
+    c = reoptimize(design, built, 4, required_margin_mm=1.0)
+    assert c.robust and c.index == 4 and len(c.placements) == len(design.placements) - 4
+    assert [p.level for p in c.placements] == [p.level for p in design.placements[4:]]
+    assert min(_stage_margins(design, built, c)) >= 1.0 - 1e-3
+    shifted = BridgeDesign("", measured_placements(design, built) + [one_step.placement]
+                           + design.placements[5:])
+    assert c.span_mm >= shifted.span_mm() - 1e-9
+    assert c.prefix_y_mm == tuple(p.y_mm for p in measured_placements(design, built))
+
+
+def test_the_reoptimizer_keeps_the_design_where_it_is_robust_and_the_span_where_it_can():
+    from drake_bridge.task.receding import reoptimize
+
+    design = get_design("lab")
+    on_design = reoptimize(design, as_built(design, [0.0] * 4), 4)
+    assert on_design.placements == tuple(design.placements[4:]) and on_design.evaluations == 1
+    # The first bottom stick 3 mm inward: the second goes 3 mm out, the span is the design's
+    # (241 mm), every stage keeps its margin.
+    built = as_built(design, [-3.0])
+    c = reoptimize(design, built, 1)
+    assert abs(c.span_mm - design.span_mm()) < 1e-6 and c.robust
+    assert min(_stage_margins(design, built, c)) >= 1.0 - 1e-3
+    # The open loop's completion is the design, with its margins said.
+    kept = reoptimize(design, built, 1, search=False)
+    assert kept.placements == tuple(design.placements[1:])
+
+
+def test_no_robust_completion_is_said_with_the_best_one():
+    from drake_bridge.task.receding import reoptimize
+
+    design = get_design("lab")
+    built = as_built(design, [0.0] * 4)
+    # The lab's calibration and method may place a stick 16 mm off: more than the lab
+    # design's top stick keeps (9.25 mm); the best completion keeps more than the design.
+    c = reoptimize(design, built, 4, required_margin_mm=16.2)
+    assert not c.robust and not c.collapse_predicted
+    assert c.margin_mm >= c.design_margin_mm
+    assert min(_stage_margins(design, built, c)) >= c.margin_mm - 1e-3

@@ -35,6 +35,7 @@ from drake_bridge.perception.detection import measure_blobs
 from drake_bridge.scenario import Scenario
 
 KINDS = ("lab", "full")
+LAB_FIT_HEIGHT = lab.BLOCK  # the lab's model is fitted on the markers' tops
 MAX_FILE_BYTES = 100_000   # a calibration file is about 1 kB
 
 # The checkerboard: 9 x 6 inner corners, 25 mm squares, on a white plate with a margin.
@@ -258,7 +259,7 @@ def calibrate_lab(marker_image: np.ndarray, scenario: Scenario) -> tuple[LabCali
     xy = known[[p for _, p in pairs], :2]
     h, w = marker_image.shape[:2]
     calib = fit_lab_calibration(px, xy, (w, h))
-    residual = calib.back_project(px, lab.BLOCK)[:, :2] - xy
+    residual = calib.back_project(px, LAB_FIT_HEIGHT)[:, :2] - xy
     rms_px = float(np.sqrt(np.mean(np.sum(residual ** 2, axis=1)))) * calib.beta
     return calib, len(pairs), rms_px
 
@@ -392,6 +393,25 @@ def metres_per_pixel(calibration: Calibration) -> float:
     steps = cam.back_project(np.array([p, p + [1.0, 0.0], p + [0.0, 1.0]]), lab.BLOCK)
     steps = np.asarray(steps)[:, :2]
     return float((np.linalg.norm(steps[1] - steps[0]) + np.linalg.norm(steps[2] - steps[0])) / 2)
+
+
+def camera_centre(calibration: Calibration, fx_px: float) -> np.ndarray:
+    """The camera's centre in the world (m), to carry a detection along its ray to a
+    stack's height. The full calibration has it (solvePnP). The lab's model has none of
+    its own; its assumptions (image plane parallel to the table, no distortion) make it a
+    pinhole looking straight down at the world point `t` of the image centre, at the
+    height where `beta` px/m is the camera's stated focal length `fx_px` (the camera's
+    field of view): LAB_FIT_HEIGHT + fx_px / beta. Without this a stick 4 levels up is
+    measured ~18 mm out at the default camera; with it, the lens tilt the model ignores
+    leaves ~3 mm (the camera's nadir ~30 mm from `t`, times 0.1 m / 0.9 m)."""
+    cam = calibration.camera
+    if isinstance(cam, CameraModel):
+        return np.asarray(cam.X_WC[:3, 3], dtype=float)
+    if isinstance(cam, LabCalibration):
+        if not (math.isfinite(fx_px) and fx_px > 0):
+            raise CalibrationError(f"the camera's focal length must be > 0 px, got {fx_px!r}")
+        return np.array([cam.t[0], cam.t[1], LAB_FIT_HEIGHT + fx_px / cam.beta])
+    raise CalibrationError(f"no camera centre for a {type(cam).__name__}")
 
 
 def expected_position_error(calibration: Calibration, method: str) -> float:

@@ -23,17 +23,20 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 
 from drake_bridge import lab
-from drake_bridge.camera_model import CameraModel
 from drake_bridge.design import get_design
 from drake_bridge.design.bridge import BridgeDesign
 from drake_bridge.errors import DesignError, ScenarioError, UsageError
 from drake_bridge.layout import stick_poses
 from drake_bridge.motion.trajectory_io import save_moves
 from drake_bridge.outputs import prepare_out_dir, write_text
-from drake_bridge.perception.calibration import Calibration, expected_position_error
+from drake_bridge.perception.calibration import (
+    Calibration,
+    camera_centre,
+    expected_position_error,
+)
 from drake_bridge.perception.system import PerceptionSystem
 from drake_bridge.robot import robot_kinematics
-from drake_bridge.scenario import Scenario
+from drake_bridge.scenario import Scenario, camera_fx
 from drake_bridge.sessions.calibration import calibration_for
 from drake_bridge.station import add_station
 from drake_bridge.task.faults import (
@@ -124,8 +127,7 @@ def build_diagram(scenario: Scenario, design: BridgeDesign, options: BuildOption
     perception = builder.AddNamedSystem("perception", PerceptionSystem(
         calibration.camera, cam.width, cam.height, options.method, options.perception_rate_hz))
     builder.Connect(station.lens.GetOutputPort("image"), perception.get_input_port(0))
-    centre = calibration.camera.X_WC[:3, 3] if isinstance(calibration.camera, CameraModel) \
-        else None
+    centre = camera_centre(calibration, camera_fx(cam))
     # The planner looks for what it placed as far as this pipeline may be off.
     planner_config = dataclasses.replace(
         options.planner, position_error=expected_position_error(calibration, options.method),
@@ -304,6 +306,14 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
             x, y, z, yaw = r.target_xyz_yaw_rad
             entry.update(target=_pose((x, y, z, math.degrees(yaw))), shift_mm=r.shift_mm,
                          predicted_margin_mm=r.predicted_margin_mm, move=r.kind)
+            c = r.completion
+            if c is not None:   # what the receding horizon committed this placement from
+                entry["replan"] = {
+                    "measured_prefix_y_mm": list(c.prefix_y_mm),
+                    "remaining_y_mm": [p.y_mm for p in c.placements],
+                    "predicted_span_mm": c.span_mm, "predicted_margin_mm": c.margin_mm,
+                    "required_margin_mm": c.required_margin_mm, "robust": c.robust,
+                    "design_margin_mm": c.design_margin_mm}
             if r.released_xyz_yaw_deg is not None:
                 entry["released"] = _pose(r.released_xyz_yaw_deg)   # cup yaw, as held
             if r.measured is not None:

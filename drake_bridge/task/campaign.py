@@ -4,6 +4,10 @@
 seeds per design (seed k: the random layout and lens noise of `with_seed(k)`), writes
 DIR/campaign.json (per design: success rate, span distribution, failure kinds with
 their counts and seeds, and every trial's outcome line) and DIR/campaign.png.
+
+A matrix campaign (`--matrix FILE.yaml`, or several `--pipeline` / `--loop`) runs every
+cell of designs x pipelines x loops for the same seeds; its results are per cell, named
+"design perception+calibration loop" (e.g. "lab lab+lab open").
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -22,8 +27,101 @@ from drake_bridge.jsonio import dumps
 from drake_bridge.outputs import write_text
 
 
+@dataclass(frozen=True)
+class Cell:
+    """One cell of a campaign: a design built by one pipeline in one loop."""
+
+    design: str
+    perception: str = "robust"
+    calibration: str = "full"
+    loop: str = "closed"
+
+    def label(self, matrix: bool) -> str:
+        return f"{self.design} {self.perception}+{self.calibration} {self.loop}" if matrix \
+            else self.design
+
+
+@dataclass
+class Matrix:
+    """A campaign over designs x pipelines x loops (a YAML file's fields)."""
+
+    trials: int = 20
+    first_seed: int = 0
+    designs: list = field(default_factory=lambda: ["lab"])
+    pipelines: list = field(default_factory=lambda: ["robust+full"])   # perception+calibration
+    loops: list = field(default_factory=lambda: ["closed"])
+
+    def cells(self) -> list[Cell]:
+        out = []
+        for design in self.designs:
+            for pipeline in self.pipelines:
+                perception, calibration = split_pipeline(pipeline)
+                out += [Cell(design, perception, calibration, loop) for loop in self.loops]
+        return out
+
+
+def split_pipeline(text, where: str = "pipeline") -> tuple[str, str]:
+    """'lab+full' -> ('lab', 'full'), each checked (a UsageError names the allowed ones)."""
+    from drake_bridge.perception.calibration import KINDS
+    from drake_bridge.perception.detection import METHODS
+
+    parts = str(text).split("+")
+    if len(parts) != 2 or parts[0] not in METHODS or parts[1] not in KINDS:
+        raise UsageError(f"{where} must be PERCEPTION+CALIBRATION with perception one of "
+                         f"{', '.join(METHODS)} and calibration one of {', '.join(KINDS)}; "
+                         f"got {text!r}")
+    return parts[0], parts[1]
+
+
+MAX_MATRIX_BYTES = 20_000
+
+
+def load_matrix(path) -> Matrix:
+    """A matrix campaign file (YAML): its fields checked, each error a line naming it."""
+    import yaml
+
+    from drake_bridge.task.build import LOOPS
+    path = Path(path)
+    try:
+        if path.stat().st_size > MAX_MATRIX_BYTES:
+            raise UsageError(f"--matrix {path}: {path.stat().st_size} bytes; at most "
+                             f"{MAX_MATRIX_BYTES} are read")
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except OSError as e:
+        raise UsageError(f"--matrix {path}: cannot read it ({e.strerror})") from None
+    except (UnicodeDecodeError, yaml.YAMLError) as e:
+        raise UsageError(f"--matrix {path}: not YAML ({type(e).__name__})") from None
+    if not isinstance(data, dict):
+        raise UsageError(f"--matrix {path}: must be a mapping of "
+                         f"{', '.join(f.name for f in fields(Matrix))}")
+    known = {f.name for f in fields(Matrix)}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise UsageError(f"--matrix {path}: unknown field {unknown[0]!r}; the fields are "
+                         f"{', '.join(sorted(known))}")
+    m = Matrix(**data)
+    for name in ("trials", "first_seed"):
+        value = getattr(m, name)
+        if not isinstance(value, int) or isinstance(value, bool) or value < (name == "trials"):
+            raise UsageError(f"--matrix {path}: {name} must be an integer >= "
+                             f"{int(name == 'trials')}, got {value!r}")
+    for name in ("designs", "pipelines", "loops"):
+        value = getattr(m, name)
+        if not isinstance(value, list) or not value or \
+                not all(isinstance(v, str) for v in value):
+            raise UsageError(f"--matrix {path}: {name} must be a non-empty list of names, "
+                             f"got {value!r}")
+    for p in m.pipelines:
+        split_pipeline(p, f"--matrix {path}: pipelines")
+    for loop in m.loops:
+        if loop not in LOOPS:
+            raise UsageError(f"--matrix {path}: loops must be among {', '.join(LOOPS)}; "
+                             f"got {loop!r}")
+    return m
+
+
 def _trial(args):
-    design, seed, scenario_path, method, calibration, loop = args
+    label, design, seed, scenario_path, method, calibration, loop = args
     from drake_bridge.scenario import load_scenario
     from drake_bridge.task.build import BuildOptions, build
 
@@ -32,27 +130,36 @@ def _trial(args):
         r = build(load_scenario(scenario_path), design, seed,
                   options=BuildOptions(method=method, calibration=calibration, loop=loop))
     except Exception as e:  # a crash is a result too; the campaign goes on
-        return {"design": design, "seed": seed, "stands": False, "levels": 0,
+        return {"cell": label, "design": design, "seed": seed, "perception": method,
+                "calibration": calibration, "loop": loop, "stands": False, "levels": 0,
                 "span_mm": 0.0, "sticks_placed": 0, "failure": f"crash: {type(e).__name__}: {e}",
                 "sim_time_s": math.nan, "wall_time_s": time.perf_counter() - t0}
     failure = "" if r.stands and r.sticks_placed == r.sticks_total else _failure_kind(r)
-    return {"design": design, "seed": seed, "stands": r.stands, "levels": r.levels,
+    errors = [p["error_mm"] for p in r.placements if math.isfinite(p.get("error_mm", math.nan))]
+    return {"cell": label, "design": design, "seed": seed, "perception": method,
+            "calibration": calibration, "loop": loop, "stands": r.stands, "levels": r.levels,
             "span_mm": r.span_mm, "sticks_placed": r.sticks_placed, "failure": failure,
             "sim_time_s": r.sim_time_s, "wall_time_s": r.wall_time_s,
+            "placement_error_mm": errors,
             "events": sorted({e["kind"] for e in r.events})}
 
 
 def _failure_kind(report) -> str:
     if not report.stands and report.sticks_placed == report.sticks_total:
         return "fell"
-    faults = [e["kind"] for e in report.events if e["kind"] not in ("slide_in", "replanned")]
+    faults = [e["kind"] for e in report.events
+              if e["kind"] not in ("slide_in", "replanned", "no_robust_completion")]
     return faults[-1] if faults else ("fell" if not report.stands else "incomplete")
+
+
+def _cell(t: dict) -> str:
+    return t.get("cell", t["design"])   # campaigns before matrices: one cell per design
 
 
 def summarize(trials: list[dict]) -> dict:
     out = {}
-    for design in sorted({t["design"] for t in trials}):
-        ts = [t for t in trials if t["design"] == design]
+    for design in sorted({_cell(t) for t in trials}):
+        ts = [t for t in trials if _cell(t) == design]
         ok = [t for t in ts if not t["failure"]]
         spans = [t["span_mm"] for t in ok]
         failures: dict[str, list[int]] = {}
@@ -67,6 +174,11 @@ def summarize(trials: list[dict]) -> dict:
             "failures": {k: {"count": len(v), "seeds": v} for k, v in failures.items()},
             "wall_time_s_median": float(np.median([t["wall_time_s"] for t in ts])),
         }
+        errors = [e for t in ts for e in t.get("placement_error_mm", [])]
+        if errors:
+            out[design]["placement_error_mm"] = {"p50": float(np.percentile(errors, 50)),
+                                                 "p95": float(np.percentile(errors, 95)),
+                                                 "placements": len(errors)}
     return out
 
 
@@ -106,7 +218,7 @@ def _write(out_dir: Path, results: list[dict], trials: int, first_seed: int, des
     """campaign.json as it stands: rewritten whole after every trial, so an interrupted
     campaign keeps what it has (`complete` says whether every trial is in); `runs` keeps
     each run's workers and wall time (a resumed run adds one)."""
-    results = sorted(results, key=lambda r: (r["design"], r["seed"]))
+    results = sorted(results, key=lambda r: (_cell(r), r["seed"]))
     last = runs[-1] if runs else {}
     data = {"format": CAMPAIGN_FORMAT, "trials_per_design": trials, "first_seed": first_seed,
             "design_names": list(designs), **identity,
@@ -143,7 +255,7 @@ def _previous(out_dir: Path, resume: bool, force: bool, wanted, identity) -> tup
     try:
         data = json.loads(path.read_text())
         old = list(data["trials"])
-        keys = {(t["design"], int(t["seed"])) for t in old}
+        keys = {(_cell(t), int(t["seed"])) for t in old}
         runs = list(data.get("runs") or [{"workers": data.get("workers"),
                                            "wall_time_s": float(data.get("wall_time_s", 0.0)),
                                            "trials_run": len(old)}])
@@ -211,22 +323,32 @@ def run_campaign(trials: int, designs: list[str], workers: int | None = None,
                  out_dir: str | Path = "out/campaign", scenario_path: str | None = None,
                  first_seed: int = 0, stream=sys.stdout, resume: bool = False,
                  force: bool = False, method: str = "robust",
-                 calibration: str = "full", loop: str = "closed") -> dict:
+                 calibration: str = "full", loop: str = "closed",
+                 cells: list[Cell] | None = None) -> dict:
     """Run the trials; with `resume`, the trials already in out_dir/campaign.json (an
     interrupted run with the same designs and seeds) are kept and not run again. Ctrl-C or
-    SIGTERM stops every worker within seconds and keeps the finished trials."""
+    SIGTERM stops every worker within seconds and keeps the finished trials. `cells` (a
+    matrix: `Matrix.cells()`) replaces designs x (method, calibration, loop)."""
     import signal
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     from drake_bridge.task.build import BuildOptions
-    BuildOptions(method=method, calibration=calibration, loop=loop)  # bad names: now
-    jobs = [(d, first_seed + k, scenario_path, method, calibration, loop)
-            for d in designs for k in range(trials)]
-    wanted = {(job[0], job[1]) for job in jobs}
+    matrix = cells is not None
+    cells = list(dict.fromkeys(cells)) if matrix else \
+        [Cell(d, method, calibration, loop) for d in designs]
+    for c in cells:
+        BuildOptions(method=c.perception, calibration=c.calibration, loop=c.loop)  # bad: now
+    designs = list(dict.fromkeys(c.design for c in cells))
+    jobs = [(c.label(matrix), c.design, first_seed + k, scenario_path, c.perception,
+             c.calibration, c.loop) for c in cells for k in range(trials)]
+    wanted = {(job[0], job[2]) for job in jobs}
     identity = _scenario_identity(scenario_path, method, calibration, loop)
+    if matrix:   # the pipeline is per cell: the cell names carry it
+        identity.update(perception="matrix", calibration="matrix", loop="matrix",
+                        cells=[c.label(True) for c in cells])
     results, runs = _previous(out_dir, resume, force, wanted, identity)
-    have = {(r["design"], r["seed"]) for r in results}
-    todo = [job for job in jobs if (job[0], job[1]) not in have]
+    have = {(_cell(r), r["seed"]) for r in results}
+    todo = [job for job in jobs if (job[0], job[2]) not in have]
     workers, note = worker_count(workers, max(1, len(todo)))
     if note:
         stream.write(f"campaign: {note}\n")
@@ -234,7 +356,8 @@ def run_campaign(trials: int, designs: list[str], workers: int | None = None,
     from drake_bridge.design import get_design
     from drake_bridge.scenario import load_scenario
     from drake_bridge.sessions.calibration import calibration_for
-    calibration_for(load_scenario(scenario_path), calibration)
+    for kind in dict.fromkeys(c.calibration for c in cells):
+        calibration_for(load_scenario(scenario_path), kind)
     for d in designs:
         get_design(d)
     t0 = time.perf_counter()
@@ -262,7 +385,7 @@ def run_campaign(trials: int, designs: list[str], workers: int | None = None,
                 done = len(results)
                 data = write()
                 bar = "#" * int(30 * done / len(jobs))
-                stream.write(f"\r[{bar:30s}] {done}/{len(jobs)}  {r['design']} seed "
+                stream.write(f"\r[{bar:30s}] {done}/{len(jobs)}  {_cell(r)} seed "
                              f"{r['seed']}: {'stands' if not r['failure'] else r['failure'][:40]:40s}")
                 stream.flush()
             pool.shutdown(wait=True)

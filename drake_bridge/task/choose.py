@@ -21,9 +21,8 @@ from drake_bridge.task.context import PlanningContext
 from drake_bridge.task.measure import measure_last
 from drake_bridge.task.open_loop import open_loop_view
 from drake_bridge.task.receding import (
-    NextTarget,
+    Completion,
     measured_placements,
-    next_target,
     target_pose,
 )
 from drake_bridge.task.state import (
@@ -70,19 +69,29 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
         return ctx.stop(s, t, "a dropped stick lies on the built towers")
     if index >= len(ctx.targets):
         return ctx.stop(s, t, "built")
-    target = next_target(ctx.design, list(s.built), index, ctx.cfg.friction)
+    target = ctx.completion(s, index)
     if target.collapse_predicted:
         s = ctx.event(s, t, "predicted_collapse",
                         f"placement {index}: the analysis predicts the build falls with "
-                        f"any placement within 3 mm (best margin "
-                        f"{target.predicted_margin_mm:.2f} mm); the build stops", index)
+                        f"every completion searched (best margin "
+                        f"{target.margin_mm:.2f} mm); the build stops", index)
         return ctx.stop(s, t, "predicted collapse")
-    if target.shift_mm:
+    if not target.robust and (ctx.cfg.loop == "closed" or index == 0):
+        s = ctx.event(s, t, "no_robust_completion",
+                        f"placement {index}: no completion keeps the required "
+                        f"{target.required_margin_mm:.2f} mm margin in every stage; the best "
+                        f"found keeps {target.margin_mm:.2f} mm (the design's offsets "
+                        f"{target.design_margin_mm:.2f} mm); placing into it", index)
+    shift = target.shift_mm(ctx.design)
+    moved = [round(p.y_mm - q.y_mm, 1) for p, q in
+             zip(target.placements[1:], ctx.design.placements[index + 1:])]
+    if abs(shift) > 1e-9 or any(moved):
         s = ctx.event(s, t, "replanned",
-                        f"placement {index}: shifted {target.shift_mm:+.0f} mm to keep "
-                        f"{target.predicted_margin_mm:.2f} mm margin (design offset: "
-                        f"{target.design_margin_mm:.2f} mm)", index)
-    x, y, z, yaw = target_pose(ctx.design, target.placement)
+                        f"placement {index}: {shift:+.1f} mm from its design offset, "
+                        f"{target.margin_mm:.2f} mm margin (design offsets: "
+                        f"{target.design_margin_mm:.2f} mm); the later ones moved "
+                        f"{max(map(abs, moved), default=0.0):.1f} mm at most", index)
+    x, y, z, yaw = target_pose(ctx.design, target.next)
     candidates, unyawed = [], []
     for d in detections.sticks:
         xy = (d.x, d.y)
@@ -176,10 +185,10 @@ def plan_clear(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, o
     return None, s
 
 
-def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: NextTarget, index: int, q,
+def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: Completion, index: int, q,
                t: float):
     """(the new state in 'execute', s) if the stick could be planned, else (None, s)."""
-    x, y, z, yaw = target_pose(ctx.design, target.placement)
+    x, y, z, yaw = target_pose(ctx.design, target.next)
     top_z = z + lab.STICK_HEIGHT / 2
     stick = StickPose(d.x, d.y, d.yaw_deg)
     attempt = ctx.attempts(s, (d.x, d.y)) + 1
@@ -200,7 +209,7 @@ def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: NextTarget, index:
     pick = (d.x, d.y)
     built_design = BridgeDesign(ctx.design.name,
                                 measured_placements(ctx.design, list(s.built))
-                                + [target.placement],
+                                + [target.next],
                                 ctx.design.centre_xy)
     found, errors = ctx.placements.plan(stick, pick, splits, (x, y, top_z), built_design,
                                         index, q, t)
@@ -217,9 +226,9 @@ def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: NextTarget, index:
     cycle = make_cycle(index, (d.x, d.y), pick, move, home)
     suction = tuple(move.suction)
     design_pose = ctx.targets[index]
-    record = PlacementRecord(index, target.placement.level, tuple(design_pose),
-                             (x, y, z, yaw), target.shift_mm, target.predicted_margin_mm,
-                             None, kind)
+    record = PlacementRecord(index, target.next.level, tuple(design_pose),
+                             (x, y, z, yaw), target.shift_mm(ctx.design), target.margin_mm,
+                             None, kind, completion=target)
     ctx.say(f"t = {t:6.1f} s  placement {index + 1} of {len(ctx.targets)}: stick at "
               f"({d.x:.3f}, {d.y:.3f}) m, turn {split.turn_deg:+.0f} deg, {kind}"
               + (f" (attempt {attempt})" if attempt > 1 else ""))
@@ -231,12 +240,12 @@ def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: NextTarget, index:
                                records=s.records + (record,), attempts=attempts), s
 
 
-def plan_turn(ctx: PlanningContext, s: TaskState, d, target: NextTarget, index: int, q,
+def plan_turn(ctx: PlanningContext, s: TaskState, d, target: Completion, index: int, q,
               t: float, others):
     """Turn a stick no split can place where it lies (pick, turn by TURN_STEPS_DEG,
     put down), when the placement then plans from its new yaw and its turned footprint
     keeps clear of the other sticks: (the new state in 'execute', s) or (None, s)."""
-    x, y, z, yaw = target_pose(ctx.design, target.placement)
+    x, y, z, yaw = target_pose(ctx.design, target.next)
     place_xyz = (x, y, z + lab.STICK_HEIGHT / 2)
     here = (d.x, d.y, lab.STICK_HEIGHT)
     built = ctx.built_centres(s)

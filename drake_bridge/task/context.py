@@ -13,7 +13,7 @@ from drake_bridge.motion.placement import PlacementPlanner
 from drake_bridge.motion.primitives import PlannedMove, Waypoint
 from drake_bridge.perception.system import Detections
 from drake_bridge.scenario import Scenario
-from drake_bridge.task.receding import measured_placements
+from drake_bridge.task.receding import Completion, measured_placements, reoptimize
 from drake_bridge.task.state import (
     BRIDGE_SITE_MARGIN,
     BUILT_MATCH,
@@ -50,12 +50,24 @@ class PlanningContext:
         self.q_home = self.placements.q_home
         self.camera_centre = None if camera_centre is None else np.asarray(camera_centre, float)
         self.progress = progress
+        self._completions: dict = {}
         self.targets = design.world_targets()
         ys = [t[1] for t in self.targets]
         hx = design.centre_xy[0]
         across = BRIDGE_SITE_MARGIN + lab.STICK_WIDTH / 2
         along = BRIDGE_SITE_MARGIN + lab.STICK_LENGTH / 2
         self.site = (hx - across, hx + across, min(ys) - along, max(ys) + along)
+
+    def completion(self, s: TaskState, index: int) -> Completion:
+        """The rest of the bridge from placement `index`, re-optimized on what is built
+        (task/receding.py), once per measured build (a retry or a turn plans again from
+        the same one). The open loop measures nothing: its completion is the design."""
+        key = (index, s.built)
+        if key not in self._completions:
+            self._completions[key] = reoptimize(
+                self.design, list(s.built), index, self.cfg.friction,
+                self.cfg.required_margin_mm(), search=self.cfg.loop == "closed")
+        return self._completions[key]
 
     def say(self, text: str) -> None:
         if self.progress is not None:

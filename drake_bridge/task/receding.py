@@ -1,13 +1,17 @@
-"""Receding-horizon design: the next placement re-solved from where the sticks really are.
+"""Receding-horizon design: the rest of the bridge re-optimized on where the sticks really are.
 
 After each placement the planner measures (camera) where the stick landed. The built part
 of the bridge is then what was measured, and the stability analysis predicts the margin
-of every remaining stage with the next placement at its designed offset. If that margin
-is below the required one, the next placement is shifted (the smallest shift of up to
-3 mm that restores it, else the one with the most margin): the span is kept wherever
-the physics allows. Only the next placement is committed; the ones after it are
-re-solved in turn. A best predicted margin below zero is a predicted collapse: the build
-stops there rather than run into it.
+of every remaining stage. `next_target` is the one-step answer: the next placement at its
+designed offset, or shifted (the smallest shift of up to 3 mm that restores the required
+margin, else the one with the most margin). `reoptimize` is the receding horizon: all the
+remaining placements' offsets are searched together (from that one-step answer) for a
+completion whose every stage keeps the required margin and whose span is as long as
+that allows, up to the design's (only the bottom level makes the span). Only the next placement
+is committed; the rest are re-optimized after the next measurement. The required margin
+follows the pipeline: a stage with margin d stands with its supports' load moved by d,
+so d must cover how far the pipeline may place a stick from its target. A best predicted
+margin below zero is a predicted collapse: the build stops there rather than run into it.
 """
 
 from __future__ import annotations
@@ -95,6 +99,97 @@ def next_target(design: BridgeDesign, built: list[MeasuredStick], index: int,
         if margin >= required_margin_mm:
             return NextTarget(candidate, shift, margin, design_margin)
     return NextTarget(best[0], best[2], best[1], design_margin)
+
+
+@dataclass(frozen=True)
+class Completion:
+    """The remaining placements (from `index` on) re-optimized on the measured build."""
+
+    index: int
+    placements: tuple[Placement, ...]
+    margin_mm: float          # the least margin over the remaining stages
+    span_mm: float            # the bridge's span with them (nan while one bottom stick is down)
+    required_margin_mm: float
+    prefix_y_mm: tuple[float, ...]   # the measured build it was solved on
+    design_margin_mm: float   # the remaining stages' margin at the design's own offsets
+    evaluations: int          # stability analyses the search ran
+
+    @property
+    def robust(self) -> bool:
+        return self.margin_mm >= self.required_margin_mm
+
+    @property
+    def collapse_predicted(self) -> bool:
+        return not self.margin_mm >= 0.0
+
+    @property
+    def next(self) -> Placement:
+        return self.placements[0]
+
+    def shift_mm(self, design: BridgeDesign) -> float:
+        return self.next.y_mm - design.placements[self.index].y_mm
+
+
+def _span_mm(sticks: list[Placement]) -> float:
+    bottom = [p.y_mm for p in sticks if p.level == 1]
+    return max(bottom) - min(bottom) + STICK_MM if len(bottom) >= 2 else math.nan
+
+
+SEARCH_STEPS_MM = (4.0, 2.0, 1.0, 0.5)
+MAX_EVALUATIONS = 300   # ~2-4 s of stability analyses, only where the build went wrong
+
+
+def reoptimize(design: BridgeDesign, built: list[MeasuredStick], index: int,
+               friction: float = 0.0, required_margin_mm: float = REQUIRED_MARGIN_MM,
+               search: bool = True, max_evaluations: int = MAX_EVALUATIONS) -> Completion:
+    """The remaining placements from `index` on, re-optimized on the measured build.
+
+    Starts from `next_target`'s answer (so it is never worse than the one-step shift) and
+    searches all remaining offsets by compass search (steps SEARCH_STEPS_MM, each offset
+    moved both ways, a move kept when it improves, in this order: the least remaining
+    margin up to the required one; then the span, up to the design's (the design is the
+    ambition: a margin spent on more span is not spent on the errors to come); then the
+    distance from the design's own offsets, so that nothing moves without a reason). The
+    levels and the build order are the design's. `search=False` keeps the design's own
+    offsets (the open loop: nothing measured, nothing to answer); its margins are reported."""
+    prefix = measured_placements(design, built)
+    rest = list(design.placements[index:])
+    one_step = next_target(design, built, index, friction, required_margin_mm)
+    x = [one_step.placement.y_mm if search else rest[0].y_mm] + [p.y_mm for p in rest[1:]]
+    goal_span = design.span_mm()
+    evaluations = 0
+
+    def sticks(ys):
+        return prefix + [Placement(p.level, y, p.yaw_deg) for p, y in zip(rest, ys)]
+
+    def key(ys):
+        nonlocal evaluations
+        evaluations += 1
+        margin = _remaining_margin(prefix, sticks(ys)[len(prefix)], sticks(ys)[len(prefix) + 1:],
+                                   friction)
+        span = _span_mm(sticks(ys))
+        return (min(margin, required_margin_mm),
+                min(span - goal_span, 0.0) if math.isfinite(span) else 0.0,
+                -sum(abs(y - p.y_mm) for y, p in zip(ys, rest))), margin
+
+    best, margin = key(x)
+    done = best[0] >= required_margin_mm and best[1] > -0.5
+    for step in SEARCH_STEPS_MM if search and not done else ():
+        improved = True
+        while improved and evaluations < max_evaluations:
+            improved = False
+            for j in range(len(x)):
+                for sign in (1.0, -1.0):
+                    trial = list(x)
+                    trial[j] += sign * step
+                    k, m = key(trial)
+                    if k > best:
+                        x, best, margin, improved = trial, k, m, True
+                        break
+    placed = sticks(x)[len(prefix):]
+    return Completion(index, tuple(placed), margin, _span_mm(prefix + placed),
+                      required_margin_mm, tuple(p.y_mm for p in prefix),
+                      one_step.design_margin_mm, evaluations)
 
 
 def target_pose(design: BridgeDesign, placement: Placement) -> tuple[float, float, float, float]:

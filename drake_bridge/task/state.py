@@ -12,7 +12,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_bridge.motion.primitives import SUCTION_DWELL, MotionLimits, PlannedMove
 from drake_bridge.motion.slide_in import SlideInConfig
-from drake_bridge.task.receding import MeasuredStick
+from drake_bridge.task.receding import REQUIRED_MARGIN_MM, Completion, MeasuredStick
 
 SAME_STICK = 0.015       # m: detections this close are the same stick
 BRIDGE_SITE_MARGIN = 0.015  # m around the design's footprint where no stick is picked
@@ -70,6 +70,7 @@ class PlacementRecord:
     measured: MeasuredStick | None = None
     kind: str = "top_down"
     released_xyz_yaw_deg: tuple[float, float, float, float] | None = None
+    completion: Completion | None = None   # the re-optimized rest it was committed from
 
 
 @dataclass(frozen=True)
@@ -149,6 +150,12 @@ class PlannerConfig:
     # "closed": every placement measured and the rest re-planned on what was built;
     # "open": the lab's way, one frame at the start and every placement taken as planned.
     loop: str = "closed"
+
+    def required_margin_mm(self) -> float:
+        """The margin every remaining stage must keep (mm): what this pipeline may place a
+        stick away from its target (its expected position error: the cup picks where the
+        camera saw the stick), and never less than REQUIRED_MARGIN_MM."""
+        return max(REQUIRED_MARGIN_MM, 1000.0 * self.position_error)
 
     def release_gate(self) -> float:
         """How far from its release a placed stick is looked for (m)."""
