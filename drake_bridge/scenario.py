@@ -191,6 +191,93 @@ def _default_markers() -> list[list[float]]:
 
 
 @dataclass
+class Disturbances:
+    """What the real lab adds after calibration, seeded by the scenario's random_seed and
+    off (all zero) by default. `preset` fills every field not given (see PRESETS).
+
+    grasp_offset_mm: sigma (mm) of where the cup seals along and across the stick, per pick
+      (a cup sealing off-centre pulls the stick that far; the planner does not know).
+    stick_mass_fraction: sigma of each stick's mass, as a fraction of the nominal.
+    camera_shift_mm / camera_turn_deg: the camera bumped after its calibration: moved by
+      this much (mm, in a seeded direction in the horizontal plane) and tipped (deg, about
+      a seeded horizontal axis). The calibration is the undisturbed camera's.
+    extra_noise_std: image noise added to the lens's own after calibration (fraction of
+      full scale).
+    """
+
+    preset: str = "none"
+    grasp_offset_mm: typing.Optional[float] = None
+    stick_mass_fraction: typing.Optional[float] = None
+    camera_shift_mm: typing.Optional[float] = None
+    camera_turn_deg: typing.Optional[float] = None
+    extra_noise_std: typing.Optional[float] = None
+
+
+# Named disturbance presets; each number says where it came from.
+PRESETS = {
+    "none": dict(grasp_offset_mm=0.0, stick_mass_fraction=0.0, camera_shift_mm=0.0,
+                 camera_turn_deg=0.0, extra_noise_std=0.0),
+    "lab": dict(
+        # The report: "inaccuracies in block pick up causes the blocks to touch each
+        # other on its way down" with the towers' ends designed touching, i.e. pick
+        # errors of the slide-in's 1.5-2.5 mm gap; sigma 1 mm puts 95 % within 2 mm.
+        grasp_offset_mm=1.0,
+        # LAB_FACTS: the course's cubes weigh 22.5 g per 31.8 mm; hand-cut wooden cubes
+        # of one batch: assumed 3 % (not measured).
+        stick_mass_fraction=0.03,
+        # A webcam on a clamp over a shared bench, bumped between calibration and the
+        # run: assumed 2 mm and 0.3 deg (the report only says the camera "is not pointing
+        # perfectly down"; the lens stage's 2.5 deg tilt is there already).
+        camera_shift_mm=2.0, camera_turn_deg=0.3,
+        # The course simulator's noise is 0.007 (lens.noise_std); a dimmer room: assumed
+        # half as much again.
+        extra_noise_std=0.0035),
+}
+DISTURBANCE_FIELDS = tuple(PRESETS["none"])
+
+
+def disturbance_values(d: Disturbances) -> dict:
+    """Every disturbance's value: the ones given, the preset's for the rest."""
+    base = PRESETS[d.preset] if d.preset in PRESETS else PRESETS["none"]
+    return {k: (getattr(d, k) if getattr(d, k) is not None else base[k])
+            for k in DISTURBANCE_FIELDS}
+
+
+def disturbed_camera(scenario: "Scenario") -> "Camera":
+    """The camera as it is during a run: the scenario's, bumped after its calibration by
+    the disturbances (a seeded horizontal shift and tip; extra image noise). Without
+    disturbances, the scenario's camera itself."""
+    d = disturbance_values(scenario.disturbances)
+    shift, turn, noise = d["camera_shift_mm"] / 1000, d["camera_turn_deg"], d["extra_noise_std"]
+    if not (shift or turn or noise):
+        return scenario.camera
+    rng = np.random.default_rng([scenario.random_seed, 20261216])   # its own stream
+    a, b = rng.uniform(0.0, 2 * math.pi, 2)
+    c = scenario.camera
+    pose = dataclasses.replace(c.pose, translation=[
+        c.pose.translation[0] + shift * math.cos(a), c.pose.translation[1] + shift * math.sin(a),
+        c.pose.translation[2]])
+    lens = dataclasses.replace(c.lens, tilt_deg=[c.lens.tilt_deg[0] + turn * math.cos(b),
+                                                 c.lens.tilt_deg[1] + turn * math.sin(b)],
+                               noise_std=c.lens.noise_std + noise)
+    return dataclasses.replace(c, pose=pose, lens=lens)
+
+
+def undisturbed(scenario: "Scenario") -> "Scenario":
+    """The scenario without its disturbances: what the camera was calibrated on."""
+    return dataclasses.replace(scenario, disturbances=Disturbances())
+
+
+def stick_mass_factors(scenario: "Scenario", n: int) -> np.ndarray:
+    """Each stick's mass as a multiple of the nominal (the disturbance; ones without)."""
+    sigma = disturbance_values(scenario.disturbances)["stick_mass_fraction"]
+    if not sigma:
+        return np.ones(n)
+    rng = np.random.default_rng([scenario.random_seed, 20261217])
+    return np.clip(1.0 + sigma * rng.standard_normal(n), 0.5, 1.5)
+
+
+@dataclass
 class Scenario:
     # The one seed of a run: a random stick layout is sampled with it and the lens noise
     # drawn with it (the calibration session has its own).
@@ -203,6 +290,7 @@ class Scenario:
     # Red 25 mm calibration cubes fixed on the table at these centres (x, y in m): the
     # known points for the camera's extrinsic calibration.
     markers: list[list[float]] = field(default_factory=_default_markers)
+    disturbances: Disturbances = field(default_factory=Disturbances)
 
 
 
@@ -249,6 +337,9 @@ def _check(tp, value, path: str) -> None:
     if origin is typing.Union:
         options = [a for a in typing.get_args(tp) if a is not type(None)]
         if value is None and len(options) < len(typing.get_args(tp)):
+            return
+        if len(options) == 1:   # Optional[X]
+            _check(options[0], value, path)
             return
         if all(dataclasses.is_dataclass(a) for a in options):
             names = {a.__name__: a for a in options}
@@ -554,6 +645,14 @@ def validate(s: Scenario) -> None:
             _in_range(q, lo, hi, f"robot.home_q_deg[{i}]", " deg")
         else:
             _in_range(q, -limit, limit, f"robot.home_q_deg[{i}]", " deg")
+
+    d = s.disturbances
+    _require(d.preset in PRESETS, f"scenario field 'disturbances.preset' = {d.preset!r}: "
+             f"must be one of {', '.join(PRESETS)}")
+    for name, hi, unit in (("grasp_offset_mm", 10.0, " mm"), ("stick_mass_fraction", 0.3, ""),
+                           ("camera_shift_mm", 50.0, " mm"), ("camera_turn_deg", 5.0, " deg"),
+                           ("extra_noise_std", 0.1, "")):
+        _in_range(disturbance_values(d)[name], 0.0, hi, f"disturbances.{name}", unit)
 
     c = s.camera
     _check_vector(c.pose.translation, 3, "camera.pose.translation")

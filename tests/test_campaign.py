@@ -23,7 +23,7 @@ def test_summary_counts_success_spans_and_failure_seeds(tmp_path):
 
 
 def first_run(args):
-    _, design, seed, _, method, calibration, loop = args
+    _, design, seed, _, method, calibration, loop, _ = args
     assert (method, calibration, loop) == ("robust", "full", "closed")
     return trial(design, seed, 240.0 + seed, "fell" if seed == 1 else "")
 
@@ -56,8 +56,9 @@ def test_a_campaign_keeps_every_finished_trial_and_resumes(tmp_path, monkeypatch
 
 
 def matrix_run(args):
-    label, design, seed, _, method, calibration, loop = args
-    assert label == f"{design} {method}+{calibration} {loop}"
+    label, design, seed, _, method, calibration, loop, disturbances = args
+    assert label == f"{design} {method}+{calibration} {loop}" + (
+        "" if disturbances == "none" else f" {disturbances}")
     fell = method == "lab" and loop == "open" and seed == 1
     return dict(trial(design, seed, 240.0 + seed, "fell" if fell else ""), cell=label,
                 perception=method, calibration=calibration, loop=loop,
@@ -72,21 +73,23 @@ def test_a_matrix_campaign_runs_every_cell_for_the_same_seeds(tmp_path, monkeypa
 
     path = tmp_path / "ablation.yaml"
     path.write_text("trials: 2\nfirst_seed: 0\ndesigns: [lab]\n"
-                    "pipelines: [lab+lab, robust+full]\nloops: [open, closed]\n")
+                    "pipelines: [lab+lab, robust+full]\nloops: [open, closed]\n"
+                    "extra: [{design: lab, pipeline: robust+full, disturbances: lab}]\n")
     m = campaign.load_matrix(path)
-    assert len(m.cells()) == 4
+    assert len(m.cells()) == 5
     monkeypatch.setattr(campaign, "_trial", matrix_run)
     monkeypatch.setattr("drake_bridge.sessions.calibration.calibration_for",
                         lambda scenario, kind: full_calibration)
     data = campaign.run_campaign(m.trials, [], 1, tmp_path / "out", stream=io.StringIO(),
                                  cells=m.cells())
-    assert data["complete"] and data["trials_done"] == 8
+    assert data["complete"] and data["trials_done"] == 10
     assert sorted(data["designs"]) == ["lab lab+lab closed", "lab lab+lab open",
-                                       "lab robust+full closed", "lab robust+full open"]
+                                       "lab robust+full closed", "lab robust+full closed lab",
+                                       "lab robust+full open"]
     assert data["designs"]["lab lab+lab open"]["failures"] == {"fell": {"count": 1,
                                                                         "seeds": [1]}}
     assert data["designs"]["lab robust+full closed"]["placement_error_mm"]["placements"] == 4
-    assert data["perception"] == "matrix" and len(data["cells"]) == 4
+    assert data["perception"] == "matrix" and len(data["cells"]) == 5
     # A resume with a single pipeline is refused: it would not keep the matrix's cells.
     import pytest
 
@@ -108,7 +111,9 @@ def test_a_matrix_file_with_a_bad_field_is_one_line_naming_it(tmp_path):
                          ("loops: [half]\n", "loops must be among closed, open"),
                          ("trials: 0\n", "trials must be an integer >= 1"),
                          ("seeds: 3\n", "unknown field 'seeds'"),
-                         ("designs: []\n", "designs must be a non-empty list")):
+                         ("designs: []\n", "designs must be a non-empty list"),
+                         ("disturbances: [storm]\n", "disturbances must be among none, lab"),
+                         ("extra: [{pipeline: lab+lab}]\n", "extra[0] needs a design")):
         path = tmp_path / "m.yaml"
         path.write_text(text)
         with pytest.raises(UsageError, match=re.escape(needle)):

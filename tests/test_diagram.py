@@ -180,3 +180,26 @@ def test_a_stick_stands_inside_its_balance_point_and_falls_past_it(default_scena
         assert tilt[1] > 10.0
     else:
         assert tilt[1] < 0.1
+
+
+def test_a_disturbed_station_has_its_camera_bumped_and_its_sticks_weighed(default_scenario):
+    import dataclasses
+
+    from drake_bridge.scenario import Disturbances, disturbed_camera, stick_mass_factors
+    from drake_bridge.station import set_stick_masses
+
+    scenario = dataclasses.replace(default_scenario, disturbances=Disturbances(preset="lab"))
+    diagram, station = build_station(scenario)
+    context = diagram.CreateDefaultContext()
+    factors = stick_mass_factors(scenario, len(station.models.sticks))
+    set_stick_masses(station, context, factors)
+    plant_context = station.plant.GetMyContextFromRoot(context)
+    for inst, f in zip(station.models.sticks, factors):
+        body = station.plant.GetBodyByName("stick", inst)
+        assert body.get_mass(plant_context) == pytest.approx(body.default_mass() * f)
+    # The camera that renders is the bumped one (2 mm), not the calibrated mount.
+    X = station.camera.default_X_PB()
+    bumped = true_camera_pose(disturbed_camera(scenario)).translation()
+    mount = true_camera_pose(scenario.camera).translation()
+    assert np.linalg.norm(X.translation() - bumped) < 1e-9
+    assert np.linalg.norm(bumped - mount) == pytest.approx(0.002)

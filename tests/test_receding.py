@@ -99,3 +99,16 @@ def test_no_robust_completion_is_said_with_the_best_one():
     assert not c.robust and not c.collapse_predicted
     assert c.margin_mm >= c.design_margin_mm
     assert min(_stage_margins(design, built, c)) >= c.margin_mm - 1e-3
+
+
+def test_sticks_measured_far_into_each_other_are_touching_not_a_collapse():
+    from drake_bridge.task.receding import reoptimize
+
+    design = get_design("lab")
+    # The level-5 sticks (designed 1 mm apart) measured 6 mm into each other (a bumped
+    # camera): solid sticks touch; the top stick still has a robust completion.
+    built = as_built(design, [0.0] * 8 + [-3.5, 3.5])
+    a, b = measured_placements(design, built)[8:]
+    assert abs(a.y_mm - b.y_mm) == 75.0
+    c = reoptimize(design, built, 10)
+    assert c.robust and c.margin_mm > 5.0

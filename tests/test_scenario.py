@@ -1,5 +1,8 @@
+import dataclasses
 import math
+import re
 
+import numpy as np
 import pytest
 
 from drake_bridge import lab
@@ -169,3 +172,47 @@ def test_an_untagged_layout_is_explicit_as_drake_reads_and_writes_it():
     assert isinstance(s.sticks, Explicit) and len(s.sticks.poses) == 1
     default = load_scenario()
     assert load_scenario_text(yaml_dump_typed(default)) == default
+
+
+def test_disturbances_are_off_by_default_and_presets_say_every_number():
+    from drake_bridge.scenario import (
+        PRESETS,
+        Disturbances,
+        disturbance_values,
+        disturbed_camera,
+        stick_mass_factors,
+    )
+    s = load_scenario_text("")
+    assert all(v == 0 for v in disturbance_values(s.disturbances).values())
+    assert disturbed_camera(s) is s.camera and (stick_mass_factors(s, 11) == 1).all()
+    lab = load_scenario_text("disturbances: {preset: lab, camera_shift_mm: 5}\n")
+    values = disturbance_values(lab.disturbances)
+    assert values["camera_shift_mm"] == 5.0          # given: kept
+    assert values["grasp_offset_mm"] == PRESETS["lab"]["grasp_offset_mm"]   # from the preset
+    cam = disturbed_camera(lab)
+    moved = np.subtract(cam.pose.translation, lab.camera.pose.translation)
+    assert np.hypot(*moved[:2]) == pytest.approx(0.005) and moved[2] == 0
+    tipped = np.subtract(cam.lens.tilt_deg, lab.camera.lens.tilt_deg)
+    assert np.hypot(*tipped) == pytest.approx(values["camera_turn_deg"])
+    assert cam.lens.noise_std == pytest.approx(lab.camera.lens.noise_std
+                                               + values["extra_noise_std"])
+    factors = stick_mass_factors(lab, 11)
+    assert 0.5 <= factors.min() < 1 < factors.max() <= 1.5
+    # Seeded: the same seed, the same bump; another seed, another.
+    assert disturbed_camera(lab) == cam
+    other = dataclasses.replace(lab, random_seed=1)
+    assert disturbed_camera(other).pose.translation != cam.pose.translation
+    assert Disturbances().preset == "none"
+
+
+@pytest.mark.parametrize("text, message", [
+    ("disturbances: {preset: wild}\n", "'disturbances.preset' = 'wild': must be one of none, lab"),
+    ("disturbances: {grasp_offset_mm: -1}\n",
+     "'disturbances.grasp_offset_mm' = -1 mm is out of range [0, 10] mm"),
+    ("disturbances: {camera_turn_deg: 9}\n",
+     "'disturbances.camera_turn_deg' = 9 deg is out of range [0, 5] deg"),
+    ("disturbances: {grasp: 1}\n", "'disturbances.grasp' is unknown"),
+])
+def test_a_bad_disturbance_is_one_line_naming_it(text, message):
+    with pytest.raises(ScenarioError, match=re.escape(message)):
+        load_scenario_text(text)

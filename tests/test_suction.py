@@ -86,3 +86,20 @@ def test_with_no_decay_the_cup_lets_go_at_once(default_scenario):
     assert run.holding() == 0
     run.simulator.AdvanceTo(phases["release"] + 0.01)
     assert run.holding() == -1
+
+
+def test_a_disturbed_seal_pulls_the_stick_off_centre_by_its_draw(default_scenario):
+    import dataclasses
+
+    from drake_bridge.scenario import Disturbances
+    # sigma 8 mm: the k-th grasp's offset is drawn from the scenario's seed and k.
+    scenario = dataclasses.replace(default_scenario,
+                                   disturbances=Disturbances(grasp_offset_mm=8.0))
+    run, phases = pick_carry_place(scenario, 0, 0.0, 0.2)
+    run.simulator.AdvanceTo(phases["carry_start"])
+    X_TS = run.tip_pose().inverse().multiply(run.stick_pose(0))
+    dx, dy = np.random.default_rng([scenario.random_seed, 0]).normal(0.0, 0.008, 2)
+    # Centred under the cup without the disturbance (test_pick_carry_place); now off by
+    # the draw (the stick's own axes against the cup's: the same offset's length).
+    assert np.linalg.norm(X_TS.translation()[:2]) == pytest.approx(np.hypot(dx, dy), abs=0.0008)
+    assert np.hypot(dx, dy) > 0.001

@@ -24,8 +24,8 @@ from drake_bridge import lab
 from drake_bridge.scenario import Suction
 
 # Discrete state layout.
-_HELD, _QUAT, _POS, _DROPS, _OFF = 0, slice(1, 5), slice(5, 8), 8, 9
-_STATE_SIZE = 10
+_HELD, _QUAT, _POS, _DROPS, _OFF, _CAPTURES = 0, slice(1, 5), slice(5, 8), 8, 9, 10
+_STATE_SIZE = 11
 NOT_HOLDING = -1
 
 
@@ -45,13 +45,20 @@ class SuctionCup(LeafSystem):
       lost_grips: 1-vector, how many holds broke because they needed more than max_force.
         Simulation only.
     State (discrete, updated every `period`): held index, the captured X_CS (quaternion,
-    position), how many times the hold was lost, and when the vacuum was switched off
-    (NaN while it is on): the held index stays until the decay is over.
+    position), how many times the hold was lost, when the vacuum was switched off (NaN
+    while it is on): the held index stays until the decay is over; and how many grasps
+    there were (the k-th grasp's off-centre seal is drawn from the seed and k).
+
+    `grasp_offset_sigma` (m, a scenario disturbance, default 0): the cup seals this far
+    off where it touched, along and across the stick (normal, per grasp), and the hold
+    pulls the stick there: what a real cup sealing off-centre does.
     """
 
     def __init__(self, plant: MultibodyPlant, cup_body_name: str, X_CT: RigidTransform,
-                 stick_body_indices, config: Suction, period: float):
+                 stick_body_indices, config: Suction, period: float,
+                 grasp_offset_sigma: float = 0.0, seed: int = 0):
         super().__init__()
+        self._grasp_sigma, self._seed = float(grasp_offset_sigma), int(seed)
         self._cup = plant.GetBodyByName(cup_body_name).index()
         self._X_CT = X_CT
         self._sticks = list(stick_body_indices)
@@ -162,6 +169,11 @@ class SuctionCup(LeafSystem):
             k_new = self._find_stick(poses)
             if k_new != NOT_HOLDING:
                 X_CS_new = poses[int(self._cup)].inverse().multiply(poses[int(self._sticks[k_new])])
+                if self._grasp_sigma > 0:
+                    rng = np.random.default_rng([self._seed, int(x[_CAPTURES])])
+                    dx, dy = rng.normal(0.0, self._grasp_sigma, 2)
+                    X_CS_new = X_CS_new.multiply(RigidTransform([dx, dy, 0.0]))
+                x[_CAPTURES] += 1
                 x[_HELD] = k_new
                 x[_QUAT] = X_CS_new.rotation().ToQuaternion().wxyz()
                 x[_POS] = X_CS_new.translation()

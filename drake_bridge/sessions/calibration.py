@@ -36,7 +36,7 @@ from drake_bridge.perception.calibration import (
     load_calibration,
     save_calibration,
 )
-from drake_bridge.scenario import Scenario
+from drake_bridge.scenario import Scenario, undisturbed
 from drake_bridge.station.camera import add_camera
 from drake_bridge.station.world import add_markers
 
@@ -153,7 +153,9 @@ def _scenario_key(scenario: Scenario, kind: str) -> str:
 
 def calibration_for(scenario: Scenario, kind: str = "full", use_cache: bool = True) -> Calibration:
     """The scenario's calibration: from the user's cache if this camera was calibrated
-    before with this code, else calibrated now (a second or two) and cached."""
+    before with this code, else calibrated now (a second or two) and cached. Always of
+    the undisturbed camera: the disturbances are what happens after the calibration."""
+    scenario = undisturbed(scenario)
     path = cache_dir() / f"calibration-{_scenario_key(scenario, kind)}.json"
     if use_cache and path.is_file():
         try:

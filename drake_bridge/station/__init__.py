@@ -7,7 +7,8 @@ from drake_bridge.station.diagram import (  # noqa: F401
     make_planning_plant,
     plant_config,
     resting_station,
+    set_stick_masses,
 )
 
 __all__ = ["Station", "add_station", "build_station", "make_planning_plant", "plant_config",
-           "resting_station"]
+           "resting_station", "set_stick_masses"]

@@ -36,7 +36,12 @@ from pydrake.systems.sensors import RgbdSensor
 
 from drake_bridge.gripper.suction import SuctionCup
 from drake_bridge.kinematics import JOINT_NAMES
-from drake_bridge.scenario import CONTACT_MODELS, Scenario
+from drake_bridge.scenario import (
+    CONTACT_MODELS,
+    Scenario,
+    disturbance_values,
+    disturbed_camera,
+)
 from drake_bridge.station.arm_controller import ArmController
 from drake_bridge.station.camera import add_camera
 from drake_bridge.station.lens import LensStage
@@ -115,7 +120,8 @@ def add_station(builder: DiagramBuilder, scenario: Scenario,
     plant.Finalize()
 
     render_plant, render_scene_graph = _add_render_scene(builder, scenario, plant)
-    camera, lens = add_camera(builder, render_scene_graph, scenario.camera,
+    # The camera as it is during the run: bumped after its calibration, if disturbed.
+    camera, lens = add_camera(builder, render_scene_graph, disturbed_camera(scenario),
                               scenario.random_seed)
 
     velocity_limits = [plant.GetJointByName(n, models.arm).velocity_upper_limits()[0]
@@ -130,8 +136,10 @@ def add_station(builder: DiagramBuilder, scenario: Scenario,
 
     stick_bodies = [plant.GetBodyByName("stick", inst).index() for inst in models.sticks]
     X_CT = plant.GetFrameByName("cup_tip", models.cup).GetFixedPoseInBodyFrame()
+    disturbances = disturbance_values(scenario.disturbances)
     suction = builder.AddNamedSystem("suction_cup", SuctionCup(
-        plant, "suction_cup", X_CT, stick_bodies, scenario.suction, scenario.physics.time_step))
+        plant, "suction_cup", X_CT, stick_bodies, scenario.suction, scenario.physics.time_step,
+        disturbances["grasp_offset_mm"] / 1000, scenario.random_seed))
     builder.Connect(plant.get_body_poses_output_port(), suction.GetInputPort("body_poses"))
     builder.Connect(plant.get_body_spatial_velocities_output_port(),
                     suction.GetInputPort("body_spatial_velocities"))
@@ -180,3 +188,14 @@ def resting_station(scenario: Scenario, meshcat: Meshcat | None = None):
     diagram.GetInputPort("trajectory").FixValue(context, hold_trajectory(home_q(scenario)))
     diagram.GetInputPort("suction_on").FixValue(context, [0.0])
     return diagram, station, simulator
+
+
+def set_stick_masses(station: Station, root_context, factors) -> None:
+    """Each stick's mass in the simulation, as a multiple of its model's (a disturbance:
+    sticks of one batch do not weigh the same). The inertia scales with it."""
+    plant = station.plant
+    plant_context = plant.GetMyMutableContextFromRoot(root_context)
+    for inst, f in zip(station.models.sticks, factors):
+        if f != 1.0:
+            body = plant.GetBodyByName("stick", inst)
+            body.SetMass(plant_context, body.default_mass() * float(f))

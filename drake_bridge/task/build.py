@@ -36,9 +36,9 @@ from drake_bridge.perception.calibration import (
 )
 from drake_bridge.perception.system import PerceptionSystem
 from drake_bridge.robot import robot_kinematics
-from drake_bridge.scenario import Scenario, camera_fx
+from drake_bridge.scenario import Scenario, camera_fx, stick_mass_factors
 from drake_bridge.sessions.calibration import calibration_for
-from drake_bridge.station import add_station
+from drake_bridge.station import add_station, set_stick_masses
 from drake_bridge.task.faults import (
     DetectionOffset,
     DetectionOffsetSpec,
@@ -120,6 +120,8 @@ def build_diagram(scenario: Scenario, design: BridgeDesign, options: BuildOption
                   calibration: Calibration | None = None, meshcat=None,
                   progress=None) -> BuildHandles:
     options = options or BuildOptions()
+    # Calibrated before any disturbance (calibration_for): a camera bumped later is not
+    # known to it.
     calibration = calibration or calibration_for(scenario, options.calibration)
     builder = DiagramBuilder()
     station = add_station(builder, scenario, meshcat)
@@ -256,6 +258,8 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
     simulator = Simulator(h.diagram)
     context = simulator.get_mutable_context()
     planner_context = h.planner.GetMyContextFromRoot(context)
+    set_stick_masses(h.station, context,
+                     stick_mass_factors(scenario, len(h.station.models.sticks)))
 
     def monitor(root_context):
         status = h.planner.GetOutputPort("status").Eval(planner_context)

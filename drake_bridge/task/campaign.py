@@ -35,10 +35,13 @@ class Cell:
     perception: str = "robust"
     calibration: str = "full"
     loop: str = "closed"
+    disturbances: str = "none"   # a preset of the scenario's disturbances section
 
     def label(self, matrix: bool) -> str:
-        return f"{self.design} {self.perception}+{self.calibration} {self.loop}" if matrix \
-            else self.design
+        if not matrix:
+            return self.design
+        label = f"{self.design} {self.perception}+{self.calibration} {self.loop}"
+        return label if self.disturbances == "none" else f"{label} {self.disturbances}"
 
 
 @dataclass
@@ -50,14 +53,23 @@ class Matrix:
     designs: list = field(default_factory=lambda: ["lab"])
     pipelines: list = field(default_factory=lambda: ["robust+full"])   # perception+calibration
     loops: list = field(default_factory=lambda: ["closed"])
+    disturbances: list = field(default_factory=lambda: ["none"])   # preset names
+    # Cells beyond the product, each a mapping of design, pipeline, loop, disturbances
+    # (e.g. only the closed loop under a disturbance preset).
+    extra: list = field(default_factory=list)
 
     def cells(self) -> list[Cell]:
         out = []
         for design in self.designs:
             for pipeline in self.pipelines:
                 perception, calibration = split_pipeline(pipeline)
-                out += [Cell(design, perception, calibration, loop) for loop in self.loops]
-        return out
+                out += [Cell(design, perception, calibration, loop, d)
+                        for loop in self.loops for d in self.disturbances]
+        for e in self.extra:
+            perception, calibration = split_pipeline(e.get("pipeline", "robust+full"))
+            out.append(Cell(e["design"], perception, calibration, e.get("loop", "closed"),
+                            e.get("disturbances", "none")))
+        return list(dict.fromkeys(out))
 
 
 def split_pipeline(text, where: str = "pipeline") -> tuple[str, str]:
@@ -105,7 +117,7 @@ def load_matrix(path) -> Matrix:
         if not isinstance(value, int) or isinstance(value, bool) or value < (name == "trials"):
             raise UsageError(f"--matrix {path}: {name} must be an integer >= "
                              f"{int(name == 'trials')}, got {value!r}")
-    for name in ("designs", "pipelines", "loops"):
+    for name in ("designs", "pipelines", "loops", "disturbances"):
         value = getattr(m, name)
         if not isinstance(value, list) or not value or \
                 not all(isinstance(v, str) for v in value):
@@ -113,31 +125,57 @@ def load_matrix(path) -> Matrix:
                              f"got {value!r}")
     for p in m.pipelines:
         split_pipeline(p, f"--matrix {path}: pipelines")
-    for loop in m.loops:
+    from drake_bridge.scenario import PRESETS
+    if not isinstance(m.extra, list) or not all(isinstance(e, dict) for e in m.extra):
+        raise UsageError(f"--matrix {path}: extra must be a list of mappings of design, "
+                         f"pipeline, loop, disturbances")
+    extra_keys = {"design", "pipeline", "loop", "disturbances"}
+    for i, e in enumerate(m.extra):
+        bad = sorted(set(e) - extra_keys)
+        if bad or not isinstance(e.get("design"), str):
+            raise UsageError(f"--matrix {path}: extra[{i}] needs a design and takes only "
+                             f"{', '.join(sorted(extra_keys))}"
+                             + (f"; got {bad[0]!r}" if bad else ""))
+        split_pipeline(e.get("pipeline", "robust+full"), f"--matrix {path}: extra[{i}].pipeline")
+    for loop in m.loops + [e.get("loop", "closed") for e in m.extra]:
         if loop not in LOOPS:
             raise UsageError(f"--matrix {path}: loops must be among {', '.join(LOOPS)}; "
                              f"got {loop!r}")
+    for d in m.disturbances + [e.get("disturbances", "none") for e in m.extra]:
+        if d not in PRESETS:
+            raise UsageError(f"--matrix {path}: disturbances must be among "
+                             f"{', '.join(PRESETS)} (the scenario's presets); got {d!r}")
     return m
 
 
 def _trial(args):
-    label, design, seed, scenario_path, method, calibration, loop = args
-    from drake_bridge.scenario import load_scenario
+    label, design, seed, scenario_path, method, calibration, loop, disturbances = args
+    import dataclasses
+
+    from drake_bridge.scenario import Disturbances, load_scenario
     from drake_bridge.task.build import BuildOptions, build
 
     t0 = time.perf_counter()
     try:
-        r = build(load_scenario(scenario_path), design, seed,
+        scenario = load_scenario(scenario_path)
+        if disturbances != "none":
+            scenario = dataclasses.replace(scenario,
+                                           disturbances=Disturbances(preset=disturbances))
+        r = build(scenario, design, seed,
                   options=BuildOptions(method=method, calibration=calibration, loop=loop))
     except Exception as e:  # a crash is a result too; the campaign goes on
         return {"cell": label, "design": design, "seed": seed, "perception": method,
-                "calibration": calibration, "loop": loop, "stands": False, "levels": 0,
+                "calibration": calibration, "loop": loop, "disturbances": disturbances,
+                "stands": False, "levels": 0,
                 "span_mm": 0.0, "sticks_placed": 0, "failure": f"crash: {type(e).__name__}: {e}",
                 "sim_time_s": math.nan, "wall_time_s": time.perf_counter() - t0}
     failure = "" if r.stands and r.sticks_placed == r.sticks_total else _failure_kind(r)
     errors = [p["error_mm"] for p in r.placements if math.isfinite(p.get("error_mm", math.nan))]
+    yaw_errors = [abs(p["yaw_error_deg"]) for p in r.placements
+                  if math.isfinite(p.get("yaw_error_deg", math.nan))]
     return {"cell": label, "design": design, "seed": seed, "perception": method,
-            "calibration": calibration, "loop": loop, "stands": r.stands, "levels": r.levels,
+            "calibration": calibration, "loop": loop, "disturbances": disturbances,
+            "yaw_error_deg": yaw_errors, "stands": r.stands, "levels": r.levels,
             "span_mm": r.span_mm, "sticks_placed": r.sticks_placed, "failure": failure,
             "sim_time_s": r.sim_time_s, "wall_time_s": r.wall_time_s,
             "placement_error_mm": errors,
@@ -174,11 +212,12 @@ def summarize(trials: list[dict]) -> dict:
             "failures": {k: {"count": len(v), "seeds": v} for k, v in failures.items()},
             "wall_time_s_median": float(np.median([t["wall_time_s"] for t in ts])),
         }
-        errors = [e for t in ts for e in t.get("placement_error_mm", [])]
-        if errors:
-            out[design]["placement_error_mm"] = {"p50": float(np.percentile(errors, 50)),
-                                                 "p95": float(np.percentile(errors, 95)),
-                                                 "placements": len(errors)}
+        for key in ("placement_error_mm", "yaw_error_deg"):
+            errors = [e for t in ts for e in t.get(key, [])]
+            if errors:
+                out[design][key] = {"p50": float(np.percentile(errors, 50)),
+                                    "p95": float(np.percentile(errors, 95)),
+                                    "placements": len(errors)}
     return out
 
 
@@ -340,7 +379,7 @@ def run_campaign(trials: int, designs: list[str], workers: int | None = None,
         BuildOptions(method=c.perception, calibration=c.calibration, loop=c.loop)  # bad: now
     designs = list(dict.fromkeys(c.design for c in cells))
     jobs = [(c.label(matrix), c.design, first_seed + k, scenario_path, c.perception,
-             c.calibration, c.loop) for c in cells for k in range(trials)]
+             c.calibration, c.loop, c.disturbances) for c in cells for k in range(trials)]
     wanted = {(job[0], job[2]) for job in jobs}
     identity = _scenario_identity(scenario_path, method, calibration, loop)
     if matrix:   # the pipeline is per cell: the cell names carry it

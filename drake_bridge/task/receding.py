@@ -24,7 +24,6 @@ from drake_bridge.design.stability import build_margin
 
 SHIFTS_MM = (0.0, -1.0, 1.0, -2.0, 2.0, -3.0, 3.0)  # smallest first
 REQUIRED_MARGIN_MM = 1.0  # what the camera's error (< 1 mm) can take away
-MEASURED_OVERLAP_MM = 2.0  # an overlap this small between measured sticks is touching
 
 
 @dataclass(frozen=True)
@@ -41,9 +40,11 @@ class MeasuredStick:
 def measured_placements(design: BridgeDesign, built: list[MeasuredStick]) -> list[Placement]:
     """The built sticks as placements of the design's 2-D model (offset along the axis).
 
-    Two sticks of one level measured a fraction of a millimetre into each other (the
-    camera's error on sticks that touch end to end) are moved apart to touching: solid
-    sticks cannot overlap, and the 2-D model rejects overlaps."""
+    Two sticks of one level measured into each other (the camera's error on sticks that
+    touch end to end: a fraction of a millimetre for the full calibration, several for a
+    bumped camera or the lab's) are moved apart to touching, each by half the overlap:
+    solid sticks cannot overlap, and the 2-D model rejects overlaps (a rejected build
+    would be taken for a collapse)."""
     hy = design.centre_xy[1]
     out = [Placement(b.level, 1000 * (b.y - hy), design.placements[b.placement].yaw_deg)
            for b in built]
@@ -51,7 +52,7 @@ def measured_placements(design: BridgeDesign, built: list[MeasuredStick]) -> lis
         for j in range(i):
             b = out[j]
             overlap = STICK_MM - abs(a.y_mm - b.y_mm)
-            if a.level == b.level and 0 < overlap <= MEASURED_OVERLAP_MM:
+            if a.level == b.level and overlap > 0:
                 sign = 1.0 if a.y_mm >= b.y_mm else -1.0
                 out[i] = Placement(a.level, a.y_mm + sign * overlap / 2, a.yaw_deg)
                 out[j] = Placement(b.level, b.y_mm - sign * overlap / 2, b.yaw_deg)
