@@ -192,6 +192,7 @@ def _build(args) -> int:
 
 
 def _campaign(args) -> int:
+    from drake_bridge.task.backends import BACKENDS
     from drake_bridge.task.campaign import (
         Cell,
         Matrix,
@@ -232,9 +233,13 @@ def _campaign(args) -> int:
     load_scenario(args.scenario)  # a bad scenario is reported before any worker starts
     prepare_out_dir(args.out)
     cells: list[Cell] | None = m.cells() if m is not None else None
+    backend = _one_of(args.backend, BACKENDS, "--backend")
+    if args.address is not None and backend != "ray":
+        raise UsageError("--address is for --backend ray (the Ray cluster to run on)")
     data = run_campaign(trials, designs, args.workers, args.out, args.scenario,
                         first_seed, resume=args.resume, force=args.force,
-                        method=method, calibration=calibration, loop=loop, cells=cells)
+                        method=method, calibration=calibration, loop=loop, cells=cells,
+                        backend=backend, address=args.address)
     jobs = trials * (len(cells) if cells else len(designs))
     if not data["complete"]:
         print(f"campaign: incomplete: {data['trials_done']} of {jobs} trials")
@@ -385,6 +390,12 @@ def make_parser() -> argparse.ArgumentParser:
                           "replaces --perception and --calibration)")
     cam.add_argument("--loop", action="append", default=None,
                      help="closed | open (repeat for a matrix; default closed)")
+    cam.add_argument("--backend", default="pool",
+                     help="pool (local processes, default) | ray (a Ray cluster; the "
+                          "optional extra: pip install 'drake_bridge[ray]')")
+    cam.add_argument("--address", default=None,
+                     help="with --backend ray: auto (the cluster this machine joined) or "
+                          "HOST:PORT; default: a local cluster of --workers CPUs")
     cam.add_argument("--first-seed", type=int, default=None,
                      help="seed of the first trial (default 0)")
     cam.add_argument("--out", default="out/campaign", help="output folder")

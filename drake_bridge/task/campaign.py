@@ -16,7 +16,6 @@ import math
 import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
@@ -25,6 +24,13 @@ import numpy as np
 from drake_bridge.errors import UsageError
 from drake_bridge.jsonio import dumps
 from drake_bridge.outputs import write_text
+from drake_bridge.task.backends import (
+    BACKENDS,
+    RAY_MISSING,
+    ray_available,
+    run_pool,
+    run_ray,
+)
 
 
 @dataclass(frozen=True)
@@ -173,8 +179,11 @@ def _trial(args):
     errors = [p["error_mm"] for p in r.placements if math.isfinite(p.get("error_mm", math.nan))]
     yaw_errors = [abs(p["yaw_error_deg"]) for p in r.placements
                   if math.isfinite(p.get("yaw_error_deg", math.nan))]
+    import resource
     return {"cell": label, "design": design, "seed": seed, "perception": method,
             "calibration": calibration, "loop": loop, "disturbances": disturbances,
+            # the worker's peak memory so far (this trial or one before it in the worker)
+            "worker_max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
             "yaw_error_deg": yaw_errors, "stands": r.stands, "levels": r.levels,
             "span_mm": r.span_mm, "sticks_placed": r.sticks_placed, "failure": failure,
             "sim_time_s": r.sim_time_s, "wall_time_s": r.wall_time_s,
@@ -326,27 +335,25 @@ def _previous(out_dir: Path, resume: bool, force: bool, wanted, identity) -> tup
     return old, runs
 
 
-def _worker_init() -> None:
-    """Each worker: Ctrl-C is the main process's to handle (it stops the workers). The
-    thread variables reach what the worker starts; pydrake, imported before the fork, may
-    have latched its own thread count already (not measured here)."""
-    import signal
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    os.environ["DRAKE_NUM_THREADS"] = os.environ["OMP_NUM_THREADS"] = "1"
+def _crashed(job, why: str) -> dict:
+    """The result of a trial that never finished (its worker kept dying)."""
+    label, design, seed, _, method, calibration, loop, disturbances = job
+    return {"cell": label, "design": design, "seed": seed, "perception": method,
+            "calibration": calibration, "loop": loop, "disturbances": disturbances,
+            "stands": False, "levels": 0, "span_mm": 0.0, "sticks_placed": 0,
+            "failure": f"crash: {why}", "sim_time_s": math.nan, "wall_time_s": math.nan}
 
 
-def _stop_workers(pool) -> None:
-    """End every worker now (a trial in progress is lost; finished ones are kept)."""
-    processes = list(getattr(pool, "_processes", {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for p in processes:
-        if p.is_alive():
-            p.terminate()
-    for p in processes:
-        p.join(timeout=5)
-        if p.is_alive():
-            p.kill()
+def progress_line(done: int, total: int, failures: int, elapsed_s: float, run_here: int,
+                  last: dict) -> str:
+    """done / total, failures so far, and the time left at this run's pace."""
+    left = total - done
+    eta = elapsed_s / run_here * left if run_here else math.nan
+    eta_text = "-" if not math.isfinite(eta) else (
+        f"{eta / 60:.0f} min" if eta >= 90 else f"{eta:.0f} s")
+    what = "stands" if not last["failure"] else last["failure"][:32]
+    return (f"campaign: {done}/{total} done, {failures} failed, ETA {eta_text}  "
+            f"(last: {last.get('cell', last['design'])} seed {last['seed']}: {what})").ljust(100)
 
 
 def worker_count(requested: int | None, jobs: int) -> tuple[int, str]:
@@ -363,23 +370,30 @@ def run_campaign(trials: int, designs: list[str], workers: int | None = None,
                  first_seed: int = 0, stream=sys.stdout, resume: bool = False,
                  force: bool = False, method: str = "robust",
                  calibration: str = "full", loop: str = "closed",
-                 cells: list[Cell] | None = None) -> dict:
+                 cells: list[Cell] | None = None, backend: str = "pool",
+                 address: str | None = None) -> dict:
     """Run the trials; with `resume`, the trials already in out_dir/campaign.json (an
     interrupted run with the same designs and seeds) are kept and not run again. Ctrl-C or
     SIGTERM stops every worker within seconds and keeps the finished trials. `cells` (a
-    matrix: `Matrix.cells()`) replaces designs x (method, calibration, loop)."""
+    matrix: `Matrix.cells()`) replaces designs x (method, calibration, loop). `backend`:
+    "pool" (local processes) or "ray" (a Ray cluster at `address`, or a local one)."""
     import signal
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     from drake_bridge.task.build import BuildOptions
+    if backend not in BACKENDS:
+        raise UsageError(f"--backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
+    if backend == "ray" and not ray_available():
+        raise UsageError(RAY_MISSING)
     matrix = cells is not None
     cells = list(dict.fromkeys(cells)) if matrix else \
         [Cell(d, method, calibration, loop) for d in designs]
     for c in cells:
         BuildOptions(method=c.perception, calibration=c.calibration, loop=c.loop)  # bad: now
     designs = list(dict.fromkeys(c.design for c in cells))
+    # Seed by seed across the cells: a matrix stopped part way has every cell's first seeds.
     jobs = [(c.label(matrix), c.design, first_seed + k, scenario_path, c.perception,
-             c.calibration, c.loop, c.disturbances) for c in cells for k in range(trials)]
+             c.calibration, c.loop, c.disturbances) for k in range(trials) for c in cells]
     wanted = {(job[0], job[2]) for job in jobs}
     identity = _scenario_identity(scenario_path, method, calibration, loop)
     if matrix:   # the pipeline is per cell: the cell names carry it
@@ -415,22 +429,24 @@ def run_campaign(trials: int, designs: list[str], workers: int | None = None,
 
     if todo:
         signal.signal(signal.SIGTERM, on_term)
-        pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init)
+        fn = _trial   # looked up now: a test may put another in its place
+        if backend == "ray":
+            finished = run_ray(fn, todo, workers, _crashed, address)
+        else:
+            finished = run_pool(fn, todo, workers, _crashed)
         try:
-            futures = [pool.submit(_trial, job) for job in todo]
-            for future in as_completed(futures):
-                results.append(future.result())
-                r = results[-1]
-                done = len(results)
+            failures = sum(1 for r in results if r["failure"])
+            for _, r in finished:
+                results.append(r)
+                failures += bool(r["failure"])
                 data = write()
-                bar = "#" * int(30 * done / len(jobs))
-                stream.write(f"\r[{bar:30s}] {done}/{len(jobs)}  {_cell(r)} seed "
-                             f"{r['seed']}: {'stands' if not r['failure'] else r['failure'][:40]:40s}")
+                stream.write("\r" + progress_line(len(results), len(jobs), failures,
+                                                   time.perf_counter() - t0,
+                                                   len(results) - len(have), r))
                 stream.flush()
-            pool.shutdown(wait=True)
         except KeyboardInterrupt:
             signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C: nothing to add
-            _stop_workers(pool)
+            finished.close()
             data = write()
             stream.write(f"\ncampaign: {len(results)} of {len(jobs)} trials kept in "
                          f"{out_dir / 'campaign.json'} (run again with --resume)")
@@ -438,10 +454,8 @@ def run_campaign(trials: int, designs: list[str], workers: int | None = None,
             signal.signal(signal.SIGINT, signal.default_int_handler)
             signal.signal(signal.SIGTERM, previous_term)
             raise
-        except BaseException:
-            _stop_workers(pool)
-            raise
         finally:
+            finished.close()
             signal.signal(signal.SIGTERM, previous_term)
         stream.write("\n")
     if data["designs"]:

@@ -1,0 +1,128 @@
+"""Where a campaign's trials run: a local process pool (the default) or a Ray cluster.
+
+Both take plain jobs (tuples of names, seeds and file paths: nothing of pydrake crosses a
+process boundary; each trial builds its own diagram in its worker) and a trial function
+importable by reference, and yield (job, result) as trials finish. A trial whose worker
+dies is run again (at most MAX_RETRIES times) and yielded once; past that, `on_crash`
+makes its result. Closing the generator (the caller's Ctrl-C) stops every trial in
+progress. Drake's and OpenMP's threads are pinned to one per worker (THREAD_ENV).
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
+
+from drake_bridge.errors import UsageError
+
+BACKENDS = ("pool", "ray")
+MAX_RETRIES = 2
+THREAD_ENV = {"DRAKE_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+RAY_MISSING = ("--backend ray needs Ray, an optional extra: pip install 'drake_bridge[ray]' "
+               "(or pip install 'ray>=2.9')")
+
+
+def _worker_init() -> None:
+    """Each pool worker: Ctrl-C is the main process's to handle (it stops the workers).
+    The thread variables reach what the worker starts; pydrake, imported before the
+    fork, may have latched its own thread count already (not measured here)."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    os.environ.update(THREAD_ENV)
+
+
+def _stop_workers(pool) -> None:
+    """End every worker now (a trial in progress is lost; finished ones are kept)."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in processes:
+        if p.is_alive():
+            p.terminate()
+    for p in processes:
+        p.join(timeout=5)
+        if p.is_alive():
+            p.kill()
+
+
+def run_pool(fn, jobs, workers: int, on_crash):
+    """The local process pool. A worker that dies breaks the whole pool (Python's
+    ProcessPoolExecutor): the trials not finished then are run again in a new pool."""
+    todo = list(jobs)
+    tries = dict.fromkeys(todo, 0)
+    while todo:
+        pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init)
+        lost = []
+        try:
+            futures = {pool.submit(fn, job): job for job in todo}
+            for future in as_completed(futures):
+                job = futures[future]
+                try:
+                    result = future.result()
+                except BrokenProcessPool:
+                    lost.append(job)
+                    continue
+                yield job, result
+            pool.shutdown(wait=True)
+        finally:
+            _stop_workers(pool)
+        todo = []
+        for job in lost:
+            tries[job] += 1
+            if tries[job] > MAX_RETRIES:
+                yield job, on_crash(job, f"its worker died {tries[job]} times")
+            else:
+                todo.append(job)
+
+
+def ray_available() -> bool:
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def run_ray(fn, jobs, workers: int, on_crash, address: str | None = None):
+    """A Ray cluster: the one at `address` ("auto": the one this machine has joined;
+    HOST:PORT), or a local one of `workers` CPUs started here and shut down after. One
+    CPU per trial; Ray runs a trial again when its worker dies (max_retries)."""
+    try:
+        import ray
+    except ImportError:
+        raise UsageError(RAY_MISSING) from None
+    started = not ray.is_initialized()
+    if started:
+        env = {"env_vars": dict(THREAD_ENV)}
+        try:
+            if address:
+                ray.init(address=address, runtime_env=env, log_to_driver=False)
+            else:
+                # Ray starts its workers at niceness 15: beside any other work on the
+                # machine they starve (measured: 4 % of a core each next to a running
+                # campaign). The pool's workers run at normal priority; so do these.
+                os.environ.setdefault("RAY_worker_niceness", "0")
+                ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
+                         runtime_env=env)
+        except ConnectionError as e:
+            raise UsageError(f"--address {address}: no Ray cluster there ({e})") from None
+    remote = ray.remote(num_cpus=1, max_retries=MAX_RETRIES)(fn)
+    pending = {}
+    try:
+        pending = {remote.remote(job): job for job in jobs}
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            for ref in ready:
+                job = pending.pop(ref)
+                try:
+                    result = ray.get(ref)
+                except (ray.exceptions.WorkerCrashedError,
+                        ray.exceptions.RayTaskError) as e:
+                    result = on_crash(job, f"{type(e).__name__} after {MAX_RETRIES} retries")
+                yield job, result
+    finally:
+        for ref in pending:
+            ray.cancel(ref, force=True)
+        if started:
+            ray.shutdown()

@@ -1,0 +1,103 @@
+"""Where a campaign's trials run: the process pool and a local Ray cluster each finish every
+trial once, even when a worker dies mid-trial; Ray missing is one line saying how to get it."""
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+from drake_bridge.task import backends
+
+
+def dies_once(job):
+    """A trial whose worker dies the first time it runs (a marker file says it did)."""
+    name, marker_dir = job
+    marker = Path(marker_dir) / f"{name}.started"
+    if name == "doomed" and not marker.exists():
+        marker.write_text(str(os.getpid()))
+        os._exit(1)   # the worker process dies: no exception, no result
+    return {"name": name, "pid": os.getpid(),
+            "threads": (os.environ.get("DRAKE_NUM_THREADS"), os.environ.get("OMP_NUM_THREADS"))}
+
+
+def crashed(job, why):
+    return {"name": job[0], "crash": why}
+
+
+def _jobs(tmp_path):
+    return [(name, str(tmp_path)) for name in ("a", "doomed", "b", "c")]
+
+
+def _check_once(results, tmp_path):
+    names = sorted(r["name"] for _, r in results)
+    assert names == ["a", "b", "c", "doomed"]          # each once, none lost
+    assert not any("crash" in r for _, r in results)
+    assert (tmp_path / "doomed.started").exists()       # it did die once
+    assert all(r["threads"] == ("1", "1") for _, r in results)
+
+
+def test_the_pool_runs_a_trial_again_when_its_worker_dies(tmp_path):
+    results = list(backends.run_pool(dies_once, _jobs(tmp_path), 2, crashed))
+    _check_once(results, tmp_path)
+
+
+def always_dies(job):
+    os._exit(1)
+
+
+def test_a_trial_that_always_kills_its_worker_is_reported_once():
+    results = list(backends.run_pool(always_dies, [("x", "")], 1, crashed))
+    assert results == [(("x", ""), {"name": "x", "crash": "its worker died 3 times"})]
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    ray = pytest.importorskip("ray", reason="the optional Ray extra is not installed")
+    ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
+             runtime_env={"env_vars": dict(backends.THREAD_ENV)})
+    yield ray
+    ray.shutdown()
+
+
+def test_a_local_ray_cluster_runs_a_trial_again_when_its_worker_dies(tmp_path, local_ray):
+    results = list(backends.run_ray(dies_once, _jobs(tmp_path), 2, crashed))
+    _check_once(results, tmp_path)
+    assert local_ray.is_initialized()   # a cluster it did not start is left running
+
+
+def test_ray_missing_is_one_line_saying_how_to_install_it(tmp_path, monkeypatch):
+    from drake_bridge.errors import UsageError
+    from drake_bridge.task import campaign
+
+    monkeypatch.setattr(campaign, "ray_available", lambda: False)
+    with pytest.raises(UsageError, match=r"pip install 'drake_bridge\[ray\]'"):
+        campaign.run_campaign(1, ["lab"], 1, tmp_path, backend="ray")
+    with pytest.raises(UsageError, match="--backend must be one of pool, ray"):
+        campaign.run_campaign(1, ["lab"], 1, tmp_path, backend="spark")
+
+
+THREE_STICKS = "name: three\nplacements:\n  - {level: 1, y_mm: 40}\n  - {level: 1, y_mm: -40}\n" \
+    "  - {level: 2, y_mm: 0}\n"
+
+
+@pytest.mark.slow
+def test_ray_and_the_pool_give_the_same_outcome_per_seed(tmp_path, local_ray):
+    """4 seeded builds of a 3-stick design on each backend: the same outcome per seed."""
+    import io
+
+    from drake_bridge.task.campaign import run_campaign
+
+    design = tmp_path / "three.yaml"
+    design.write_text(THREE_STICKS)
+    runs = {}
+    for backend in ("pool", "ray"):
+        data = run_campaign(4, [str(design)], 2, tmp_path / backend, stream=io.StringIO(),
+                            backend=backend)
+        assert data["complete"] and data["trials_done"] == 4
+        runs[backend] = {t["seed"]: (t["stands"], t["levels"], round(t["span_mm"], 6),
+                                     t["sticks_placed"], t["failure"], t["events"])
+                         for t in data["trials"]}
+    assert runs["pool"] == runs["ray"]
+    assert sum(outcome[0] for outcome in runs["pool"].values()) >= 3
