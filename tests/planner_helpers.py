@@ -12,9 +12,9 @@ def as_built(design, errors_mm):
     return out
 
 
-def home_planner(scenario, design):
+def home_planner(scenario, design, config=None):
     """(BridgePlanner, q_home): the build's planner on its own plant, the arm at home."""
     from drake_bridge.robot import home_q
     from drake_bridge.task.planner import BridgePlanner
 
-    return BridgePlanner(scenario, design), home_q(scenario)
+    return BridgePlanner(scenario, design, config=config), home_q(scenario)

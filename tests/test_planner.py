@@ -202,13 +202,13 @@ sticks: !Explicit
 
 
 def _plan_from(default_scenario, design_name, detections, next_placement=0, built=(),
-               turned=(), dropped_at=()):
+               turned=(), dropped_at=(), config=None):
     """The planner's decision (no simulation) at home with one frame of detections."""
     from drake_bridge.perception.system import Detections
     from drake_bridge.station.arm_controller import hold_trajectory
     from drake_bridge.task.state import TaskState
 
-    planner, q_home = home_planner(default_scenario, get_design(design_name))
+    planner, q_home = home_planner(default_scenario, get_design(design_name), config)
     state = TaskState(Phase.OBSERVE, hold_trajectory(q_home), next_placement=next_placement,
                       built=tuple(built), turned=tuple(turned), dropped_at=tuple(dropped_at))
     return observe_and_plan(planner.context, state, Detections(1.0, 1, tuple(detections)), q_home,
@@ -345,3 +345,25 @@ def test_a_stick_on_top_seen_where_the_one_below_was_measured_is_the_new_one(
                                               MeasuredStick(2, 2, 0.2705, 0.3287, 90.0)))
     s = measure_last(planner.context, state, frame, 10.0)
     assert s.next_placement == 5 and abs(s.built[-1].y - 0.3285) < 1e-9
+
+
+def test_a_stick_read_where_the_lab_yaw_is_biased_is_turned_to_read_true_first(
+        default_scenario):
+    from drake_bridge.perception.detection import YAW_TRUSTED_DEG, DetectedStick
+    from drake_bridge.task.state import PlannerConfig
+
+    # The report's arcsin reads 57 deg for a stick at 40: the closed loop does not place
+    # it from that reading; it turns it -57 deg where it lies (to -17, read -18) first.
+    # A stick read at 10 deg is placed as read.
+    lab_method = PlannerConfig(yaw_trusted_deg=YAW_TRUSTED_DEG["lab"])
+    far = DetectedStick(0.06, -0.18, 0.0125, 57.0, 1.0)
+    s = _plan_from(default_scenario, "lab", [far], config=lab_method)
+    (event,) = [e for e in s.events if e.kind == "aligned_stick"]
+    assert "reads 57 deg" in event.detail and "turned -57 deg" in event.detail
+    assert s.cycle.kind == "turn" and abs(s.cycle.yaw_after_deg) < 1e-9
+    near = DetectedStick(0.06, -0.18, 0.0125, 10.0, 1.0)
+    s = _plan_from(default_scenario, "lab", [near], config=lab_method)
+    assert s.cycle.kind == "place" and not [e for e in s.events if e.kind == "aligned_stick"]
+    # The robust method's yaw is trusted everywhere: placed as read.
+    s = _plan_from(default_scenario, "lab", [far])
+    assert s.cycle.kind == "place"

@@ -387,6 +387,16 @@ def assemble_robust(blocks: list[Block], top_z: float = lab.STICK_HEIGHT,
 
 
 METHODS = ("robust", "lab")
+# How far (deg) from the world x axis a method's yaw is within 1 deg of the truth. The
+# report's arcsin(dy / dx) reads arcsin(tan(yaw)) for a stick at `yaw` from the x axis:
+# 1 deg off at 18 deg (15.5 at 15, 18.96 at 18, 21.3 at 20; 57 at 40). The robust fit
+# has no such bias (its yaw error is the README's perception table).
+YAW_TRUSTED_DEG = {"robust": 90.0, "lab": 18.0}
+
+
+def axis_from_x_deg(yaw_deg: float) -> float:
+    """A stick's axis angle from the world x axis, in (-90, 90] (its ends not told apart)."""
+    return -((-yaw_deg + 90.0) % 180.0 - 90.0)
 # Why the report's method leaves a stick without a yaw: arcsin(dy / dx) of its blocks'
 # offsets is above 1 where |dy| > |dx|, a stick within 45 deg of the world y axis.
 ARCSIN_NO_YAW = "the report's arcsin ratio is above 1"

@@ -34,6 +34,7 @@ from drake_bridge.perception.calibration import (
     camera_centre,
     expected_position_error,
 )
+from drake_bridge.perception.detection import YAW_TRUSTED_DEG
 from drake_bridge.perception.system import PerceptionSystem
 from drake_bridge.robot import robot_kinematics
 from drake_bridge.scenario import Scenario, camera_fx, stick_mass_factors
@@ -133,7 +134,7 @@ def build_diagram(scenario: Scenario, design: BridgeDesign, options: BuildOption
     # The planner looks for what it placed as far as this pipeline may be off.
     planner_config = dataclasses.replace(
         options.planner, position_error=expected_position_error(calibration, options.method),
-        loop=options.loop)
+        loop=options.loop, yaw_trusted_deg=YAW_TRUSTED_DEG[options.method])
     planner = builder.AddNamedSystem("bridge_planner", BridgePlanner(
         scenario, design, centre, planner_config, progress))
     detections = perception.GetOutputPort("detections")

@@ -13,7 +13,7 @@ from drake_bridge import lab
 from drake_bridge.design.bridge import BridgeDesign
 from drake_bridge.motion.primitives import PlanningError
 from drake_bridge.motion.rotation import RotationError, plan_rotation
-from drake_bridge.perception.detection import ARCSIN_NO_YAW
+from drake_bridge.perception.detection import ARCSIN_NO_YAW, axis_from_x_deg
 from drake_bridge.perception.system import Detections
 from drake_bridge.robot import MIN_PICK_RADIUS, base_radius
 from drake_bridge.scenario import Random, StickPose, footprint_gap, stick_fits
@@ -92,7 +92,7 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
                         f"{target.design_margin_mm:.2f} mm); the later ones moved "
                         f"{max(map(abs, moved), default=0.0):.1f} mm at most", index)
     x, y, z, yaw = target_pose(ctx.design, target.next)
-    candidates, unyawed = [], []
+    candidates, unyawed, untrusted = [], [], []
     for d in detections.sticks:
         xy = (d.x, d.y)
         if ctx.on_bridge(d, s) and not ctx.lost_on_site(d, s):
@@ -111,13 +111,30 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
                                   f"stick at ({d.x:.3f}, {d.y:.3f}) m not resolved by "
                                   f"perception ({d.reason}); not picked")
             continue
+        if ctx.cfg.loop == "closed" and \
+                abs(axis_from_x_deg(d.yaw_deg)) > ctx.cfg.yaw_trusted_deg + 1e-9:
+            untrusted.append(d)
+            continue
         candidates.append(d)
-    candidates.sort(key=lambda d: math.hypot(d.x - x, d.y - y))
-    unyawed.sort(key=lambda d: math.hypot(d.x - x, d.y - y))
+    near = lambda d: math.hypot(d.x - x, d.y - y)  # noqa: E731
+    candidates.sort(key=near)
+    unyawed.sort(key=near)
+    untrusted.sort(key=near)
     for d in candidates:
         planned, s = plan_cycle(ctx, s, d, target, index, q, t)
         if planned is not None:
             return planned
+    for d in untrusted:  # read where the method's yaw is biased: turned to read true
+        if sum(same_stick((d.x, d.y), a) for a in s.turned) >= MAX_TURNS:
+            continue
+        planned, s = plan_align(ctx, s, d, index, q, t, detections.sticks)
+        if planned is not None:
+            return planned
+    for d in untrusted:  # none turns: used as read, the lab's way
+        planned, s = plan_cycle(ctx, s, d, target, index, q, t)
+        if planned is not None:
+            return planned
+    candidates += untrusted
     for d in candidates:  # none places as it lies: turn one where it lies first
         if sum(same_stick((d.x, d.y), a) for a in s.turned) >= MAX_TURNS:
             continue
@@ -282,6 +299,47 @@ def plan_turn(ctx: PlanningContext, s: TaskState, d, target: Completion, index: 
             reported=tuple((k, w) for k, w in s.reported
                            if not (k == "plan_failed" and same_stick(w, here)))), s
     return None, s
+
+
+def plan_align(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, others):
+    """Turn, where it lies, a stick whose yaw the perception method reads where it is
+    biased (farther than `yaw_trusted_deg` from the x axis; the report's arcsin reads 57
+    deg for a stick at 40) by minus its reading's angle from the x axis, to be seen
+    again where the reading is true (a stick at 40 deg, read 57, is turned to -17 and
+    read -18). Its turned footprint, over every yaw between its reading and the truth
+    the reading allows, keeps clear of the others. (the new state in 'execute', s) or
+    (None, s)."""
+    here = (d.x, d.y, lab.STICK_HEIGHT)
+    delta = -axis_from_x_deg(d.yaw_deg)
+    after = d.yaw_deg + delta
+    may_lie = [StickPose(d.x, d.y, a) for a in np.linspace(after - 20.0, after + 20.0, 5)]
+    for o in others:
+        if o is d or not math.isfinite(o.yaw_deg):
+            continue
+        if min(footprint_gap(p, StickPose(o.x, o.y, o.yaw_deg)) for p in may_lie) < \
+                TURN_CLEARANCE:
+            return None, s
+    if not all(stick_fits(p, ctx.scenario.markers) for p in may_lie):
+        return None, s
+    found, _ = ctx.placements.plan(StickPose(d.x, d.y, d.yaw_deg), (d.x, d.y),
+                                   turn_splits(ctx, here, d.yaw_deg, after), here,
+                                   ctx.design, 0, q, t, slide_in=False,
+                                   built=ctx.built_centres(s))
+    if found is None:
+        return None, s
+    move, home, trajectory = found.move, found.home, found.trajectory
+    cycle = dataclasses.replace(
+        make_cycle(index, (d.x, d.y), (d.x, d.y), move, home, kind="turn"),
+        yaw_after_deg=after)
+    s = ctx.event(s, t, "aligned_stick",
+                  f"placement {index}: the stick at ({d.x:.3f}, {d.y:.3f}) m reads "
+                  f"{d.yaw_deg:.0f} deg, {abs(delta):.0f} deg from the x axis, where the "
+                  f"perception's yaw is biased (trusted within {ctx.cfg.yaw_trusted_deg:.0f}"
+                  f" deg); it is turned {delta:+.0f} deg where it lies to be seen again", index)
+    s = ctx.send(s, t, "turn", index, move, trajectory, home.end_time())
+    return dataclasses.replace(
+        s, phase=Phase.EXECUTE, trajectory=trajectory, suction=tuple(move.suction),
+        cycle=cycle, turned=s.turned + ((d.x, d.y),)), s
 
 
 def turn_splits(ctx: PlanningContext, here, yaw_from_deg: float, yaw_to_deg: float) -> list:

@@ -150,6 +150,10 @@ class PlannerConfig:
     # "closed": every placement measured and the rest re-planned on what was built;
     # "open": the lab's way, one frame at the start and every placement taken as planned.
     loop: str = "closed"
+    # deg from the x axis within which the perception method's yaw is trusted (the build
+    # sets it from the method: perception.detection.YAW_TRUSTED_DEG); the closed loop
+    # first turns a stick read farther out so that it reads within it.
+    yaw_trusted_deg: float = 90.0
 
     def required_margin_mm(self) -> float:
         """The margin every remaining stage must keep (mm): what this pipeline may place a
