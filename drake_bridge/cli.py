@@ -17,7 +17,7 @@ import traceback
 
 from drake_bridge.errors import DrakeBridgeError, UsageError
 from drake_bridge.layout import stick_poses
-from drake_bridge.outputs import check_out_file, prepare_out_dir
+from drake_bridge.outputs import check_out_file, prepare_out_dir, write_text
 from drake_bridge.scenario import load_scenario as _load_data
 
 EXIT_FAILED = 1
@@ -150,6 +150,50 @@ def _calibrate(args) -> int:
         print(f"calibrate: lab model from {r.markers_used} markers, residual "
               f"{r.markers_rms_px:.2f} px")
     print(f"calibrate: wrote {path}")
+    return 0
+
+
+def _export(args) -> int:
+    import json
+    from pathlib import Path
+
+    import numpy as np
+
+    from drake_bridge.motion.trajectory_io import FORMAT, move_from_dict
+    from drake_bridge.motion.urscript import FORMATS, csv_text, timeline, urscript
+
+    fmt = _one_of(args.format, FORMATS, "--format")
+    path = Path(args.moves)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        if not isinstance(data, dict) or (data.get("format") != FORMAT and "outcome" not in data):
+            raise ValueError("not a moves file")
+        moves = [move_from_dict(m) for m in data["moves"]]
+    except OSError as e:
+        raise UsageError(f"--moves {path}: cannot read it ({e.strerror})") from None
+    except (ValueError, KeyError, TypeError, IndexError, RuntimeError):
+        raise UsageError(f"--moves {path}: not a drake_bridge moves file (a build's "
+                         "moves.json or a golden file)") from None
+    if not moves:
+        raise UsageError(f"--moves {path}: holds no moves")
+    marker = "def drake_bridge_build():" if fmt == "urscript" else "t,q1,q2,q3,q4,q5,q6,suction"
+
+    def ours(p):
+        try:
+            return p.read_text(errors="replace").startswith(marker)
+        except OSError:
+            return False
+
+    out = check_out_file(args.out, "--out", args.force, ours=ours, protect=[args.moves])
+    times, q, suction = timeline(moves, args.rate_hz, args.speed_scale)
+    text = urscript(times, q, suction, args.rate_hz, args.suction_output, str(path),
+                    args.speed_scale) if fmt == "urscript" else \
+        csv_text(times, q, suction, args.speed_scale)
+    write_text(out, text)
+    switches = int(np.count_nonzero(np.diff(suction.astype(int))))
+    print(f"export: {len(moves)} moves, {len(times)} samples at {args.rate_hz:g} Hz "
+          f"({len(times) / args.rate_hz:.1f} s at speed scale {args.speed_scale:g}), "
+          f"{switches} suction switches; wrote {out}")
     return 0
 
 
@@ -404,6 +448,21 @@ def make_parser() -> argparse.ArgumentParser:
     cam.add_argument("--force", action="store_true",
                      help="replace the campaign already in OUT (its campaign.json is lost)")
     cam.set_defaults(run=_campaign)
+
+    exp = sub.add_parser("export", help="a build's moves as a URScript program or CSV")
+    exp.add_argument("--moves", required=True,
+                     help="a build's moves.json (build --out) or a golden file")
+    exp.add_argument("--format", default="urscript", help="urscript | csv (default urscript)")
+    exp.add_argument("--out", required=True, help="file to write (.script or .csv)")
+    exp.add_argument("--rate-hz", type=float, default=125.0,
+                     help="samples per second: the controller's rate (CB3 125, e-Series 500)")
+    exp.add_argument("--speed-scale", type=float, default=1.0,
+                     help="in (0, 1]: slows the whole program uniformly (default 1)")
+    exp.add_argument("--suction-output", type=int, default=0,
+                     help="the standard digital output switching the suction (default 0)")
+    exp.add_argument("--force", action="store_true",
+                     help="replace an existing --out file this command did not write")
+    exp.set_defaults(run=_export)
 
     gold = sub.add_parser("golden",
                           help="compare the default build's plan and moves with the goldens")

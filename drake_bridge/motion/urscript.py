@@ -1,0 +1,124 @@
+"""Take a build to the real UR3: its moves as a URScript program, or as CSV.
+
+The moves (a build's moves.json, or a golden file) are one timeline: each move's
+trajectory from its start, the arm held where the last one ended in between (the waits
+while the camera looks). Sampled at the controller's rate (a CB3 runs 125 Hz), each sample
+is one `servoj` of 1 / rate s, so the arm follows the planned spline; the suction output is
+switched before the first sample at or after the plan's switching time. The plan's speeds
+and accelerations are within `MotionLimits` (half the UR3's speeds); `speed_scale` < 1
+stretches time uniformly (speeds scale by it, accelerations by its square). The program
+first moves to the start with `movej` at 0.3 rad/s and ends with `stopj`.
+
+Joint angles are the controller's (the product's convention, `kinematics.py`).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+
+from drake_bridge.errors import DrakeBridgeError
+
+CONTROLLER_RATE_HZ = 125.0   # the UR3 CB3's control loop (an e-Series runs 500)
+FORMATS = ("urscript", "csv")
+START_SPEED = 0.3            # rad/s of the movej to the first sample
+START_ACCELERATION = 0.5     # rad/s^2
+
+
+class ExportError(DrakeBridgeError):
+    """Bad export input (options, a moves file)."""
+
+
+def timeline(moves, rate_hz: float = CONTROLLER_RATE_HZ, speed_scale: float = 1.0):
+    """(plan times (N,), joint angles (N, 6), suction on (N,)) of the moves sampled every
+    speed_scale / rate_hz s of plan time (1 / rate_hz s of the robot's)."""
+    if not moves:
+        raise ExportError("no moves to export")
+    if not 1.0 <= rate_hz <= 1000.0:
+        raise ExportError(f"--rate-hz must be in [1, 1000] Hz, got {rate_hz:g}")
+    if not 0.0 < speed_scale <= 1.0:
+        raise ExportError(f"--speed-scale must be in (0, 1], got {speed_scale:g}")
+    moves = sorted(moves, key=lambda m: m.trajectory.start_time())
+    t0, t1 = moves[0].trajectory.start_time(), max(m.trajectory.end_time() for m in moves)
+    step = speed_scale / rate_hz
+    times = t0 + step * np.arange(int(math.floor((t1 - t0) / step + 1e-9)) + 1)
+    q = np.empty((len(times), 6))
+    held = moves[0].trajectory.value(t0).ravel()
+    k = 0
+    for m in moves:
+        a, b = m.trajectory.start_time(), m.trajectory.end_time()
+        while k < len(times) and times[k] < a:
+            q[k] = held
+            k += 1
+        inside = k + int(np.searchsorted(times[k:], b, side="right"))
+        if inside > k:
+            q[k:inside] = m.trajectory.vector_values(times[k:inside]).T
+        k = inside
+        held = m.trajectory.value(b).ravel()
+    q[k:] = held
+    switches = sorted((t, bool(on)) for m in moves for t, on in m.suction)
+    suction = np.zeros(len(times), dtype=bool)
+    for t, on in switches:
+        suction[times >= t - 1e-12] = on
+    return times, q, suction
+
+
+def _joints(q) -> str:
+    return "[" + ", ".join(f"{v:.6f}" for v in q) + "]"
+
+
+def urscript(times, q, suction, rate_hz: float = CONTROLLER_RATE_HZ, output: int = 0,
+             source: str = "", speed_scale: float = 1.0) -> str:
+    """The program: a movej to the start, one servoj per sample, the suction output
+    switched where the plan switches it, stopj at the end."""
+    if not 0 <= output <= 7:
+        raise ExportError(f"--suction-output must be a standard digital output 0..7, "
+                          f"got {output}")
+    dt = 1.0 / rate_hz
+    lines = [
+        "def drake_bridge_build():",
+        f"  # drake-bridge export of {source or 'a build'}: {len(times)} samples at "
+        f"{rate_hz:g} Hz, {len(times) * dt:.1f} s at speed scale {speed_scale:g}.",
+        "  # Run it in URSim first, then on the arm at reduced speed (the pendant's speed",
+        "  # slider) with the workspace clear and the emergency stop in reach.",
+        f"  set_standard_digital_out({output}, {suction[0]})",
+        f"  movej({_joints(q[0])}, a={START_ACCELERATION}, v={START_SPEED})",
+    ]
+    on = bool(suction[0])
+    for k in range(len(times)):
+        if bool(suction[k]) != on:
+            on = bool(suction[k])
+            lines.append(f"  set_standard_digital_out({output}, {on})")
+        lines.append(f"  servoj({_joints(q[k])}, t={dt:.6f}, lookahead_time=0.1, gain=300)")
+    lines += ["  stopj(2.0)", "end", "drake_bridge_build()", ""]
+    return "\n".join(lines)
+
+
+_SERVOJ = re.compile(r"^\s*servoj\(\[([^\]]*)\], t=([0-9.eE+-]+)")
+_OUTPUT = re.compile(r"^\s*set_standard_digital_out\((\d+), (True|False)\)")
+
+
+def read_urscript(text: str):
+    """(joint angles (N, 6) of the servoj samples, [(sample index, on)] of the suction
+    switches, before that sample, after the first one that sets its start value)."""
+    q, switches = [], []
+    for line in text.splitlines():
+        m = _SERVOJ.match(line)
+        if m:
+            q.append([float(v) for v in m.group(1).split(",")])
+            continue
+        m = _OUTPUT.match(line)
+        if m and q:
+            switches.append((len(q), m.group(2) == "True"))
+    return np.array(q), switches
+
+
+def csv_text(times, q, suction, speed_scale: float = 1.0) -> str:
+    """t (s of the robot's, from 0), q1..q6 (rad, the controller's), suction (0 / 1)."""
+    t = (times - times[0]) / speed_scale
+    rows = ["t,q1,q2,q3,q4,q5,q6,suction"]
+    rows += [f"{tk:.6f}," + ",".join(f"{v:.6f}" for v in qk) + f",{int(s)}"
+             for tk, qk, s in zip(t, q, suction)]
+    return "\n".join(rows) + "\n"
