@@ -364,12 +364,75 @@ def _loop(loop: str) -> str:
     return _one_of(loop, LOOPS, "--loop")
 
 
+# Each subcommand's help page: what it does, and examples (`drake-bridge CMD --help`).
+HELP_PAGES = {
+    "snapshot": ("Render the scenario's overhead camera view (with --html, a Meshcat scene "
+                 "too) without running anything.",
+                 ["drake-bridge snapshot --out out/snap",
+                  "drake-bridge snapshot --scenario my.yaml --out out/mine --html"]),
+    "design": ("Analyse a bridge design without simulating it: every stage of the build "
+               "order, its span, its stability margin and its robustness to placement "
+               "errors (Monte Carlo); --plot draws the side view with the contact forces.",
+               ["drake-bridge design --design lab",
+                "drake-bridge design --design optimal --error-mm 2 --plot out/optimal.png",
+                "drake-bridge design --design my_bridge.yaml --json"]),
+    "perceive": ("Detect the sticks in one camera frame of the scenario with a perception "
+                 "pipeline; write the annotated image and the detections.",
+                 ["drake-bridge perceive --out out/perceive",
+                  "drake-bridge perceive --perception lab --calibration lab --out out/lab"]),
+    "calibrate": ("Calibrate the scenario's camera (full: checkerboard and markers; lab: the "
+                  "report's planar model) and save it to a JSON file.",
+                  ["drake-bridge calibrate --out out/calibration.json",
+                   "drake-bridge calibrate --calibration lab --out out/lab_calibration.json"]),
+    "build": ("Run the whole lab in one simulation: perceive, plan, pick, turn, stack, "
+              "measure after every placement and re-plan the rest; write report.json, "
+              "moves.json, pictures and the effective scenario to --out. Exit 0 when the "
+              "bridge stands, 1 when it does not or the build is incomplete, 2 for bad input.",
+              ["drake-bridge build --out out/demo",
+               "drake-bridge build --design optimal --seed 4 --out out/opt4 --html",
+               "drake-bridge build --perception lab --calibration lab --loop open --out out/lab"]),
+    "campaign": ("Many seeded builds across processes or a Ray cluster, written to "
+                 "OUT/campaign.json as they finish (--resume continues); a matrix file runs "
+                 "designs x pipelines x loops x disturbances for the same seeds.",
+                 ["drake-bridge campaign --trials 20 --design lab --design optimal",
+                  "drake-bridge campaign --matrix benchmarks/ablation.yaml --out out/ablation",
+                  "drake-bridge campaign --trials 50 --backend ray --address auto"]),
+    "export": ("Write a build's moves as a URScript program (servoj at the controller's "
+               "rate, the suction output switched where the plan switches it) or as CSV, "
+               "to run on the real UR3.",
+               ["drake-bridge export --moves out/demo/moves.json --out out/demo/build.script",
+                "drake-bridge export --moves out/demo/moves.json --format csv --out b.csv"]),
+    "golden": ("Compare the default build's plan and executed moves with the goldens in "
+               "tests/golden (0.5 mm, 0.5 deg, 5 % of time); --update rewrites them.",
+               ["drake-bridge golden", "drake-bridge golden --update"]),
+}
+
+
+class _HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """The examples kept as written; every option's default shown where its help has none."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if "default" not in text and action.default not in (None, False, argparse.SUPPRESS) \
+                and action.option_strings:
+            text += f" (default {action.default})"
+        return text
+
+
+def _page(name: str) -> dict:
+    import textwrap
+    description, examples = HELP_PAGES[name]
+    return dict(description=textwrap.fill(description, 88), formatter_class=_HelpFormatter,
+                epilog="examples:\n" + "\n".join(f"  {e}" for e in examples))
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="drake-bridge", description=__doc__.splitlines()[0])
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    snap = sub.add_parser("snapshot", help="render the scenario's overhead camera view")
+    snap = sub.add_parser("snapshot", **_page("snapshot"),
+                          help="render the scenario's overhead camera view")
     snap.add_argument("--scenario", default=None,
                       help="scenario YAML (default: the built-in default scenario)")
     snap.add_argument("--out", required=True, help="output folder")
@@ -377,7 +440,8 @@ def make_parser() -> argparse.ArgumentParser:
                       help="also write a self-contained Meshcat replay (replay.html)")
     snap.set_defaults(run=_snapshot)
 
-    des = sub.add_parser("design", help="a bridge design: stages, span, margin, robustness")
+    des = sub.add_parser("design", **_page("design"),
+                         help="a bridge design: stages, span, margin, robustness")
     des.add_argument("--design", default="lab",
                      help="harmonic | lab | optimal | FILE.yaml/.json of your own (default lab)")
     des.add_argument("--sticks", type=int, default=11, help="number of sticks (odd, >= 3)")
@@ -391,7 +455,8 @@ def make_parser() -> argparse.ArgumentParser:
                      help="replace an existing --plot file that this command did not write")
     des.set_defaults(run=_design)
 
-    per = sub.add_parser("perceive", help="detect the sticks in one camera frame")
+    per = sub.add_parser("perceive", **_page("perceive"),
+                         help="detect the sticks in one camera frame")
     _scenario_options(per, seed=True)
     _pipeline_options(per)
     per.add_argument("--calibration-file", default=None,
@@ -399,7 +464,8 @@ def make_parser() -> argparse.ArgumentParser:
     per.add_argument("--out", required=True, help="output folder")
     per.set_defaults(run=_perceive)
 
-    cal = sub.add_parser("calibrate", help="calibrate the scenario's camera, save to a file")
+    cal = sub.add_parser("calibrate", **_page("calibrate"),
+                         help="calibrate the scenario's camera, save to a file")
     _scenario_options(cal)
     cal.add_argument("--calibration", default="full", help="full | lab (default full)")
     cal.add_argument("--out", required=True, help="calibration file to write (JSON)")
@@ -407,7 +473,8 @@ def make_parser() -> argparse.ArgumentParser:
                      help="replace an existing --out file that is not a calibration file")
     cal.set_defaults(run=_calibrate)
 
-    bld = sub.add_parser("build", help="the whole lab: perceive, plan, pick, stack, measure")
+    bld = sub.add_parser("build", **_page("build"),
+                         help="the whole lab: perceive, plan, pick, stack, measure")
     _scenario_options(bld, seed=True)
     bld.add_argument("--design", default="lab",
                      help="lab | harmonic | optimal | FILE.yaml/.json of your own (default lab)")
@@ -417,7 +484,8 @@ def make_parser() -> argparse.ArgumentParser:
     bld.add_argument("--html", action="store_true", help="also write the Meshcat replay")
     bld.set_defaults(run=_build)
 
-    cam = sub.add_parser("campaign", help="many seeded builds across processes")
+    cam = sub.add_parser("campaign", **_page("campaign"),
+                         help="many seeded builds across processes")
     cam.add_argument("--trials", type=int, default=None,
                      help="seeds per design (per cell of a matrix)")
     cam.add_argument("--matrix", default=None,
@@ -449,7 +517,8 @@ def make_parser() -> argparse.ArgumentParser:
                      help="replace the campaign already in OUT (its campaign.json is lost)")
     cam.set_defaults(run=_campaign)
 
-    exp = sub.add_parser("export", help="a build's moves as a URScript program or CSV")
+    exp = sub.add_parser("export", **_page("export"),
+                         help="a build's moves as a URScript program or CSV")
     exp.add_argument("--moves", required=True,
                      help="a build's moves.json (build --out) or a golden file")
     exp.add_argument("--format", default="urscript", help="urscript | csv (default urscript)")
@@ -464,7 +533,7 @@ def make_parser() -> argparse.ArgumentParser:
                      help="replace an existing --out file this command did not write")
     exp.set_defaults(run=_export)
 
-    gold = sub.add_parser("golden",
+    gold = sub.add_parser("golden", **_page("golden"),
                           help="compare the default build's plan and moves with the goldens")
     gold.add_argument("--update", action="store_true", help="rewrite the golden files")
     gold.add_argument("--dir", default=None, help="golden folder (default tests/golden)")

@@ -191,3 +191,26 @@ def test_build_runs_the_pipeline_it_is_given(tmp_path, lab_calibration):
     assert code == (0 if report["stands"] else 1)     # the exit code says whether it stands
     assert report["perception"] == "lab" and report["calibration"]["kind"] == "lab"
     assert report["sticks_placed"] == 1 and report["placements"][0]["error_mm"] < 10.0
+
+
+def test_every_subcommand_help_page_has_a_description_defaults_and_examples_that_parse(
+        capsys):
+    import shlex
+
+    import pytest
+
+    from drake_bridge.cli import HELP_PAGES, make_parser
+
+    parser = make_parser()
+    for name, (description, examples) in HELP_PAGES.items():
+        with pytest.raises(SystemExit):
+            parser.parse_args([name, "--help"])
+        page = capsys.readouterr().out
+        assert " ".join(page.split()).count(" ".join(description.split()[:8])) == 1
+        assert "examples:" in page
+        for example in examples:
+            args = parser.parse_args(shlex.split(example)[1:])   # each example is valid
+            assert args.command == name
+    with pytest.raises(SystemExit):
+        parser.parse_args(["campaign", "--help"])
+    assert "(default out/campaign)" in capsys.readouterr().out
