@@ -37,11 +37,11 @@ def test_the_lab_design_written_to_a_file_is_the_lab_design(tmp_path, name):
 
 @pytest.mark.parametrize("change, message", [
     (lambda d: d["placements"][9].update(y_mm=-30.0),
-     r"placement 9 \(level 5, y_mm -30\): sticks 8 and 9 overlap on level 5"),
+     r"placement 10 \(level 5, y_mm -30\): sticks 8 and 9 overlap on level 5"),
     (lambda d: d["placements"][8].update(y_mm=95.0),
-     r"placement 8 \(level 5, y_mm 95\): the build falls when it is placed"),
+     r"placement 9 \(level 5, y_mm 95\): the build falls when it is placed"),
     (lambda d: d["placements"].insert(0, {"level": 2, "y_mm": 0.0}),
-     r"placement 0 \(level 2, y_mm 0\) has nothing under it on level 1"),
+     r"placement 1 \(level 2, y_mm 0\) has nothing under it on level 1"),
     (lambda d: d["placements"][3].update(level=0),
      r"field 'placements\[3\].level' must be a whole number in \[1, 40\], got 0"),
     (lambda d: d["placements"][3].update(y_mm="far"),
@@ -88,7 +88,7 @@ def test_the_cli_designs_and_refuses_files(tmp_path):
                               str(bad)], capture_output=True, text=True, timeout=300)
         assert run.returncode == 2
         assert run.stderr.strip().splitlines() == [
-            f"drake-bridge: error: {bad}: placement 8 (level 5, y_mm 95): the build falls "
+            f"drake-bridge: error: {bad}: placement 9 (level 5, y_mm 95): the build falls "
             "when it is placed (the stability analysis finds no balancing contact forces)"]
 
 
@@ -98,6 +98,6 @@ def test_a_design_out_of_reach_is_refused_before_the_build(tmp_path, default_sce
     data = lab_as_data()
     data["centre_xy"] = [0.05, 0.343]
     design = load_design_file(write(tmp_path, data))
-    with pytest.raises(DesignError, match=r"placement 1 \(level 1\) at \(0.050, 0.260\) m is "
+    with pytest.raises(DesignError, match=r"placement 2 \(level 1\) at \(0.050, 0.260\) m is "
                                           "out of the arm's top-down reach"):
         check_sticks_for(default_scenario, design)

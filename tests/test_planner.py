@@ -35,7 +35,7 @@ def test_an_empty_pick_is_retried_and_reported(default_scenario, full_calibratio
     report = build(default_scenario, one_placement(), options=options)
     assert kinds(report).count("empty_pick") == 1
     (event,) = [e for e in report.events if e["kind"] == "empty_pick"]
-    assert event["placement"] == 0 and "holds nothing" in event["detail"]
+    assert event["placement"] == 1 and "holds nothing" in event["detail"]
     assert report.sticks_placed == 1 and report.placements[0]["error_mm"] < 3.0
 
 
@@ -44,7 +44,7 @@ def test_a_stick_dropped_during_the_carry_is_reported_and_the_placement_made_aga
     options = BuildOptions(faults=(VacuumFaultSpec("lost_mid_carry", 0),))
     report = build(default_scenario, one_placement(), options=options)
     (dropped,) = [e for e in report.events if e["kind"] == "dropped"]
-    assert dropped["placement"] == 0 and "lost during the carry" in dropped["detail"]
+    assert dropped["placement"] == 1 and "lost during the carry" in dropped["detail"]
     assert "empty_pick" not in kinds(report)    # the grip held before the vacuum went
     assert report.sticks_placed == 1 and report.placements[0]["error_mm"] < 3.0
     assert report.stands
@@ -72,7 +72,7 @@ sticks: !Explicit
 """)
     report = build(scenario, one_placement())
     assert "no_stick" in kinds(report) and report.sticks_placed == 0
-    assert not report.stands and report.stop_reason == "no stick left for placement 0"
+    assert not report.stands and report.stop_reason == "no stick left for placement 1"
 
 
 def test_a_stick_that_twice_holds_nothing_is_skipped_for_another(full_calibration):
@@ -220,7 +220,7 @@ def test_a_failed_trajectory_solve_is_reported_and_the_stick_turned_first(defaul
     from drake_bridge.perception.detection import DetectedStick
     s = _plan_from(default_scenario, "lab", [DetectedStick(0.3376, -0.1395, 0.0125, 82.45, 1.0)])
     assert [e.kind for e in s.events] == ["plan_failed", "turned_stick"]
-    assert re.search(r"placement 0 with the stick at \(0\.338, -0\.14\d\) m: .*IK branch "
+    assert re.search(r"placement 1 with the stick at \(0\.338, -0\.14\d\) m: .*IK branch "
                      r"changes along a straight segment", s.events[0].detail)
     assert s.phase is Phase.EXECUTE and s.cycle.kind == "turn"
 
@@ -267,7 +267,7 @@ def test_a_turned_stick_that_lands_where_no_split_places_it_is_turned_again_once
     twice = _plan_from(default_scenario, "optimal", seen, next_placement=10, built=built,
                        turned=once * 2)
     assert [e.kind for e in twice.events] == ["plan_failed", "no_stick"]
-    assert twice.stop_reason == "no stick left for placement 10"
+    assert twice.stop_reason == "no stick left for placement 11"
 
 
 def test_a_stick_dropped_onto_the_towers_is_picked_off_and_used(default_scenario,
@@ -282,7 +282,7 @@ def test_a_stick_dropped_onto_the_towers_is_picked_off_and_used(default_scenario
     report = build(default_scenario, design, options=options)
     assert kinds(report).count("dropped") == 1
     (off,) = [e for e in report.events if e["kind"] == "stick_off_bridge"]
-    assert off["placement"] == 3 and "resting at level 2" in off["detail"]
+    assert off["placement"] == 4 and "resting at level 2" in off["detail"]
     assert "stick_on_bridge" not in kinds(report)
     assert report.stands and report.sticks_placed == 4 and report.levels == 2
     assert max(p["error_mm"] for p in report.placements) < 3.0

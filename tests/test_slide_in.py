@@ -37,7 +37,7 @@ def slide(plan, default_scenario):
 
 def test_penultimate_stick_slides_in_and_the_plan_says_so(plan):
     assert [m.kind for m in plan.moves].count("slide_in") == 1
-    assert any(e.startswith("placement 9: a top-down descent passes 1.0 mm")
+    assert any(e.startswith("placement 10: a top-down descent passes 1.0 mm")
                and "slide-in solved" in e for e in plan.events)
 
 

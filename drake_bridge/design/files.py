@@ -96,7 +96,7 @@ def check_stages(design: BridgeDesign, where: str) -> None:
     """DesignError naming the first placement whose stage overlaps, floats or falls."""
     for i, stage in enumerate(design.stages()):
         p = stage[-1]
-        what = f"{where}: placement {i} (level {p.level}, y_mm {p.y_mm:g})"
+        what = f"{where}: placement {i + 1} (level {p.level}, y_mm {p.y_mm:g})"
         if p.level > 1 and not any(q.level == p.level - 1 and
                                    abs(q.y_mm - p.y_mm) < lab.STICK_LENGTH * 1000
                                    for q in stage[:-1]):

@@ -73,22 +73,22 @@ def plan_build(scenario: Scenario, design: BridgeDesign, symmetric: bool = True,
                                       (x, y, top_z), stick.yaw_deg, math.degrees(yaw),
                                       bias_deg, symmetric)
             except (RotationError, PlanningError) as e:
-                events.append(f"placement {i}: stick_{k} skipped: {e}")
+                events.append(f"placement {i + 1}: stick_{k} skipped: {e}")
                 continue
             found, errors = planner.plan(stick, (stick.x, stick.y), [split], (x, y, top_z),
                                          design, i, q, t, slide_in=slide_in,
                                          name=f"stick_{k}->placement_{i}")
             if found is not None and found.descent_clearance is not None:
-                events.append(f"placement {i}: a top-down descent passes "
+                events.append(f"placement {i + 1}: a top-down descent passes "
                               f"{found.descent_clearance * 1000:.1f} mm from the built "
                               "sticks; " + found.note.split(": ", 1)[1])
             if found is None:
-                events.extend(f"placement {i}: stick_{k} skipped: {e}" for e in errors)
+                events.extend(f"placement {i + 1}: stick_{k} skipped: {e}" for e in errors)
                 continue
             planned = (k, found)
             break
         if planned is None:
-            events.append(f"placement {i}: no stick can be planned to it; the plan stops")
+            events.append(f"placement {i + 1}: no stick can be planned to it; the plan stops")
             break
         k, found = planned
         free.remove(k)

@@ -249,10 +249,10 @@ def slide_in_move(world: PlanningWorld, kin, arm_plant, q_start, stick, split: R
         builder.line(tip_pose(x, y, top_z + HOVER + APPROACH_HEIGHT, split.place_yaw_deg),
                      "above_placed")
     except PlanningError as e:
-        return None, f"placement {index}: slide-in not planned ({e}); top-down instead"
+        return None, f"placement {index + 1}: slide-in not planned ({e}); top-down instead"
     move = builder.build(f"stick->placement_{index}", "slide_in",
                          [f"{note}; dense-check clearance {clearance * 1000:.2f} mm"])
-    return move, f"placement {index}: {note}, clearance {clearance * 1000:.2f} mm"
+    return move, f"placement {index + 1}: {note}, clearance {clearance * 1000:.2f} mm"
 
 
 def _sampled(bspline, t0: float, limits: MotionLimits, dt: float = 0.02) -> PiecewisePolynomial:

@@ -49,8 +49,8 @@ def settled_frame(scenario: Scenario, settle_s: float = 0.3):
 
 
 def draw_overlay(rgb: np.ndarray, sticks: list[DetectedStick], camera) -> np.ndarray:
-    """The image with each stick's axis (yellow end to green end) and its id; unresolved
-    sticks as a red cross with their id."""
+    """The image with each stick's axis (yellow end to green end) and its number in the
+    list (from 1); unresolved sticks as a red cross with their number."""
     out = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
     half = lab.STICK_LENGTH / 2
     for k, s in enumerate(sticks):
@@ -66,9 +66,9 @@ def draw_overlay(rgb: np.ndarray, sticks: list[DetectedStick], camera) -> np.nda
             cv2.arrowedLine(out, a, b, (20, 20, 20), 1, cv2.LINE_AA, tipLength=0.25)
         else:
             cv2.drawMarker(out, c, (0, 0, 255), cv2.MARKER_TILTED_CROSS, 14, 2)
-        cv2.putText(out, str(k), (c[0] + 8, c[1] - 8), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
+        cv2.putText(out, str(k + 1), (c[0] + 8, c[1] - 8), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
                     (0, 0, 0), 3, cv2.LINE_AA)
-        cv2.putText(out, str(k), (c[0] + 8, c[1] - 8), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
+        cv2.putText(out, str(k + 1), (c[0] + 8, c[1] - 8), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
                     (255, 255, 255), 1, cv2.LINE_AA)
     return cv2.cvtColor(out, cv2.COLOR_BGR2RGB)
 
@@ -98,12 +98,13 @@ def run_perceive(scenario: Scenario, out_dir: str | Path, method: str = "robust"
     truth_of = {k: j for j, k in enumerate(result.matched) if k >= 0}
     entries = []
     for k, s in enumerate(sticks):
-        e = {"id": k, "x": s.x, "y": s.y, "z": s.z,
+        # Numbered from 1, as the overlay labels them (true_stick: 1 = the first of truth).
+        e = {"id": k + 1, "x": s.x, "y": s.y, "z": s.z,
              "yaw_deg": s.yaw_deg if math.isfinite(s.yaw_deg) else None,
              "confidence": s.confidence, "resolved": s.resolved, "note": s.reason}
         if k in truth_of:
             j = truth_of[k]
-            e.update(true_stick=j, position_error_mm=result.position_mm[j],
+            e.update(true_stick=j + 1, position_error_mm=result.position_mm[j],
                      yaw_error_deg=result.yaw_deg[j])
         entries.append(e)
     p_pos, p_yaw = percentiles(result.position_mm), percentiles(result.yaw_deg)

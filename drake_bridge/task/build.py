@@ -228,8 +228,8 @@ def check_sticks_for(scenario: Scenario, design: BridgeDesign, progress=None) ->
                             f"{design.name} design places {need}")
     kin = robot_kinematics(scenario)
     for i, (x, y, z, _) in enumerate(design.world_targets()):
-        if not top_down_reach(kin, f"placement {i}", x, y, z + lab.STICK_HEIGHT / 2).reachable:
-            raise DesignError(f"the {design.name} design's placement {i} (level "
+        if not top_down_reach(kin, f"placement {i + 1}", x, y, z + lab.STICK_HEIGHT / 2).reachable:
+            raise DesignError(f"the {design.name} design's placement {i + 1} (level "
                               f"{design.placements[i].level}) at ({x:.3f}, {y:.3f}) m is out "
                               "of the arm's top-down reach")
     reach = stick_reach(kin, scenario)
@@ -282,7 +282,10 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
     except RuntimeError as e:  # the physics diverged: report it, keep what was built
         failure = f"the simulation failed at t = {context.get_time():.2f} s: {e}"
     status = h.planner.GetOutputPort("status").Eval(planner_context)
-    events = [dataclasses.asdict(e) for e in status.events]
+    # Users read placements numbered from 1 (events, progress, report.json); the planner
+    # keeps indices.
+    events = [dict(dataclasses.asdict(e), placement=None if e.placement is None
+                   else e.placement + 1) for e in status.events]
     stop_reason = status.stop_reason
     if failure is not None:
         stop_reason = failure
@@ -303,7 +306,7 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
     placements = []
     for po in outcome.placements:
         r = records.get(po.placement)
-        entry = {"placement": po.placement, "level": po.level,
+        entry = {"placement": po.placement + 1, "level": po.level,
                  "design": _pose(po.design), "achieved": _pose(po.achieved),
                  "error_mm": po.error_mm, "height_error_mm": po.height_error_mm,
                  "yaw_error_deg": po.yaw_error_deg}

@@ -61,7 +61,7 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
         if planned is not None:
             return planned
         s = ctx.event(s, t, "stick_on_bridge",
-                        f"placement {index}: a stick lost in the carry lies on the built "
+                        f"placement {index + 1}: a stick lost in the carry lies on the built "
                         f"towers, {where}; it cannot be picked off"
                         + (f" ({tries} tries)" if tries else
                            " (not seen whole, or no move lifts it clear)")
@@ -72,13 +72,13 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
     target = ctx.completion(s, index)
     if target.collapse_predicted:
         s = ctx.event(s, t, "predicted_collapse",
-                        f"placement {index}: the analysis predicts the build falls with "
+                        f"placement {index + 1}: the analysis predicts the build falls with "
                         f"every completion searched (best margin "
                         f"{target.margin_mm:.2f} mm); the build stops", index)
         return ctx.stop(s, t, "predicted collapse")
     if not target.robust and (ctx.cfg.loop == "closed" or index == 0):
         s = ctx.event(s, t, "no_robust_completion",
-                        f"placement {index}: no completion keeps the required "
+                        f"placement {index + 1}: no completion keeps the required "
                         f"{target.required_margin_mm:.2f} mm margin in every stage; the best "
                         f"found keeps {target.margin_mm:.2f} mm (the design's offsets "
                         f"{target.design_margin_mm:.2f} mm); placing into it", index)
@@ -87,7 +87,7 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
              zip(target.placements[1:], ctx.design.placements[index + 1:])]
     if abs(shift) > 1e-9 or any(moved):
         s = ctx.event(s, t, "replanned",
-                        f"placement {index}: {shift:+.1f} mm from its design offset, "
+                        f"placement {index + 1}: {shift:+.1f} mm from its design offset, "
                         f"{target.margin_mm:.2f} mm margin (design offsets: "
                         f"{target.design_margin_mm:.2f} mm); the later ones moved "
                         f"{max(map(abs, moved), default=0.0):.1f} mm at most", index)
@@ -149,9 +149,9 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
         if planned is not None:
             return planned
     s = ctx.event(s, t, "no_stick",
-                    f"placement {index}: no detected stick can be picked and placed there",
+                    f"placement {index + 1}: no detected stick can be picked and placed there",
                     index)
-    return ctx.stop(s, t, f"no stick left for placement {index}")
+    return ctx.stop(s, t, f"no stick left for placement {index + 1}")
 
 
 def plan_clear(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, others,
@@ -192,7 +192,7 @@ def plan_clear(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, o
         move, home, trajectory = found.move, found.home, found.trajectory
         cycle = make_cycle(index, (d.x, d.y), (px, py), move, home, kind="clear")
         s = ctx.event(s, t, "stick_off_bridge",
-                        f"placement {index}: a stick lost in the carry lies on the built "
+                        f"placement {index + 1}: a stick lost in the carry lies on the built "
                         f"towers ({where}, resting at level {level}); it is picked off "
                         f"and put down at ({sx:.3f}, {sy:.3f}) m", index)
         s = dataclasses.replace(s, clear_tries=s.clear_tries + 1)
@@ -232,7 +232,7 @@ def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: Completion, index:
                                         index, q, t)
     if found is None:
         s = ctx.report_once(s, t, "plan_failed", (d.x, d.y),
-                              f"placement {index} with the stick at ({d.x:.3f}, {d.y:.3f})"
+                              f"placement {index + 1} with the stick at ({d.x:.3f}, {d.y:.3f})"
                               f" m: {'; '.join(errors)}", index)
         return None, s
     move, home, trajectory = found.move, found.home, found.trajectory
@@ -287,7 +287,7 @@ def plan_turn(ctx: PlanningContext, s: TaskState, d, target: Completion, index: 
             make_cycle(index, (d.x, d.y), (d.x, d.y), move, home, kind="turn"),
             yaw_after_deg=turned.yaw_deg)
         s = ctx.event(s, t, "turned_stick",
-                        f"placement {index}: no split places the stick at ({d.x:.3f}, "
+                        f"placement {index + 1}: no split places the stick at ({d.x:.3f}, "
                         f"{d.y:.3f}) m from its yaw {d.yaw_deg:.0f} deg; it is turned "
                         f"{delta:+.0f} deg where it lies first", index)
         # A failed plan from the new yaw is news: report it again.
@@ -332,7 +332,7 @@ def plan_align(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, o
         make_cycle(index, (d.x, d.y), (d.x, d.y), move, home, kind="turn"),
         yaw_after_deg=after)
     s = ctx.event(s, t, "aligned_stick",
-                  f"placement {index}: the stick at ({d.x:.3f}, {d.y:.3f}) m reads "
+                  f"placement {index + 1}: the stick at ({d.x:.3f}, {d.y:.3f}) m reads "
                   f"{d.yaw_deg:.0f} deg, {abs(delta):.0f} deg from the x axis, where the "
                   f"perception's yaw is biased (trusted within {ctx.cfg.yaw_trusted_deg:.0f}"
                   f" deg); it is turned {delta:+.0f} deg where it lies to be seen again", index)
@@ -384,7 +384,7 @@ def plan_blind_turn(ctx: PlanningContext, s: TaskState, d, index: int, q, t: flo
     move, home, trajectory = found.move, found.home, found.trajectory
     cycle = make_cycle(index, (d.x, d.y), (d.x, d.y), move, home, kind="turn")
     s = ctx.event(s, t, "turned_stick",
-                  f"placement {index}: no stick with a yaw is left; the stick at "
+                  f"placement {index + 1}: no stick with a yaw is left; the stick at "
                   f"({d.x:.3f}, {d.y:.3f}) m, which the report's arcsin gives no yaw, is "
                   "turned 90 deg where it lies to be seen again", index)
     s = ctx.send(s, t, "turn", index, move, trajectory, home.end_time())

@@ -37,7 +37,8 @@ FAULT_KINDS = ("no_seal", "lost_mid_carry", "lost_over_target")
 
 @dataclass(frozen=True)
 class VacuumFaultSpec:
-    """A vacuum fault on placement `placement`'s first `count` pick-place cycles."""
+    """A vacuum fault on the first `count` pick-place cycles of the placement whose index
+    in the build order is `placement` (from 0: report.json's placement 1 is index 0)."""
 
     kind: str
     placement: int

@@ -22,17 +22,64 @@ def write_figures(out_dir: Path, handles, context, design: BridgeDesign, outcome
     if first_frame is not None:
         camera = handles.calibration.camera
         sticks = detect_sticks(first_frame, camera, handles.perception.method)
-        files["camera"] = str(write_png(out_dir / "camera.png",
-                                        draw_overlay(first_frame, sticks, camera)))
+        files["camera"] = str(write_png(out_dir / "camera.png", caption_camera(
+            draw_overlay(first_frame, sticks, camera), handles.perception.method,
+            len(sticks))))
     side = handles.side_camera
     image = side.color_image_output_port().Eval(side.GetMyContextFromRoot(context))
-    files["final"] = str(write_png(out_dir / "final.png",
-                                   np.array(image.data[:, :, :3], dtype=np.uint8)))
+    # Pixels per mm on the bridge's plane: the side camera's focal length over its distance.
+    focal = side.default_color_render_camera().core().intrinsics().focal_y()
+    distance = side.default_X_PB().translation()[0] - design.centre_xy[0]
+    files["final"] = str(write_png(out_dir / "final.png", caption_final(
+        np.array(image.data[:, :, :3], dtype=np.uint8), design, outcome,
+        focal / distance / 1000)))
     files["summary"] = str(plot_summary(out_dir / "summary.png", design, outcome))
     if meshcat is not None and handles.station.meshcat_visualizer is not None:
         files["replay"] = str(write_html_replay(handles.station.meshcat_visualizer, meshcat,
                                                 out_dir / "replay.html"))
     return files
+
+
+def _band(image: np.ndarray, lines: list[str], bar_px: float | None = None,
+          bar_label: str = "") -> np.ndarray:
+    """The image with a white band below it: the lines of text, and a scale bar."""
+    import cv2
+
+    h, w = image.shape[:2]
+    band = np.full((22 * len(lines) + 12, w, 3), 255, np.uint8)
+    for i, line in enumerate(lines):
+        cv2.putText(band, line, (8, 20 + 22 * i), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1,
+                    cv2.LINE_AA)
+    if bar_px:
+        x1, y = w - 12, 18
+        x0 = int(round(x1 - bar_px))
+        cv2.rectangle(band, (x0, y - 1), (x1 - 1, y + 1), (0, 0, 0), -1)   # exactly bar_px
+        cv2.putText(band, bar_label, (x0, y + 18), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0),
+                    1, cv2.LINE_AA)
+    return np.concatenate([image, band], axis=0)
+
+
+def outcome_words(outcome) -> str:
+    levels = f"{outcome.levels} level" + ("" if outcome.levels == 1 else "s")
+    return (f"{'stands' if outcome.stands else 'does not stand'}, {levels}, span "
+            f"{outcome.span_mm:.1f} mm, {outcome.sticks_placed} of {outcome.sticks_total} "
+            "sticks placed")
+
+
+def caption_final(image: np.ndarray, design: BridgeDesign, outcome,
+                  px_per_mm: float) -> np.ndarray:
+    """final.png: the bridge from the side, after the settling window, with what it shows."""
+    return _band(image, [f"{design.name} design: {outcome_words(outcome)}",
+                         "seen from the +x side after settling; the bridge axis (world y) "
+                         "runs left to right"], 50 * px_per_mm, "50 mm")
+
+
+def caption_camera(image: np.ndarray, method: str, found: int) -> np.ndarray:
+    """camera.png: the first overhead frame with what perception made of it."""
+    return _band(image, [f"first overhead frame, perception '{method}': {found} sticks",
+                         "arrow: a stick, yellow end to green end; red x: seen, no yaw",
+                         "numbers: detections 1..N of this frame (not placements); red "
+                         "cubes: calibration markers"])
 
 
 def plot_summary(path: Path, design: BridgeDesign, outcome) -> Path:
@@ -42,7 +89,7 @@ def plot_summary(path: Path, design: BridgeDesign, outcome) -> Path:
     import matplotlib.pyplot as plt
     from matplotlib.patches import Polygon, Rectangle
 
-    fig, (top, side) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    fig, (top, side) = plt.subplots(2, 1, figsize=(8, 6.5))
     L, W, H = lab.STICK_LENGTH * 1000, lab.STICK_WIDTH * 1000, lab.STICK_HEIGHT * 1000
 
     def footprint(x, y, yaw_deg):
@@ -66,19 +113,28 @@ def plot_summary(path: Path, design: BridgeDesign, outcome) -> Path:
                                      alpha=0.45, fc=colour, ec=colour))
             side.annotate(f"{po.error_mm:.1f}", (ay * 1000, az * 1000), ha="center",
                           va="center", fontsize=7)
+    ys = [1000 * p.design[1] for p in outcome.placements]
+    y_range = (min(ys) - L / 2 - 10, max(ys) + L / 2 + 10)
+    hx = 1000 * design.centre_xy[0]
     for ax_, title in ((top, "top view (mm)"), (side, "side view (mm)")):
         ax_.set_aspect("equal")
-        ax_.autoscale_view()
+        ax_.set_xlim(*y_range)
         ax_.set_title(title)
         ax_.grid(alpha=0.3)
-    top.set_xlabel("y")
-    top.set_ylabel("x")
-    side.set_xlabel("y")
+    top.set_ylim(hx - 40, hx + 40)
+    top.set_xlabel("world y")
+    top.set_ylabel("world x")
+    side.set_xlabel("world y")
     side.set_ylabel("z")
     side.set_ylim(0, (design.levels + 1) * H)
-    fig.suptitle(f"{design.name}: {'stands' if outcome.stands else 'does not stand'}, "
-                 f"{outcome.levels} levels, span {outcome.span_mm:.1f} mm "
-                 f"(dashed: design; filled: as built; numbers: error mm)")
+    from matplotlib.lines import Line2D
+    colour = "tab:green" if outcome.stands else "tab:red"
+    side.legend(handles=[Line2D([], [], color="0.4", ls="--", label="designed"),
+                         Rectangle((0, 0), 1, 1, fc=colour, alpha=0.45, label="as built"),
+                         Line2D([], [], ls="", marker="$1.0$", color="k",
+                                label="placement error (mm)")],
+                loc="upper right", fontsize=8)
+    fig.suptitle(f"{design.name} design: {outcome_words(outcome)}")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -33,7 +33,7 @@ def watch_grip(ctx: PlanningContext, s: TaskState, sealed: bool, q, t: float) ->
             if off > OFF_CENTRE:  # the arm did not get where it was sent
                 attempts = ctx.attempts(s, c.stick_xy)
                 s = ctx.event(s, t, "off_centre_grip",
-                                f"placement {c.placement}: the cup sealed {1000 * off:.0f} mm"
+                                f"placement {c.placement + 1}: the cup sealed {1000 * off:.0f} mm"
                                 f" from where it was sent, at ({X[0, 3]:.3f}, {X[1, 3]:.3f})"
                                 f" m (attempt {attempts}); released where it lies",
                                 c.placement)
@@ -44,7 +44,7 @@ def watch_grip(ctx: PlanningContext, s: TaskState, sealed: bool, q, t: float) ->
         if not holding and not c.grip_confirmed:
             attempts = ctx.attempts(s, c.stick_xy)
             s = ctx.event(s, t, "empty_pick",
-                            f"placement {c.placement}: the cup holds nothing after the pick "
+                            f"placement {c.placement + 1}: the cup holds nothing after the pick "
                             f"at ({c.pick_xy[0]:.3f}, {c.pick_xy[1]:.3f}) m of the stick at "
                             f"({c.stick_xy[0]:.3f}, {c.stick_xy[1]:.3f}) m (attempt "
                             f"{attempts})", c.placement)
@@ -54,7 +54,7 @@ def watch_grip(ctx: PlanningContext, s: TaskState, sealed: bool, q, t: float) ->
         if not holding and c.grip_confirmed:
             X = ctx.kin.fk(q)
             s = ctx.event(s, t, "dropped",
-                            f"placement {c.placement}: the stick was lost during the carry"
+                            f"placement {c.placement + 1}: the stick was lost during the carry"
                             f", the cup at ({X[0, 3]:.3f}, {X[1, 3]:.3f}) m", c.placement)
             s = dataclasses.replace(s, dropped_at=s.dropped_at + ((X[0, 3], X[1, 3]),))
             return abort(ctx, s, q, t)

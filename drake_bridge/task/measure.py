@@ -56,7 +56,7 @@ def measure_last(ctx: PlanningContext, s: TaskState, detections: Detections,
                  ctx.built_seen(d, s) < BUILT_SEEN]
         if below and c.placement not in s.fell_retried:
             s = ctx.event(s, t, "placement_fell",
-                            f"placement {c.placement}: no stick seen within "
+                            f"placement {c.placement + 1}: no stick seen within "
                             f"{1000 * gate:.0f} mm of its release (nearest "
                             f"{1000 * nearest:.0f} mm), and the stick below is seen whole "
                             "where it was built: the new one fell off; the placement is "
@@ -66,13 +66,13 @@ def measure_last(ctx: PlanningContext, s: TaskState, detections: Detections,
         unresolved = [d.reason for d in detections.sticks if not d.resolved and
                       math.dist(ctx.at_height(d, top_z), (x, y)) < 0.03]
         s = ctx.event(s, t, "placement_not_seen",
-                        f"placement {c.placement}: no stick seen within "
+                        f"placement {c.placement + 1}: no stick seen within "
                         f"{1000 * gate:.0f} mm of where it was released "
                         f"(nearest {1000 * nearest:.0f} mm; frame at "
                         f"t = {detections.time:.2f} s"
                         + (f"; unresolved there: {unresolved[0]}" if unresolved else "")
                         + ")", c.placement)
-        return ctx.stop(s, t, f"placement {c.placement} was not where it was put")
+        return ctx.stop(s, t, f"placement {c.placement + 1} was not where it was put")
     _, (mx, my), yaw = best
     m = MeasuredStick(c.placement, record.level, mx, my, yaw)
     records = s.records[:-1] + (dataclasses.replace(record, measured=m),)
