@@ -65,3 +65,20 @@ def test_a_partial_build_does_not_stand_as_a_bridge():
     assert not o.stands and o.placed_stand and o.levels == 2 and o.sticks_placed == 4
     one = measure_outcome(design, poses[:1], still(1))
     assert not one.stands and one.placed_stand and one.levels == 0
+
+
+def test_a_stick_never_moved_from_where_it_lay_in_the_site_has_not_fallen():
+    """A 3-stick bridge whose site (0.1 m around it) holds a stick still lying where it was
+    laid out: it is not a fallen stick (the lab pipelines leave such sticks unused); the
+    same stick moved there is."""
+    from drake_bridge.design.bridge import BridgeDesign, Placement
+
+    design = BridgeDesign("three", [Placement(1, 40), Placement(1, -40), Placement(2, 0)])
+    poses = poses_at_design(design)
+    spare = RigidTransform(RotationMatrix.MakeZRotation(0.3), [0.19, 0.38, 0.0125])
+    start = [RigidTransform([0.1, 0.0, 0.0125])] * 3 + [spare]
+    o = measure_outcome(design, poses + [spare], still(4), start_poses=start)
+    assert o.stands and o.fallen == []
+    moved = [RigidTransform([0.1, 0.0, 0.0125])] * 4
+    o = measure_outcome(design, poses + [spare], still(4), start_poses=moved)
+    assert not o.stands and o.fallen == [3]

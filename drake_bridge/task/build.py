@@ -276,6 +276,9 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
     if h.station.meshcat_visualizer is not None:
         h.station.meshcat_visualizer.StartRecording(set_transforms_while_recording=False)
     simulator.Initialize()
+    from drake_bridge.station.placement import plant_stick_poses
+    start_poses = plant_stick_poses(h.station.plant, h.station.plant.GetMyContextFromRoot(context),
+                                    h.station.models)
     failure = None
     try:
         simulator.AdvanceTo(options.max_sim_time_s)
@@ -298,10 +301,9 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
                        "placement": None})
     plant = h.station.plant
     plant_context = plant.GetMyContextFromRoot(context)
-    from drake_bridge.station.placement import plant_stick_poses
     settling = h.recorder.GetOutputPort("settling").Eval(h.recorder.GetMyContextFromRoot(context))
     outcome = measure_outcome(design, plant_stick_poses(plant, plant_context, h.station.models),
-                              settling, options.planner.friction)
+                              settling, options.planner.friction, start_poses)
     records = {r.placement: r for r in status.records}
     placements = []
     for po in outcome.placements:

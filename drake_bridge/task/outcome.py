@@ -28,6 +28,9 @@ MOVE_LIMIT_MM = 2.0       # a standing bridge moves less than this in the settli
 MATCH_XY = 0.02           # m: a stick this close to a placement's target is that placement
 MATCH_Z = 0.008           # m: ... and at its level's height
 TABLE_TOUCH = 0.002       # m: a stick whose lowest point is this close to the table is on it
+# m: a stick this close to where it lay at the start was never moved (a build's own picks
+# and pushes move a stick by centimetres; the settling of a laid-out stick, by microns).
+UNMOVED = 0.002
 
 
 @dataclass(frozen=True)
@@ -119,8 +122,11 @@ def _yaw_deg(X: RigidTransform) -> float:
 
 
 def measure_outcome(design: BridgeDesign, stick_poses: list[RigidTransform],
-                    settling: Settling, friction: float = 0.0) -> Outcome:
-    """The outcome from the sticks' final poses and the settling record (module docstring)."""
+                    settling: Settling, friction: float = 0.0,
+                    start_poses: list[RigidTransform] | None = None) -> Outcome:
+    """The outcome from the sticks' final poses and the settling record (module docstring).
+    `start_poses`: where each stick lay when the build began; one still there (within
+    UNMOVED) was never touched and has not fallen, even inside the bridge's site."""
     targets = design.world_targets()
     pairs = sorted((math.hypot(X.translation()[0] - t[0], X.translation()[1] - t[1]), i, k)
                    for i, t in enumerate(targets) for k, X in enumerate(stick_poses)
@@ -148,8 +154,10 @@ def measure_outcome(design: BridgeDesign, stick_poses: list[RigidTransform],
     ys = [t[1] for t in targets]
     site = (design.centre_xy[0] - 0.1, design.centre_xy[0] + 0.1, min(ys) - 0.1, max(ys) + 0.1)
     # (The scenario keeps the site clear of the sticks laid out for picking.)
+    unmoved = {k for k, (X, X0) in enumerate(zip(stick_poses, start_poses or []))
+               if np.linalg.norm(X.translation() - X0.translation()) < UNMOVED}
     fallen = [k for k, X in enumerate(stick_poses)
-              if k not in bottom and _lowest_z(X) < TABLE_TOUCH
+              if k not in bottom and k not in unmoved and _lowest_z(X) < TABLE_TOUCH
               and site[0] <= X.translation()[0] <= site[1]
               and site[2] <= X.translation()[1] <= site[3]]
     moves = np.array(settling.max_move_m) if settling.max_move_m else np.zeros(0)
