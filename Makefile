@@ -37,6 +37,7 @@ bench: $(INSTALLED)
 	$(PY) benchmarks/planning.py
 	$(PY) benchmarks/perception.py
 	$(PY) benchmarks/build.py
+	$(PY) benchmarks/campaign.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache

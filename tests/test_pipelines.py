@@ -1,0 +1,32 @@
+"""The lab's pipelines build a short bridge to an outcome: a 3-stick bridge (two bottom
+sticks, a top stick) built with the report's yaw method and planar calibration, closed and
+open loop, stands, each placement within what the pipeline says it may be off."""
+
+import pytest
+
+from drake_bridge.design.bridge import BridgeDesign, Placement
+from drake_bridge.perception.calibration import expected_position_error
+from drake_bridge.task.build import BuildOptions, build
+
+THREE = BridgeDesign("three", [Placement(1, 40.0), Placement(1, -40.0), Placement(2, 0.0)])
+# The arm's own placement error on top of the pipeline's (robust + full: p95 0.6 mm).
+ARM_MM = 1.0
+
+
+@pytest.mark.parametrize("method, calibration, loop", [
+    ("lab", "lab", "closed"), ("lab", "full", "closed"), ("lab", "lab", "open")])
+def test_a_three_stick_bridge_stands_with_the_labs_pipeline(default_scenario, method,
+                                                            calibration, loop, request):
+    calib = request.getfixturevalue(f"{calibration}_calibration")
+    report = build(default_scenario, THREE, options=BuildOptions(
+        method=method, calibration=calibration, loop=loop))
+    assert report.stands and report.levels == 2 and report.sticks_placed == 3
+    assert (report.perception, report.loop) == (method, loop)
+    bound = 1000 * expected_position_error(calib, method) + ARM_MM
+    assert all(p["error_mm"] <= bound for p in report.placements), \
+        [p["error_mm"] for p in report.placements]
+    replans = [p.get("replan") for p in report.placements]
+    assert all(r is not None and len(r["remaining_y_mm"]) == 3 - i
+               for i, r in enumerate(replans))
+    if loop == "closed":   # measured: the prefix it re-planned on grows by one each time
+        assert [len(r["measured_prefix_y_mm"]) for r in replans] == [0, 1, 2]
