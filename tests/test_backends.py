@@ -46,6 +46,22 @@ def always_dies(job):
     os._exit(1)
 
 
+def kills_when_named_killer(job):
+    if job[0] == "killer":
+        os._exit(1)
+    return {"name": job[0]}
+
+
+def test_a_trial_that_kills_every_worker_does_not_take_the_others_with_it():
+    """Only the trials in flight when a worker dies are charged a try (the campaign that
+    found this: a worker killed for memory made 83 trials 'crash' that never ran)."""
+    jobs = [(name, "") for name in ("a", "b", "killer", "c", "d", "e", "f")]
+    results = dict((job[0], r) for job, r in backends.run_pool(kills_when_named_killer,
+                                                                jobs, 2, crashed))
+    assert sorted(results) == sorted(name for name, _ in jobs)
+    assert [n for n, r in results.items() if "crash" in r] == ["killer"]
+
+
 def test_a_trial_that_always_kills_its_worker_is_reported_once():
     results = list(backends.run_pool(always_dies, [("x", "")], 1, crashed))
     assert results == [(("x", ""), {"name": "x", "crash": "its worker died 3 times"})]

@@ -95,8 +95,10 @@ def test_a_timing_that_never_ends_is_a_planning_error(default_scenario, monkeypa
     from drake_bridge.station import make_planning_plant
 
     class Endless:
+        duration = math.inf
+
         def end_time(self):
-            return math.inf
+            return self.duration
 
     class StallingToppra:
         CalcGridPoints = staticmethod(lambda path, options: np.linspace(0, 1, 5))
@@ -116,7 +118,11 @@ def test_a_timing_that_never_ends_is_a_planning_error(default_scenario, monkeypa
     _, plant, _, _ = make_planning_plant(default_scenario)
     monkeypatch.setattr(primitives, "Toppra", StallingToppra)
     Q = np.linspace(np.zeros(6), np.full(6, 0.3), 10)
-    with pytest.raises(PlanningError, match="no finite timing"):
+    with pytest.raises(PlanningError, match="the path stalls"):
+        time_parameterize(plant, Q, MotionLimits(), 0.0)
+    # Finite but enormous (optimal seed 9, the lab's pipeline: 17 GB to sample): the same.
+    Endless.duration = 1e7
+    with pytest.raises(PlanningError, match="the path stalls"):
         time_parameterize(plant, Q, MotionLimits(), 0.0)
 
 
@@ -197,3 +203,4 @@ def test_toppras_line_for_a_path_it_cannot_time_is_counted_not_printed(caplog):
         drake_logger.error("Something else went wrong.")
     assert [r.getMessage() for r in caplog.records] == ["Something else went wrong."]
     assert primitives._UntimedPathFilter.untimed == before + 1
+

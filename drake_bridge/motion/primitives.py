@@ -151,10 +151,23 @@ def _toppra(path, plant, v, a):
     s_of_t = toppra.SolvePathParameterization()
     if s_of_t is None:
         raise PlanningError("TOPPRA found no timing within the joint limits")
-    if not math.isfinite(s_of_t.end_time()):
-        # Measured (lab seed 44): a path that stalls at a knot gets an infinite duration.
-        raise PlanningError("TOPPRA found no finite timing along the path")
+    check_timing(s_of_t.end_time())
     return s_of_t
+
+
+# s: no path of a placement takes this long (the longest, a joint's whole range at the
+# velocity limit, takes ~5 s). A timing longer than this is a path that stalls.
+MAX_PATH_DURATION_S = 60.0
+
+
+def check_timing(duration_s: float) -> None:
+    """PlanningError for a timing no move of the lab has. Measured: lab seed 44's path
+    stalled at a knot (an infinite duration); in the ablation, optimal seed 9 with the lab's
+    pipeline got a finite one so long that sampling it every 20 ms took 17 GB and the
+    worker was killed for memory."""
+    if not math.isfinite(duration_s) or duration_s > MAX_PATH_DURATION_S:
+        raise PlanningError(f"TOPPRA's timing takes {duration_s:.3g} s (more than "
+                            f"{MAX_PATH_DURATION_S:.0f} s): the path stalls")
 
 
 def _sample(path, s_of_t, dt):

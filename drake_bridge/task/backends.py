@@ -11,7 +11,7 @@ progress. Drake's and OpenMP's threads are pinned to one per worker (THREAD_ENV)
 from __future__ import annotations
 
 import os
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
 from drake_bridge.errors import UsageError
@@ -47,33 +47,42 @@ def _stop_workers(pool) -> None:
 
 
 def run_pool(fn, jobs, workers: int, on_crash):
-    """The local process pool. A worker that dies breaks the whole pool (Python's
-    ProcessPoolExecutor): the trials not finished then are run again in a new pool."""
-    todo = list(jobs)
-    tries = dict.fromkeys(todo, 0)
-    while todo:
+    """The local process pool, `workers` trials in flight. A worker that dies breaks the
+    whole pool (Python's ProcessPoolExecutor): the trials in flight then are charged a try
+    and run again in a new pool; the ones not started yet are not charged."""
+    waiting = list(jobs)
+    tries = dict.fromkeys(waiting, 0)
+    while waiting:
         pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init)
-        lost = []
+        in_flight: dict = {}
+        broken = False
         try:
-            futures = {pool.submit(fn, job): job for job in todo}
-            for future in as_completed(futures):
-                job = futures[future]
-                try:
-                    result = future.result()
-                except BrokenProcessPool:
-                    lost.append(job)
-                    continue
-                yield job, result
-            pool.shutdown(wait=True)
+            while waiting or in_flight:
+                while waiting and len(in_flight) < workers and not broken:
+                    job = waiting.pop(0)
+                    in_flight[pool.submit(fn, job)] = job
+                if not in_flight:
+                    break
+                done, _ = wait(in_flight, return_when=FIRST_COMPLETED)
+                for future in done:
+                    job = in_flight.pop(future)
+                    try:
+                        result = future.result()
+                    except BrokenProcessPool:
+                        broken = True
+                        tries[job] += 1
+                        if tries[job] > MAX_RETRIES:
+                            yield job, on_crash(job, f"its worker died {tries[job]} times")
+                        else:
+                            waiting.append(job)
+                        continue
+                    yield job, result
+                if broken and not in_flight:
+                    break
+            if not broken:
+                pool.shutdown(wait=True)
         finally:
             _stop_workers(pool)
-        todo = []
-        for job in lost:
-            tries[job] += 1
-            if tries[job] > MAX_RETRIES:
-                yield job, on_crash(job, f"its worker died {tries[job]} times")
-            else:
-                todo.append(job)
 
 
 def ray_available() -> bool:
