@@ -10,6 +10,7 @@ progress. Drake's and OpenMP's threads are pinned to one per worker (THREAD_ENV)
 
 from __future__ import annotations
 
+import logging
 import os
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -106,14 +107,15 @@ def run_ray(fn, jobs, workers: int, on_crash, address: str | None = None):
         env = {"env_vars": dict(THREAD_ENV)}
         try:
             if address:
-                ray.init(address=address, runtime_env=env, log_to_driver=False)
+                ray.init(address=address, runtime_env=env, log_to_driver=False,
+                         logging_level=logging.WARNING)
             else:
                 # Ray starts its workers at niceness 15: beside any other work on the
                 # machine they starve (measured: 4 % of a core each next to a running
                 # campaign). The pool's workers run at normal priority; so do these.
                 os.environ.setdefault("RAY_worker_niceness", "0")
                 ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
-                         runtime_env=env)
+                         runtime_env=env, logging_level=logging.WARNING)
         except ConnectionError as e:
             raise UsageError(f"--address {address}: no Ray cluster there ({e})") from None
     remote = ray.remote(num_cpus=1, max_retries=MAX_RETRIES)(fn)
