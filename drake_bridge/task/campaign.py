@@ -170,11 +170,8 @@ def _trial(args):
         r = build(scenario, design, seed,
                   options=BuildOptions(method=method, calibration=calibration, loop=loop))
     except Exception as e:  # a crash is a result too; the campaign goes on
-        return {"cell": label, "design": design, "seed": seed, "perception": method,
-                "calibration": calibration, "loop": loop, "disturbances": disturbances,
-                "stands": False, "levels": 0,
-                "span_mm": 0.0, "sticks_placed": 0, "failure": f"crash: {type(e).__name__}: {e}",
-                "sim_time_s": math.nan, "wall_time_s": time.perf_counter() - t0}
+        return dict(_crashed(args, f"{type(e).__name__}: {e}"),
+                    wall_time_s=time.perf_counter() - t0)
     failure = "" if r.stands and r.sticks_placed == r.sticks_total else _failure_kind(r)
     errors = [p["error_mm"] for p in r.placements if math.isfinite(p.get("error_mm", math.nan))]
     yaw_errors = [abs(p["yaw_error_deg"]) for p in r.placements
@@ -336,7 +333,7 @@ def _previous(out_dir: Path, resume: bool, force: bool, wanted, identity) -> tup
 
 
 def _crashed(job, why: str) -> dict:
-    """The result of a trial that never finished (its worker kept dying)."""
+    """The result of a trial that never finished: it raised, or its worker kept dying."""
     label, design, seed, _, method, calibration, loop, disturbances = job
     return {"cell": label, "design": design, "seed": seed, "perception": method,
             "calibration": calibration, "loop": loop, "disturbances": disturbances,

@@ -268,10 +268,7 @@ def plan_turn(ctx: PlanningContext, s: TaskState, d, target: Completion, index: 
     built = ctx.built_centres(s)
     for delta in TURN_STEPS_DEG:
         turned = dataclasses.replace(d, yaw_deg=d.yaw_deg + delta)
-        footprint = StickPose(d.x, d.y, turned.yaw_deg)
-        if not stick_fits(footprint, ctx.scenario.markers) or any(
-                footprint_gap(footprint, StickPose(o.x, o.y, o.yaw_deg)) < TURN_CLEARANCE
-                for o in others if o is not d and math.isfinite(o.yaw_deg)):
+        if not _clear_to_turn(ctx, d, [StickPose(d.x, d.y, turned.yaw_deg)], others):
             continue
         if ctx.placements.plan(StickPose(d.x, d.y, turned.yaw_deg), (d.x, d.y),
                                ctx.splits(turned, place_xyz, math.degrees(yaw)), place_xyz,
@@ -282,23 +279,43 @@ def plan_turn(ctx: PlanningContext, s: TaskState, d, target: Completion, index: 
                                        here, ctx.design, 0, q, t, slide_in=False, built=built)
         if found is None:
             continue
-        move, home, trajectory = found.move, found.home, found.trajectory
-        cycle = dataclasses.replace(
-            make_cycle(index, (d.x, d.y), (d.x, d.y), move, home, kind="turn"),
-            yaw_after_deg=turned.yaw_deg)
         s = ctx.event(s, t, "turned_stick",
                         f"placement {index + 1}: no split places the stick at ({d.x:.3f}, "
                         f"{d.y:.3f}) m from its yaw {d.yaw_deg:.0f} deg; it is turned "
                         f"{delta:+.0f} deg where it lies first", index)
+        turning = start_turn(ctx, s, t, index, d, found, turned.yaw_deg)
         # A failed plan from the new yaw is news: report it again.
         here = (d.x, d.y)
-        s = ctx.send(s, t, "turn", index, move, trajectory, home.end_time())
-        return dataclasses.replace(
-            s, phase=Phase.EXECUTE, trajectory=trajectory, suction=tuple(move.suction),
-            cycle=cycle, turned=s.turned + ((d.x, d.y),),
-            reported=tuple((k, w) for k, w in s.reported
-                           if not (k == "plan_failed" and same_stick(w, here)))), s
+        return dataclasses.replace(turning, reported=tuple(
+            (k, w) for k, w in turning.reported
+            if not (k == "plan_failed" and same_stick(w, here)))), s
     return None, s
+
+
+def start_turn(ctx: PlanningContext, s: TaskState, t: float, index: int, d, found,
+               yaw_after_deg: float = math.nan) -> TaskState:
+    """The state that executes a planned turn of stick `d` where it lies (its pick and its
+    put-down both at d), the stick remembered as turned once more."""
+    move, home, trajectory = found.move, found.home, found.trajectory
+    cycle = dataclasses.replace(
+        make_cycle(index, (d.x, d.y), (d.x, d.y), move, home, kind="turn"),
+        yaw_after_deg=yaw_after_deg)
+    s = ctx.send(s, t, "turn", index, move, trajectory, home.end_time())
+    return dataclasses.replace(
+        s, phase=Phase.EXECUTE, trajectory=trajectory, suction=tuple(move.suction),
+        cycle=cycle, turned=s.turned + ((d.x, d.y),))
+
+
+def _clear_to_turn(ctx: PlanningContext, d, may_lie, others) -> bool:
+    """Whether every footprint the turned stick may cover keeps TURN_CLEARANCE from the
+    other sticks seen with a yaw and fits beside the markers."""
+    for o in others:
+        if o is d or not math.isfinite(o.yaw_deg):
+            continue
+        other = StickPose(o.x, o.y, o.yaw_deg)
+        if min(footprint_gap(p, other) for p in may_lie) < TURN_CLEARANCE:
+            return False
+    return all(stick_fits(p, ctx.scenario.markers) for p in may_lie)
 
 
 def plan_align(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, others):
@@ -313,13 +330,7 @@ def plan_align(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, o
     delta = -axis_from_x_deg(d.yaw_deg)
     after = d.yaw_deg + delta
     may_lie = [StickPose(d.x, d.y, a) for a in np.linspace(after - 20.0, after + 20.0, 5)]
-    for o in others:
-        if o is d or not math.isfinite(o.yaw_deg):
-            continue
-        if min(footprint_gap(p, StickPose(o.x, o.y, o.yaw_deg)) for p in may_lie) < \
-                TURN_CLEARANCE:
-            return None, s
-    if not all(stick_fits(p, ctx.scenario.markers) for p in may_lie):
+    if not _clear_to_turn(ctx, d, may_lie, others):
         return None, s
     found, _ = ctx.placements.plan(StickPose(d.x, d.y, d.yaw_deg), (d.x, d.y),
                                    turn_splits(ctx, here, d.yaw_deg, after), here,
@@ -327,19 +338,12 @@ def plan_align(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, o
                                    built=ctx.built_centres(s))
     if found is None:
         return None, s
-    move, home, trajectory = found.move, found.home, found.trajectory
-    cycle = dataclasses.replace(
-        make_cycle(index, (d.x, d.y), (d.x, d.y), move, home, kind="turn"),
-        yaw_after_deg=after)
     s = ctx.event(s, t, "aligned_stick",
                   f"placement {index + 1}: the stick at ({d.x:.3f}, {d.y:.3f}) m reads "
                   f"{d.yaw_deg:.0f} deg, {abs(delta):.0f} deg from the x axis, where the "
                   f"perception's yaw is biased (trusted within {ctx.cfg.yaw_trusted_deg:.0f}"
                   f" deg); it is turned {delta:+.0f} deg where it lies to be seen again", index)
-    s = ctx.send(s, t, "turn", index, move, trajectory, home.end_time())
-    return dataclasses.replace(
-        s, phase=Phase.EXECUTE, trajectory=trajectory, suction=tuple(move.suction),
-        cycle=cycle, turned=s.turned + ((d.x, d.y),)), s
+    return start_turn(ctx, s, t, index, d, found, after), s
 
 
 def turn_splits(ctx: PlanningContext, here, yaw_from_deg: float, yaw_to_deg: float) -> list:
@@ -365,29 +369,18 @@ def plan_blind_turn(ctx: PlanningContext, s: TaskState, d, index: int, q, t: flo
     here = (d.x, d.y, lab.STICK_HEIGHT)
     reach = math.hypot(lab.STICK_LENGTH, lab.STICK_WIDTH) / 2
     may_lie = [StickPose(d.x, d.y, a) for a in np.linspace(45.0, 225.0, 9)]  # before, after
-    for o in others:
-        if o is d:
-            continue
-        if math.isfinite(o.yaw_deg):
-            other = StickPose(o.x, o.y, o.yaw_deg)
-            if min(footprint_gap(p, other) for p in may_lie) < TURN_CLEARANCE:
-                return None, s
-        elif math.hypot(o.x - d.x, o.y - d.y) < 2 * reach + TURN_CLEARANCE:
-            return None, s
-    if not all(stick_fits(p, ctx.scenario.markers) for p in may_lie):
+    if any(o is not d and not math.isfinite(o.yaw_deg) and
+           math.hypot(o.x - d.x, o.y - d.y) < 2 * reach + TURN_CLEARANCE for o in others):
+        return None, s   # another of unknown yaw: the disc it may cover
+    if not _clear_to_turn(ctx, d, may_lie, others):
         return None, s
     found, _ = ctx.placements.plan(StickPose(d.x, d.y, 90.0), (d.x, d.y),
                                    turn_splits(ctx, here, 90.0, 180.0), here, ctx.design, 0,
                                    q, t, slide_in=False, built=ctx.built_centres(s))
     if found is None:
         return None, s
-    move, home, trajectory = found.move, found.home, found.trajectory
-    cycle = make_cycle(index, (d.x, d.y), (d.x, d.y), move, home, kind="turn")
     s = ctx.event(s, t, "turned_stick",
                   f"placement {index + 1}: no stick with a yaw is left; the stick at "
                   f"({d.x:.3f}, {d.y:.3f}) m, which the report's arcsin gives no yaw, is "
                   "turned 90 deg where it lies to be seen again", index)
-    s = ctx.send(s, t, "turn", index, move, trajectory, home.end_time())
-    return dataclasses.replace(
-        s, phase=Phase.EXECUTE, trajectory=trajectory, suction=tuple(move.suction),
-        cycle=cycle, turned=s.turned + ((d.x, d.y),)), s
+    return start_turn(ctx, s, t, index, d, found), s

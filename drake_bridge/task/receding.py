@@ -166,9 +166,10 @@ def reoptimize(design: BridgeDesign, built: list[MeasuredStick], index: int,
     def key(ys):
         nonlocal evaluations
         evaluations += 1
-        margin = _remaining_margin(prefix, sticks(ys)[len(prefix)], sticks(ys)[len(prefix) + 1:],
-                                   friction)
-        span = _span_mm(sticks(ys))
+        all_sticks = sticks(ys)
+        margin = _remaining_margin(prefix, all_sticks[len(prefix)],
+                                   all_sticks[len(prefix) + 1:], friction)
+        span = _span_mm(all_sticks)
         return (min(margin, required_margin_mm),
                 min(span - goal_span, 0.0) if math.isfinite(span) else 0.0,
                 -sum(abs(y - p.y_mm) for y, p in zip(ys, rest))), margin
