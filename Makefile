@@ -1,13 +1,14 @@
 # drake_bridge: two commands do everything on a fresh machine with Python 3.11.
 #   make demo   - set up .venv if missing, install, run the main job on the default scenario
 #   make test   - set up .venv if missing, install, run the whole test suite
+#   make notebooks - install JupyterLab and open the notebooks
 PYTHON ?= python3
 VENV ?= .venv
 PY := $(VENV)/bin/python
 INSTALLED := $(VENV)/.installed
 OUT ?= out
 
-.PHONY: demo test test-slow bench setup clean
+.PHONY: demo test test-slow bench notebooks setup clean
 
 setup: $(INSTALLED)
 
@@ -28,6 +29,12 @@ test: $(INSTALLED)
 # Long end-to-end runs (@pytest.mark.slow); exit 5 ("no tests collected") is not a failure.
 test-slow: $(INSTALLED)
 	$(PY) -m pytest -q -m slow || test $$? -eq 5
+
+# JupyterLab (the `notebooks` extra) in the same environment, opened on notebooks/
+# (JUPYTER_ARGS=--no-browser on a machine without a browser: it prints the URL).
+notebooks: $(INSTALLED)
+	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[test,notebooks]'
+	$(VENV)/bin/jupyter lab notebooks/ $(JUPYTER_ARGS)
 
 bench: $(INSTALLED)
 	$(PY) benchmarks/kinematics.py

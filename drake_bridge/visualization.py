@@ -1,4 +1,4 @@
-"""Meshcat on localhost, and self-contained HTML replays of a simulation."""
+"""Meshcat on localhost (the replay it writes: station/replay.py), and image helpers."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import logging
 from pathlib import Path
 
 import numpy as np
-from pydrake.geometry import Meshcat, MeshcatParams, MeshcatVisualizer
+from pydrake.geometry import Meshcat, MeshcatParams
 from pydrake.systems.sensors import ImageRgba8U
 
 
@@ -21,16 +21,6 @@ def start_meshcat() -> Meshcat:
         return Meshcat(MeshcatParams(host="localhost"))
     finally:
         drake_logger.setLevel(level)
-
-
-def write_html_replay(visualizer: MeshcatVisualizer, meshcat: Meshcat, path: str | Path) -> Path:
-    """Publish the visualizer's recording and write it as one HTML file (no external links)."""
-    visualizer.StopRecording()
-    visualizer.PublishRecording()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(meshcat.StaticHtml())
-    return path
 
 
 def rgb_array(image: ImageRgba8U) -> np.ndarray:

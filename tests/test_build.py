@@ -64,10 +64,13 @@ def test_the_same_seed_gives_the_same_run(default_scenario, full_calibration):
 
 
 @pytest.mark.slow
-def test_the_lab_design_stands_with_six_levels():
-    report = build(None, "lab")
+def test_the_lab_design_stands_with_six_levels(tmp_path, allow_meshcat):
+    report = build(None, "lab", out_dir=tmp_path, html=True)
     assert report.stands and report.levels == 6 and report.span_mm >= 235.0, \
         report.outcome_line()
+    # The replay of the whole build opens quickly: at most 5 MB (Drake's own recording of
+    # every body at 64 Hz was 26-50 MB).
+    assert (tmp_path / "replay.html").stat().st_size <= 5_000_000
 
 
 @pytest.mark.slow

@@ -69,7 +69,7 @@ def test_design_json(capsys):
     assert report["span_mm"] == 246.25
     assert abs(report["margin_mm"] - 8.5625) < 1e-3
     assert len(report["placements"]) == 11
-    assert report["placements"][0] == {"stick": 0, "level": 1, "y_mm": 85.625, "yaw_deg": 90.0,
+    assert report["placements"][0] == {"stick": 1, "level": 1, "y_mm": 85.625, "yaw_deg": 90.0,
                                        "stage_margin_mm": report["placements"][0]["stage_margin_mm"]}
 
 
@@ -78,6 +78,9 @@ def test_design_table_and_plot(tmp_path, capsys):
     assert main(["design", "--design", "lab", "--samples", "50", "--plot", str(plot)]) == 0
     out = capsys.readouterr().out
     assert "span    241.00 mm" in out and "margin  9.250 mm" in out and "e95" in out
+    # Sticks are numbered from 1 in the build order, in the table and the binding contacts
+    # alike (the plot's numbers): the top stick, the 11th, rests on the 9th and 10th.
+    assert "stick 11 on stick 9" in out and "stick 11 on stick 10" in out
     image = cv2.imread(str(plot))
     assert image is not None and image.shape[1] > 600
 

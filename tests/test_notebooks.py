@@ -1,4 +1,5 @@
-"""Every notebook in notebooks/ runs top to bottom (its own asserts included)."""
+"""Every notebook in notebooks/ runs top to bottom (its own asserts included), with its
+figures inline; outputs are not kept in git."""
 
 from pathlib import Path
 
@@ -14,7 +15,7 @@ def test_there_are_notebooks():
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
-def test_notebook_runs(path):
+def test_notebook_runs(path, allow_meshcat):   # 04 serves a Meshcat on localhost
     notebook = nbformat.read(path, as_version=4)
     NotebookClient(notebook, timeout=600, kernel_name="python3",
                    resources={"metadata": {"path": str(path.parent)}}).execute()
@@ -24,3 +25,15 @@ def test_notebook_runs(path):
     images = [o for cell in notebook.cells if cell.cell_type == "code"
               for o in cell.get("outputs", []) if "image/png" in o.get("data", {})]
     assert images, "the notebook shows its figures inline"
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
+def test_notebooks_are_stored_without_outputs(path):
+    notebook = nbformat.read(path, as_version=4)
+    code = [cell for cell in notebook.cells if cell.cell_type == "code"]
+    assert code and not any(cell.get("outputs") or cell.get("execution_count") for cell in code)
+
+
+def test_the_readme_lists_every_notebook():
+    readme = (NOTEBOOKS[0].parents[1] / "README.md").read_text()
+    assert [p.name for p in NOTEBOOKS if p.name not in readme] == []

@@ -80,6 +80,10 @@ def test_cached_optimal_design_round_trips(tmp_path, monkeypatch):
     second = optimal_design_cached(5, error_mm=1.0, samples=40)
     assert second.design.placements == first.design.placements
     assert second.span_mm == first.span_mm
+    # The notes come back as they went in (they came back as one string: a notebook
+    # reading notes["tower_offsets_mm"] of the cached design failed).
+    assert second.design.notes == first.design.notes
+    assert second.design.notes["tower_offsets_mm"] == first.design.notes["tower_offsets_mm"]
 
 
 @pytest.mark.parametrize("corrupt", ["nan_margin", "far_offset", "missing"])

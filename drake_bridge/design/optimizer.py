@@ -208,7 +208,9 @@ def _load_cached(path: Path, n_sticks: int, friction: float) -> OptimalResult | 
         data = json.loads(path.read_text())
         placements = [Placement(int(p["level"]), float(p["y_mm"]), float(p.get("yaw_deg", 90.0)))
                       for p in data["placements"]]
-        design = BridgeDesign("optimal", placements, notes=str(data["notes"]))
+        if not isinstance(data["notes"], dict):
+            return None
+        design = BridgeDesign("optimal", placements, notes=dict(data["notes"]))
         numbers = [float(data[k]) for k in ("span_mm", "margin_mm", "p_stand")]
         if len(placements) != n_sticks or not all(map(math.isfinite, numbers)) or \
                 not all(math.isfinite(p.y_mm) and p.level >= 1 for p in placements):

@@ -24,13 +24,25 @@ def is_design_plot(path) -> bool:
 
 
 def plot_side_view(result: StabilityResult, path: str | Path, title: str = "") -> Path:
-    import matplotlib
+    """The side view (draw_side_view) written to a PNG."""
+    # A Figure of its own, not pyplot: no backend switched, nothing left open (a notebook
+    # calling this keeps its inline plots).
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    fig = Figure(figsize=(10, 4.2))
+    draw_side_view(result, fig.subplots(), title)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120, metadata={"Software": PLOT_SOFTWARE})
+    return path
+
+
+def draw_side_view(result: StabilityResult, ax, title: str = "") -> None:
+    """The sticks seen from the side with the contact forces of a balancing solution
+    (arrows, red where a contact has no room left) on a matplotlib Axes."""
     from matplotlib.patches import Rectangle
 
-    fig, ax = plt.subplots(figsize=(10, 4.2))
     ys = [s.y_mm for s in result.sticks]
     left, right = min(ys) - STICK_MM, max(ys) + STICK_MM
     ax.axhspan(-8, 0, color="#ccc7bd", zorder=0)
@@ -69,9 +81,3 @@ def plot_side_view(result: StabilityResult, path: str | Path, title: str = "") -
     ax.set_xlabel("offset from the bridge centre along the bridge (mm)")
     ax.set_ylabel("height (mm)")
     ax.set_title(title or f"margin {result.margin_mm:.2f} mm")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120, metadata={"Software": PLOT_SOFTWARE})
-    plt.close(fig)
-    return path

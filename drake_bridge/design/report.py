@@ -11,7 +11,8 @@ from drake_bridge.design.stability import analyze_build
 
 def design_report(name: str, n_sticks: int = 11, friction: float = 0.0, error_mm: float = 2.0,
                   samples: int = 200) -> dict:
-    """Everything `drake-bridge design` prints, as plain data."""
+    """Everything `drake-bridge design` prints, as plain data (sticks numbered from 1 in the
+    build order, as the plot numbers them)."""
     from drake_bridge.design.files import is_design_file
 
     if name not in DESIGNS and not is_design_file(name):
@@ -41,7 +42,7 @@ def design_report(name: str, n_sticks: int = 11, friction: float = 0.0, error_mm
         "binding": [c.describe() for c in final.binding],
         "centre_xy": list(design.centre_xy),
         "placements": [
-            {"stick": k, "level": p.level, "y_mm": p.y_mm, "yaw_deg": p.yaw_deg,
+            {"stick": k + 1, "level": p.level, "y_mm": p.y_mm, "yaw_deg": p.yaw_deg,
              "stage_margin_mm": stage.margin_mm}
             for k, (p, stage) in enumerate(zip(design.placements, analysis.stages))],
         "_analysis": analysis,

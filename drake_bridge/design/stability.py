@@ -52,12 +52,14 @@ class Contact:
         return (a, self.at), (b, self.at)
 
     def describe(self) -> str:
+        """In words, the sticks numbered from 1 in the build order (as the plots number them)."""
         if self.kind == "table":
-            return f"stick {self.above} on the table, y in [{self.lo:.2f}, {self.hi:.2f}] mm"
+            return f"stick {self.above + 1} on the table, y in [{self.lo:.2f}, {self.hi:.2f}] mm"
         if self.kind == "stack":
-            return (f"stick {self.above} on stick {self.below}, "
+            return (f"stick {self.above + 1} on stick {self.below + 1}, "
                     f"y in [{self.lo:.2f}, {self.hi:.2f}] mm")
-        return f"end faces of sticks {self.below} and {self.above} at y = {self.at:.2f} mm"
+        return (f"end faces of sticks {self.below + 1} and {self.above + 1} at "
+                f"y = {self.at:.2f} mm")
 
 
 def find_contacts(sticks: list[Placement], table=(-math.inf, math.inf)) -> list[Contact]:

@@ -14,7 +14,6 @@ from drake_bridge.station import resting_station
 from drake_bridge.visualization import (
     rgb_array,
     start_meshcat,
-    write_html_replay,
     write_png,
 )
 
@@ -33,12 +32,10 @@ def run_snapshot(scenario: Scenario, out_dir: str | Path, html: bool = False,
     meshcat = start_meshcat() if html else None
     diagram, station, simulator = resting_station(scenario, meshcat)
     context = simulator.get_mutable_context()
-    if station.meshcat_visualizer is not None:
-        station.meshcat_visualizer.StartRecording(set_transforms_while_recording=False)
     simulator.AdvanceTo(settle_s)
     rgb = rgb_array(diagram.GetOutputPort("rgb_image").Eval(context))
     camera_png = write_png(out_dir / "camera.png", rgb)
     replay = None
-    if station.meshcat_visualizer is not None:
-        replay = write_html_replay(station.meshcat_visualizer, meshcat, out_dir / "replay.html")
+    if station.replay is not None:
+        replay = station.replay.write_html(meshcat, out_dir / "replay.html")
     return SnapshotResult(camera_png, replay, context.get_time())

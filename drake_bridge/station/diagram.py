@@ -45,6 +45,7 @@ from drake_bridge.scenario import (
 from drake_bridge.station.arm_controller import ArmController
 from drake_bridge.station.camera import add_camera
 from drake_bridge.station.lens import LensStage
+from drake_bridge.station.replay import ReplayRecorder
 from drake_bridge.station.world import LabModels, add_lab
 
 
@@ -67,6 +68,7 @@ class Station:
     controller: ArmController
     suction: SuctionCup
     meshcat_visualizer: MeshcatVisualizer | None = None
+    replay: ReplayRecorder | None = None       # simulation only: what the replay keeps
     # The scene the cameras render (see _add_render_scene) and the model plant it poses.
     render_scene_graph: SceneGraph | None = None
     render_plant: MultibodyPlant | None = None
@@ -146,12 +148,17 @@ def add_station(builder: DiagramBuilder, scenario: Scenario,
     builder.Connect(suction.GetOutputPort("spatial_forces"),
                     plant.get_applied_spatial_force_input_port())
 
-    visualizer = None
+    visualizer = replay = None
     if meshcat is not None:
+        # The visualizer sends the geometry and, now and then, the live scene; the replay
+        # recorder keeps the animation (only what moves).
         visualizer = MeshcatVisualizer.AddToBuilder(
-            builder, scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration))
+            builder, scene_graph, meshcat,
+            MeshcatVisualizerParams(role=Role.kIllustration, publish_period=0.5))
+        replay = builder.AddNamedSystem("replay_recorder", ReplayRecorder(scene_graph))
+        builder.Connect(scene_graph.get_query_output_port(), replay.GetInputPort("query"))
     return Station(plant, scene_graph, models, camera, lens, controller, suction, visualizer,
-                   render_scene_graph, render_plant)
+                   replay, render_scene_graph, render_plant)
 
 
 def build_station(scenario: Scenario, meshcat: Meshcat | None = None) -> tuple[Diagram, Station]:

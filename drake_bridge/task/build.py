@@ -273,8 +273,6 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
     if out_dir is not None:
         first_frame = rgb_array(h.station.lens.GetOutputPort("image").Eval(
             h.station.lens.GetMyContextFromRoot(context)))
-    if h.station.meshcat_visualizer is not None:
-        h.station.meshcat_visualizer.StartRecording(set_transforms_while_recording=False)
     simulator.Initialize()
     from drake_bridge.station.placement import plant_stick_poses
     start_poses = plant_stick_poses(h.station.plant, h.station.plant.GetMyContextFromRoot(context),
@@ -319,11 +317,12 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
             c = r.completion
             if c is not None:   # what the receding horizon committed this placement from
                 entry["replan"] = {
-                    "measured_prefix_y_mm": list(c.prefix_y_mm),
-                    "remaining_y_mm": [p.y_mm for p in c.placements],
-                    "predicted_span_mm": c.span_mm, "predicted_margin_mm": c.margin_mm,
-                    "required_margin_mm": c.required_margin_mm, "robust": c.robust,
-                    "design_margin_mm": c.design_margin_mm}
+                    "measured_prefix_y_mm": [float(y) for y in c.prefix_y_mm],
+                    "remaining_y_mm": [float(p.y_mm) for p in c.placements],
+                    "predicted_span_mm": float(c.span_mm),
+                    "predicted_margin_mm": float(c.margin_mm),
+                    "required_margin_mm": float(c.required_margin_mm), "robust": bool(c.robust),
+                    "design_margin_mm": float(c.design_margin_mm)}
             if r.released_xyz_yaw_deg is not None:
                 entry["released"] = _pose(r.released_xyz_yaw_deg)   # cup yaw, as held
             if r.measured is not None:

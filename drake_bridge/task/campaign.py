@@ -228,11 +228,12 @@ def summarize(trials: list[dict]) -> dict:
 
 
 def plot_campaign(path: Path, summary: dict) -> Path:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    # A Figure of its own, not pyplot: no backend switched, nothing left open (a notebook
+    # calling this keeps its inline plots).
+    from matplotlib.figure import Figure
 
-    fig, (hist, bars) = plt.subplots(1, 2, figsize=(11, 4))
+    fig = Figure(figsize=(11, 4))
+    hist, bars = fig.subplots(1, 2)
     spans = [v for s in summary.values() for v in s["span_mm"]["values"]]
     bins = np.arange(min(spans, default=230) - 2, max(spans, default=330) + 3, 2.0)
     for design, s in summary.items():
@@ -251,7 +252,6 @@ def plot_campaign(path: Path, summary: dict) -> Path:
     bars.set_ylabel("built and standing (%)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 

@@ -15,7 +15,7 @@ def write_figures(out_dir: Path, handles, context, design: BridgeDesign, outcome
                   first_frame, meshcat=None) -> dict:
     from drake_bridge.perception.detection import detect_sticks
     from drake_bridge.sessions.perceive import draw_overlay
-    from drake_bridge.visualization import write_html_replay, write_png
+    from drake_bridge.visualization import write_png
 
     out_dir.mkdir(parents=True, exist_ok=True)
     files = {}
@@ -34,9 +34,8 @@ def write_figures(out_dir: Path, handles, context, design: BridgeDesign, outcome
         np.array(image.data[:, :, :3], dtype=np.uint8), design, outcome,
         focal / distance / 1000)))
     files["summary"] = str(plot_summary(out_dir / "summary.png", design, outcome))
-    if meshcat is not None and handles.station.meshcat_visualizer is not None:
-        files["replay"] = str(write_html_replay(handles.station.meshcat_visualizer, meshcat,
-                                                out_dir / "replay.html"))
+    if meshcat is not None and handles.station.replay is not None:
+        files["replay"] = str(handles.station.replay.write_html(meshcat, out_dir / "replay.html"))
     return files
 
 
@@ -84,12 +83,13 @@ def caption_camera(image: np.ndarray, method: str, found: int) -> np.ndarray:
 
 def plot_summary(path: Path, design: BridgeDesign, outcome) -> Path:
     """Top view (x-y) and side view (y-z): designed outlines, achieved sticks filled."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    # A Figure of its own, not pyplot: no backend switched, nothing left open (a notebook
+    # calling this keeps its inline plots).
+    from matplotlib.figure import Figure
     from matplotlib.patches import Polygon, Rectangle
 
-    fig, (top, side) = plt.subplots(2, 1, figsize=(8, 6.5))
+    fig = Figure(figsize=(8, 6.5))
+    top, side = fig.subplots(2, 1)
     L, W, H = lab.STICK_LENGTH * 1000, lab.STICK_WIDTH * 1000, lab.STICK_HEIGHT * 1000
 
     def footprint(x, y, yaw_deg):
@@ -137,5 +137,4 @@ def plot_summary(path: Path, design: BridgeDesign, outcome) -> Path:
     fig.suptitle(f"{design.name} design: {outcome_words(outcome)}")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
