@@ -62,3 +62,35 @@ def test_no_split_is_an_answer_with_the_reasons(default_scenario, planner):
     assert planner.splits((far.x, far.y), far.yaw_deg, place, np.degrees(yaw)) == []
     found, errors = planner.plan(far, (far.x, far.y), [], place, design, 0, planner.q_home, 0.0)
     assert found is None and errors == []
+
+
+def test_a_split_that_cannot_be_timed_is_named_and_the_next_one_planned(default_scenario,
+                                                                        planner, monkeypatch):
+    """TOPPRA failing on a split (its ERROR line is kept off the terminal) is a retry: the
+    error names the split, and the next split is planned (the closed loop reports both in
+    a `split_retried` event)."""
+    import drake_bridge.motion.placement as placement
+    from drake_bridge.motion.primitives import PlanningError
+
+    design = lab_design()
+    stick = stick_poses(default_scenario)[0]
+    x, y, z, yaw = design.world_targets()[0]
+    place = (x, y, z + lab.STICK_HEIGHT / 2)
+    splits = planner.splits((stick.x, stick.y), stick.yaw_deg, place, np.degrees(yaw))
+    assert len(splits) >= 2
+    real = placement.rotate_and_move
+    calls = []
+
+    def first_untimed(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 1:
+            raise PlanningError("TOPPRA found no timing within the joint limits")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(placement, "rotate_and_move", first_untimed)
+    found, errors = planner.plan(stick, (stick.x, stick.y), splits, place, design, 0,
+                                 planner.q_home, 0.0)
+    assert found is not None and found.split == splits[1]
+    assert errors == [f"split turning {splits[0].turn_deg:+.0f} deg (cup "
+                      f"{splits[0].pick_yaw_deg:+.0f} -> {splits[0].place_yaw_deg:+.0f} deg): "
+                      "TOPPRA found no timing within the joint limits"]

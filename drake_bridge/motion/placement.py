@@ -134,12 +134,14 @@ class PlacementPlanner:
                 if self.arm_clearance is not None:
                     hit = self.arm_clearance.check(trajectory)
                     if hit is not None:
-                        raise PlanningError(f"split turning {split.turn_deg:+.0f} deg: "
-                                            + hit.describe())
+                        raise PlanningError(hit.describe())
                 return PlannedPlacement(move, home, trajectory, kind, split, note,
                                         descent), errors
             except (RotationError, PlanningError) as e:
-                errors.append(str(e))
+                # Named by its split, so that a caller reporting the retry (a split TOPPRA
+                # could not time, or that runs the arm into itself) says which one failed.
+                errors.append(f"split turning {split.turn_deg:+.0f} deg (cup "
+                              f"{split.pick_yaw_deg:+.0f} -> {split.place_yaw_deg:+.0f} deg): {e}")
         return None, errors
 
     def way_home(self, q_from, t0: float) -> PiecewisePolynomial:

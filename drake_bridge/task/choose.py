@@ -237,6 +237,10 @@ def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: Completion, index:
         return None, s
     move, home, trajectory = found.move, found.home, found.trajectory
     kind, note, split = found.kind, found.note, found.split
+    if errors:   # splits tried first that did not plan (TOPPRA's own log line is kept quiet)
+        s = ctx.event(s, t, "split_retried",
+                      f"placement {index + 1}: {'; '.join(errors)}; planned with the split "
+                      f"turning {split.turn_deg:+.0f} deg instead", index)
     if note:
         s = ctx.event(s, t, "slide_in" if kind == "slide_in" else "slide_in_fallback",
                         note, index)
