@@ -117,3 +117,33 @@ def test_ray_and_the_pool_give_the_same_outcome_per_seed(tmp_path, local_ray):
                          for t in data["trials"]}
     assert runs["pool"] == runs["ray"]
     assert sum(outcome[0] for outcome in runs["pool"].values()) >= 3
+
+
+@pytest.mark.slow
+def test_a_campaign_runs_across_the_nodes_of_a_ray_cluster(tmp_path, monkeypatch):
+    """Two Ray nodes of one CPU each, joined as a cluster is (`--address`), here on one
+    machine (ray.cluster_utils.Cluster, Ray's own way to test a cluster without machines):
+    every trial runs once, and on both nodes."""
+    import io
+
+    pytest.importorskip("ray", reason="the optional Ray extra is not installed")
+    from ray.cluster_utils import Cluster
+
+    from drake_bridge.task.campaign import run_campaign
+
+    design = tmp_path / "three.yaml"
+    design.write_text(THREE_STICKS)
+    monkeypatch.setenv("RAY_worker_niceness", "0")   # as run_ray sets for its local cluster
+    cluster = Cluster(initialize_head=True,
+                      head_node_args={"num_cpus": 1, "include_dashboard": False})
+    try:
+        cluster.add_node(num_cpus=1)
+        cluster.wait_for_nodes()
+        data = run_campaign(4, [str(design)], 2, tmp_path / "ray", stream=io.StringIO(),
+                            backend="ray", address=cluster.address)
+    finally:
+        cluster.shutdown()
+    assert data["complete"] and sorted(t["seed"] for t in data["trials"]) == [0, 1, 2, 3]
+    assert not any(t["failure"].startswith("crash") for t in data["trials"])
+    assert len({t["ray_node"] for t in data["trials"]}) == 2
+    assert sum(t["stands"] for t in data["trials"]) >= 3

@@ -118,3 +118,13 @@ def test_a_matrix_file_with_a_bad_field_is_one_line_naming_it(tmp_path):
         path.write_text(text)
         with pytest.raises(UsageError, match=re.escape(needle)):
             load_matrix(path)
+
+
+def test_a_trial_says_which_machine_ran_it():
+    """Host name always; the Ray node only in a Ray worker (the multi-node test in
+    test_backends.py sees two)."""
+    import socket
+
+    from drake_bridge.task import campaign
+
+    assert campaign._where() == {"host": socket.gethostname(), "ray_node": None}

@@ -154,6 +154,15 @@ def load_matrix(path) -> Matrix:
     return m
 
 
+def _where() -> dict:
+    """Which machine ran a trial: its host name and, in a Ray worker, its Ray node id (on
+    a cluster, where a crash or a slow trial happened)."""
+    import socket
+    ray = sys.modules.get("ray")    # never imported here: loaded in a Ray worker only
+    node = ray.get_runtime_context().get_node_id() if ray and ray.is_initialized() else None
+    return {"host": socket.gethostname(), "ray_node": node}
+
+
 def _trial(args):
     label, design, seed, scenario_path, method, calibration, loop, disturbances = args
     import dataclasses
@@ -171,7 +180,7 @@ def _trial(args):
                   options=BuildOptions(method=method, calibration=calibration, loop=loop))
     except Exception as e:  # a crash is a result too; the campaign goes on
         return dict(_crashed(args, f"{type(e).__name__}: {e}"),
-                    wall_time_s=time.perf_counter() - t0)
+                    wall_time_s=time.perf_counter() - t0, **_where())
     failure = "" if r.stands and r.sticks_placed == r.sticks_total else _failure_kind(r)
     errors = [p["error_mm"] for p in r.placements if math.isfinite(p.get("error_mm", math.nan))]
     yaw_errors = [abs(p["yaw_error_deg"]) for p in r.placements
@@ -181,7 +190,7 @@ def _trial(args):
             "calibration": calibration, "loop": loop, "disturbances": disturbances,
             # the worker's peak memory so far (this trial or one before it in the worker)
             "worker_max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-            "yaw_error_deg": yaw_errors, "stands": r.stands, "levels": r.levels,
+            **_where(), "yaw_error_deg": yaw_errors, "stands": r.stands, "levels": r.levels,
             "span_mm": r.span_mm, "sticks_placed": r.sticks_placed, "failure": failure,
             "sim_time_s": r.sim_time_s, "wall_time_s": r.wall_time_s,
             "placement_error_mm": errors,
