@@ -216,7 +216,8 @@ def _build(args) -> int:
 
     design = _design_name(args.design)
     options = BuildOptions(method=_perception_method(args.method),
-                           calibration=_calibration_kind(args.calibration), loop=_loop(args.loop))
+                           calibration=_calibration_kind(args.calibration), loop=_loop(args.loop),
+                           design_error_mm=args.design_error_mm)
     if args.html and not args.out:
         raise UsageError("--html needs --out (the folder replay.html is written to)")
     scenario = _scenario_of(args)
@@ -480,6 +481,10 @@ def make_parser() -> argparse.ArgumentParser:
                      help="lab | harmonic | optimal | FILE.yaml/.json of your own (default lab)")
     _pipeline_options(bld)
     _loop_option(bld)
+    bld.add_argument("--design-error-mm", type=float, default=None, metavar="MM",
+                     help="the placement error (+-MM, uniform) the optimal design is made "
+                          "robust to at 95 %%, in [0.5, 30] (default: the pipeline's expected "
+                          "error, at least 2)")
     bld.add_argument("--out", default=None, help="output folder (report.json and pictures)")
     bld.add_argument("--html", action="store_true", help="also write the Meshcat replay")
     bld.set_defaults(run=_build)

@@ -6,7 +6,7 @@ import json
 import pytest
 
 from drake_bridge.design import get_design
-from drake_bridge.design.bridge import BridgeDesign
+from drake_bridge.design.bridge import BridgeDesign, lab_design
 from drake_bridge.task.build import build, build_diagram
 
 
@@ -109,3 +109,40 @@ def test_the_open_loop_builds_from_one_frame_without_measuring(default_scenario,
     assert all(p["error_mm"] < 3.0 for p in report.placements)
     assert all("camera" not in p for p in report.placements)   # nothing was measured
     assert report.stop_reason == "built"
+
+
+def test_the_optimal_design_follows_the_pipelines_expected_error(default_scenario,
+                                                                 monkeypatch):
+    """robust + full keeps the +-2 mm design (its expected error, 1.2 mm, is less); the
+    lab's pipelines ask for more margin, from their own calibrations' residuals."""
+    from drake_bridge.perception.calibration import expected_position_error
+    from drake_bridge.sessions.calibration import calibration_for
+    from drake_bridge.task import build as build_module
+    from drake_bridge.task.build import BuildOptions, design_error_mm, resolve_design
+
+    good = design_error_mm(default_scenario, BuildOptions())
+    lab_full = design_error_mm(default_scenario, BuildOptions(method="lab"))
+    lab_lab = design_error_mm(default_scenario, BuildOptions(method="lab", calibration="lab"))
+    assert good == 2.0
+    expected = 1000 * expected_position_error(calibration_for(default_scenario, "lab"), "lab")
+    assert lab_lab == pytest.approx(expected, abs=0.05) and lab_lab > lab_full > good
+    asked = []
+    monkeypatch.setattr(build_module, "get_design",
+                        lambda name, error_mm=2.0: asked.append(error_mm) or lab_design())
+    design = resolve_design(default_scenario, "optimal",
+                            BuildOptions(method="lab", calibration="lab"))
+    assert asked == [lab_lab] and design.notes["design_error_mm"] == lab_lab
+    resolve_design(default_scenario, "optimal", BuildOptions(design_error_mm=4.0))
+    assert asked[-1] == 4.0
+
+
+def test_a_design_error_is_checked_and_only_for_the_optimal_design(default_scenario):
+    from drake_bridge.errors import UsageError
+    from drake_bridge.task.build import BuildOptions, resolve_design
+
+    with pytest.raises(UsageError, match=r"design_error_mm \(--design-error-mm\) must be in "
+                                         r"\[0\.5, 30\] mm; got 0\.1"):
+        BuildOptions(design_error_mm=0.1)
+    with pytest.raises(UsageError, match="applies to the optimal design only; got the "
+                                         "design 'lab'"):
+        resolve_design(default_scenario, "lab", BuildOptions(design_error_mm=5.0))

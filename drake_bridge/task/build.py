@@ -67,6 +67,9 @@ class BuildOptions:
     # cup (VacuumFaultSpec), between perception and the planner (DetectionOffsetSpec).
     faults: tuple[VacuumFaultSpec | DetectionOffsetSpec, ...] = ()
     loop: str = "closed"              # closed | open (the lab's: one frame, nothing measured)
+    # The placement error (mm, uniform +-) the `optimal` design is made robust to at 95 %;
+    # None: the pipeline's expected error (design_error_mm), at least the +-2 mm default.
+    design_error_mm: float | None = None
 
     def __post_init__(self):
         from drake_bridge.perception.calibration import KINDS
@@ -76,6 +79,53 @@ class BuildOptions:
             if value not in allowed:
                 raise UsageError(f"BuildOptions.{name} must be one of {', '.join(allowed)}; "
                                  f"got {value!r}")
+        e = self.design_error_mm
+        if e is not None and not (isinstance(e, (int, float)) and
+                                  DESIGN_ERROR_RANGE_MM[0] <= e <= DESIGN_ERROR_RANGE_MM[1]):
+            raise UsageError(f"BuildOptions.design_error_mm (--design-error-mm) must be in "
+                             f"[{DESIGN_ERROR_RANGE_MM[0]:g}, {DESIGN_ERROR_RANGE_MM[1]:g}] mm; "
+                             f"got {e!r}")
+
+
+# The optimal design's default requirement: stand at 95 % under +-2 mm placement errors.
+DEFAULT_DESIGN_ERROR_MM = 2.0
+# Beyond 30 mm no 11-stick bridge of two towers is robust (a stick is 75 mm long).
+DESIGN_ERROR_RANGE_MM = (0.5, 30.0)
+
+
+def design_error_mm(scenario: Scenario, options: BuildOptions) -> float:
+    """The placement error (mm) the optimal design is planned for with this pipeline: the
+    pipeline's own expected error (perception.calibration.expected_position_error: 3x its
+    calibration's marker residual plus its method's stated error), at least the +-2 mm
+    default; or BuildOptions.design_error_mm. A bridge planned for the lab's calibration
+    carries more margin than one for the full calibration (robust + full 2, lab + full 5.3,
+    robust + lab 12.1, lab + lab 16.2 mm)."""
+    if options.design_error_mm is not None:
+        return float(options.design_error_mm)
+    calibration = calibration_for(scenario, options.calibration)
+    return max(DEFAULT_DESIGN_ERROR_MM,
+               round(1000.0 * expected_position_error(calibration, options.method), 1))
+
+
+def resolve_design(scenario: Scenario, design: BridgeDesign | str, options: BuildOptions,
+                   progress=None) -> BridgeDesign:
+    """A design by name or file; `optimal` is the one robust to this pipeline's error."""
+    if options.design_error_mm is not None and design != "optimal":
+        name = design if isinstance(design, str) else design.name
+        raise UsageError(f"--design-error-mm (BuildOptions.design_error_mm) applies to the "
+                         f"optimal design only; got the design {name!r}")
+    if not isinstance(design, str):
+        return design
+    if design != "optimal":
+        return get_design(design)
+    error_mm = design_error_mm(scenario, options)
+    resolved = get_design("optimal", error_mm=error_mm)
+    resolved.notes = dict(resolved.notes, design_error_mm=error_mm)
+    if progress is not None and error_mm != DEFAULT_DESIGN_ERROR_MM:
+        progress(f"note: the optimal design is planned for this pipeline's expected "
+                 f"placement error, +-{error_mm:g} mm at 95 % (span "
+                 f"{resolved.span_mm():.1f} mm)")
+    return resolved
 
 
 @dataclass
@@ -246,8 +296,7 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
     """Run the whole build in one simulation; write the report (and figures) to out_dir."""
     wall0 = time.perf_counter()
     options = options or BuildOptions()
-    if isinstance(design, str):
-        design = get_design(design)
+    design = resolve_design(scenario, design, options, progress)
     check_sticks_for(scenario, design, progress)
     if out_dir is not None:
         prepare_out_dir(out_dir)
