@@ -392,3 +392,31 @@ def test_a_split_that_could_not_be_timed_is_a_retry_event(default_scenario, monk
                         r"TOPPRA found no timing within the joint limits; planned with the "
                         r"split turning [+-]\d+ deg instead", event.detail)
     assert s.phase is Phase.EXECUTE
+
+
+def test_the_replans_word_on_a_placement_is_said_once_across_retries(default_scenario):
+    """A placement planned again (another stick, a stick turned first) plans from the same
+    completion: no_robust_completion and replanned are said the first time only."""
+    import dataclasses
+
+    from drake_bridge.perception.detection import DetectedStick
+    from drake_bridge.perception.system import Detections
+    from drake_bridge.station.arm_controller import hold_trajectory
+    from drake_bridge.task.state import PlannerConfig, TaskState
+
+    # The lab pipeline's 16.2 mm: more than the lab design's top stages keep.
+    config = PlannerConfig(position_error=0.0162)
+    design = get_design("lab")
+    planner, q_home = home_planner(default_scenario, design, config)
+    built = as_built(design, [0.0] * 8)
+    state = TaskState(Phase.OBSERVE, hold_trajectory(q_home), next_placement=8,
+                      built=tuple(built))
+    frame = Detections(1.0, 1, (DetectedStick(0.06, -0.18, 0.0125, 10.0, 1.0),))
+    first = observe_and_plan(planner.context, state, frame, q_home, 1.0)
+    kinds = [e.kind for e in first.events]
+    assert kinds.count("no_robust_completion") == 1
+    again = observe_and_plan(planner.context,
+                             dataclasses.replace(first, phase=Phase.OBSERVE, cycle=None),
+                             frame, q_home, 2.0)
+    assert [e.kind for e in again.events].count("no_robust_completion") == 1
+    assert [e.kind for e in again.events].count("replanned") == kinds.count("replanned")

@@ -39,6 +39,15 @@ from drake_bridge.task.state import (
 )
 
 
+def _once_per_placement(ctx: PlanningContext, s: TaskState, t, kind: str, detail: str,
+                        index: int) -> TaskState:
+    """The re-plan's word on a placement, said once: a retry of the same placement (another
+    stick, a stick turned first) plans from the same completion and would repeat it."""
+    if any(e.kind == kind and e.placement == index for e in s.events):
+        return s
+    return ctx.event(s, t, kind, detail, index)
+
+
 def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections, q,
                      t: float) -> TaskState:
     if ctx.cfg.loop == "open":
@@ -77,7 +86,7 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
                         f"{target.margin_mm:.2f} mm); the build stops", index)
         return ctx.stop(s, t, "predicted collapse")
     if not target.robust and (ctx.cfg.loop == "closed" or index == 0):
-        s = ctx.event(s, t, "no_robust_completion",
+        s = _once_per_placement(ctx, s, t, "no_robust_completion",
                         f"placement {index + 1}: no completion keeps the required "
                         f"{target.required_margin_mm:.2f} mm margin in every stage; the best "
                         f"found keeps {target.margin_mm:.2f} mm (the design's offsets "
@@ -86,7 +95,7 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
     moved = [round(p.y_mm - q.y_mm, 1) for p, q in
              zip(target.placements[1:], ctx.design.placements[index + 1:])]
     if abs(shift) > 1e-9 or any(moved):
-        s = ctx.event(s, t, "replanned",
+        s = _once_per_placement(ctx, s, t, "replanned",
                         f"placement {index + 1}: {shift:+.1f} mm from its design offset, "
                         f"{target.margin_mm:.2f} mm margin (design offsets: "
                         f"{target.design_margin_mm:.2f} mm); the later ones moved "
