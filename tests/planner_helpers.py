@@ -18,3 +18,23 @@ def home_planner(scenario, design, config=None):
     from drake_bridge.task.planner import BridgePlanner
 
     return BridgePlanner(scenario, design, config=config), home_q(scenario)
+
+
+UNTIMED = "TOPPRA found no timing within the joint limits"
+
+
+def untime_the_first_split(monkeypatch) -> None:
+    """The placement planner's first rotate-and-move fails as a path TOPPRA cannot time
+    does; the later ones plan as usual."""
+    import drake_bridge.motion.placement as placement
+    from drake_bridge.motion.primitives import PlanningError
+
+    real, calls = placement.rotate_and_move, []
+
+    def first_untimed(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 1:
+            raise PlanningError(UNTIMED)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(placement, "rotate_and_move", first_untimed)

@@ -69,8 +69,7 @@ def test_a_split_that_cannot_be_timed_is_named_and_the_next_one_planned(default_
     """TOPPRA failing on a split (its ERROR line is kept off the terminal) is a retry: the
     error names the split, and the next split is planned (the closed loop reports both in
     a `split_retried` event)."""
-    import drake_bridge.motion.placement as placement
-    from drake_bridge.motion.primitives import PlanningError
+    from planner_helpers import UNTIMED, untime_the_first_split
 
     design = lab_design()
     stick = stick_poses(default_scenario)[0]
@@ -78,19 +77,10 @@ def test_a_split_that_cannot_be_timed_is_named_and_the_next_one_planned(default_
     place = (x, y, z + lab.STICK_HEIGHT / 2)
     splits = planner.splits((stick.x, stick.y), stick.yaw_deg, place, np.degrees(yaw))
     assert len(splits) >= 2
-    real = placement.rotate_and_move
-    calls = []
-
-    def first_untimed(*args, **kwargs):
-        calls.append(1)
-        if len(calls) == 1:
-            raise PlanningError("TOPPRA found no timing within the joint limits")
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(placement, "rotate_and_move", first_untimed)
+    untime_the_first_split(monkeypatch)
     found, errors = planner.plan(stick, (stick.x, stick.y), splits, place, design, 0,
                                  planner.q_home, 0.0)
     assert found is not None and found.split == splits[1]
     assert errors == [f"split turning {splits[0].turn_deg:+.0f} deg (cup "
                       f"{splits[0].pick_yaw_deg:+.0f} -> {splits[0].place_yaw_deg:+.0f} deg): "
-                      "TOPPRA found no timing within the joint limits"]
+                      + UNTIMED]

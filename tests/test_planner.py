@@ -372,19 +372,11 @@ def test_a_stick_read_where_the_lab_yaw_is_biased_is_turned_to_read_true_first(
 def test_a_split_that_could_not_be_timed_is_a_retry_event(default_scenario, monkeypatch):
     """TOPPRA's failure on the first split is not an ERROR on the terminal but an event
     naming the split, and the next split is planned."""
-    import drake_bridge.motion.placement as placement
-    from drake_bridge.motion.primitives import PlanningError
+    from planner_helpers import untime_the_first_split
+
     from drake_bridge.perception.detection import DetectedStick
 
-    real, calls = placement.rotate_and_move, []
-
-    def first_untimed(*args, **kwargs):
-        calls.append(1)
-        if len(calls) == 1:
-            raise PlanningError("TOPPRA found no timing within the joint limits")
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(placement, "rotate_and_move", first_untimed)
+    untime_the_first_split(monkeypatch)
     s = _plan_from(default_scenario, "lab", [DetectedStick(0.06, -0.18, 0.0125, 10.0, 1.0)])
     (event,) = [e for e in s.events if e.kind == "split_retried"]
     assert event.placement == 0
