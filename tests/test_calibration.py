@@ -144,3 +144,27 @@ def test_the_lab_models_camera_centre_carries_a_stack_to_its_height(default_scen
     carried = c[:2] + k * (seen - c[:2])
     assert np.linalg.norm(seen - p[:2]) > 0.015
     assert np.linalg.norm(carried - p[:2]) < 0.92 * math.tan(tilt) * 0.1 / 0.8 + 0.003
+
+
+def test_the_markers_tell_a_camera_moved_after_its_calibration(default_scenario,
+                                                               full_calibration):
+    """The camera shifted 3 mm after it was calibrated: the markers, seen again through the
+    calibration, are 3 mm off (more than chance, 3x the calibration's own residual over the
+    markers seen); the undisturbed camera's are not."""
+    import dataclasses
+
+    from drake_bridge.perception.calibration import marker_shift
+    from drake_bridge.scenario import Disturbances
+    from drake_bridge.sessions.perceive import settled_frame
+
+    still, _ = settled_frame(default_scenario, settle_s=0.1)
+    m = marker_shift(still, full_calibration, default_scenario.markers)
+    assert m.markers == len(default_scenario.markers) and not m.moved
+    assert math.hypot(*m.shift) < m.noise
+    bumped = dataclasses.replace(default_scenario,
+                                 disturbances=Disturbances(camera_shift_mm=3.0))
+    rgb, _ = settled_frame(bumped, settle_s=0.1)
+    m = marker_shift(rgb, full_calibration, bumped.markers)
+    assert m.moved and 1000 * math.hypot(*m.shift) == pytest.approx(3.0, abs=0.3)
+    # Fewer than two markers seen: no answer (the arm over them, or a dark frame).
+    assert marker_shift(np.zeros_like(rgb), full_calibration, bumped.markers) is None

@@ -30,3 +30,28 @@ def test_a_three_stick_bridge_stands_with_the_labs_pipeline(default_scenario, me
                for i, r in enumerate(replans))
     if loop == "closed":   # measured: the prefix it re-planned on grows by one each time
         assert [len(r["measured_prefix_y_mm"]) for r in replans] == [0, 1, 2]
+
+
+def test_a_camera_bumped_after_its_calibration_is_found_by_the_markers(default_scenario,
+                                                                       full_calibration):
+    """The `lab` disturbances (the camera moved ~2 mm and tipped 0.3 deg after it was
+    calibrated: every detection ~5 mm off, more than the full pipeline's 1.2 mm gate
+    expects; and the cup sealing off-centre): the closed loop sees the markers shifted at
+    its first frame, says so, corrects every detection, and the bridge stands."""
+    import dataclasses
+    import math
+
+    from drake_bridge.scenario import PRESETS, Disturbances
+
+    scenario = dataclasses.replace(default_scenario, random_seed=1,
+                                   disturbances=Disturbances(preset="lab"))
+    report = build(scenario, THREE)
+    (moved,) = [e for e in report.events if e["kind"] == "camera_moved"]
+    assert "the camera moved after its calibration" in moved["detail"]
+    assert report.stands and report.sticks_placed == 3, report.outcome_line()
+    # Each placement within the pipeline's error, the markers' residual after the shift
+    # (measured 0.5-0.7 mm), and the grasp offset (3 sigma, both axes).
+    grasp_mm = 3 * math.sqrt(2) * PRESETS["lab"]["grasp_offset_mm"]
+    bound = 1000 * expected_position_error(full_calibration, "robust") + 1.0 + grasp_mm
+    assert all(p["error_mm"] <= bound for p in report.placements), \
+        [p["error_mm"] for p in report.placements]

@@ -383,6 +383,47 @@ def load_calibration(path: str | Path) -> Calibration:
 METHOD_POSITION_ERROR = {"robust": 0.00075, "lab": 0.00483}
 
 
+@dataclass(frozen=True)
+class MarkerShift:
+    """The table markers seen again through a calibration: where they are against where
+    it says they are. `shift` (m, x and y) is what added to every detection puts the
+    markers back where they are; `noise` (m) is how far that mean can be off by chance
+    (3 x the calibration's own marker residual, at the table, over the markers seen)."""
+
+    shift: tuple[float, float]
+    residual_rms: float
+    noise: float
+    markers: int
+
+    @property
+    def moved(self) -> bool:
+        """The camera moved after its calibration (the shift is more than chance)."""
+        return math.hypot(*self.shift) > self.noise
+
+
+def marker_shift(rgb: np.ndarray, calibration: Calibration, markers_xy) -> MarkerShift | None:
+    """The markers in `rgb` back-projected through the calibration (top-face centroids for
+    the full model, whole-blob centroids for the lab's, as each was fitted), matched to
+    their known places; None with fewer than 2 matched (the arm over them)."""
+    tops, blobs = find_markers(rgb)
+    observed = blobs if isinstance(calibration.camera, LabCalibration) else tops
+    known = np.array([[x, y, lab.BLOCK] for x, y in markers_xy], dtype=np.float64)
+    if len(observed) == 0 or len(known) == 0:
+        return None
+    camera = calibration.camera
+    pairs = _match(observed, np.asarray(camera.project(known), float).reshape(-1, 2), 40.0)
+    if len(pairs) < 2:
+        return None
+    seen = np.asarray(camera.back_project(observed[[o for o, _ in pairs]], lab.BLOCK))[:, :2]
+    truth = known[[k for _, k in pairs], :2]
+    shift = (truth - seen).mean(axis=0)
+    residual = float(np.sqrt(np.mean(np.sum((seen + shift - truth) ** 2, axis=1))))
+    rms_px = calibration.report.markers_rms_px
+    rms_m = rms_px * metres_per_pixel(calibration) if math.isfinite(rms_px) else 0.0
+    return MarkerShift((float(shift[0]), float(shift[1])), residual,
+                       3.0 * rms_m / math.sqrt(len(pairs)), len(pairs))
+
+
 def metres_per_pixel(calibration: Calibration) -> float:
     """The calibrated camera's scale on the table near the bridge (m per px)."""
     from drake_bridge import lab

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -21,6 +22,10 @@ class Detections:
     time: float = math.nan
     frame: int = 0
     sticks: tuple[DetectedStick, ...] = field(default_factory=tuple)
+    # The table markers seen at the first frame against the calibration (MarkerShift;
+    # None when not checked or not enough markers seen); when it says the camera moved,
+    # every stick above is corrected by its shift.
+    marker_shift: object = None
 
 
 class PerceptionSystem(LeafSystem):
@@ -35,17 +40,24 @@ class PerceptionSystem(LeafSystem):
       detections: Detections, the latest frame's result.
     State (abstract): the latest Detections.
     Parameters: a calibration (anything with `back_project`, e.g. a CameraModel or a
-    LabCalibration), the assembly method (`robust` | `lab`), the rate.
+    LabCalibration), the assembly method (`robust` | `lab`), the rate. With `calibration`
+    (its Calibration, residual included) and `markers_xy` (where the table markers are),
+    the first frame checks the markers against the calibration (a camera bumped after it
+    was calibrated): if they are seen shifted by more than chance, every detection from
+    then on is shifted back by the markers' mean shift.
     """
 
     def __init__(self, camera, width: int, height: int, method: str = "robust",
-                 rate_hz: float = 2.0, top_z: float = lab.STICK_HEIGHT):
+                 rate_hz: float = 2.0, top_z: float = lab.STICK_HEIGHT, calibration=None,
+                 markers_xy=None):
         super().__init__()
         if method not in METHODS:
             raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
         if not rate_hz > 0:
             raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
         self._camera, self._top_z = camera, top_z
+        self._calibration = calibration
+        self._markers_xy = tuple(markers_xy) if markers_xy is not None else None
         self.method = method  # the assembly, public: the build's first picture uses it
         self.DeclareAbstractInputPort("rgb_image", AbstractValue.Make(ImageRgba8U(width, height)))
         self._enabled = self.DeclareVectorInputPort("enabled", 1)
@@ -59,5 +71,12 @@ class PerceptionSystem(LeafSystem):
         rgb = self.get_input_port(0).Eval(context).data[:, :, :3]
         previous = context.get_abstract_state(self._state).get_value()
         sticks = detect_sticks(rgb, self._camera, self.method, self._top_z)
+        shift = previous.marker_shift
+        if previous.frame == 0 and self._calibration is not None and self._markers_xy:
+            from drake_bridge.perception.calibration import marker_shift
+            shift = marker_shift(rgb, self._calibration, self._markers_xy)
+        if shift is not None and shift.moved:
+            dx, dy = shift.shift
+            sticks = [dataclasses.replace(d, x=d.x + dx, y=d.y + dy) for d in sticks]
         state.get_mutable_abstract_state(self._state).set_value(
-            Detections(context.get_time(), previous.frame + 1, tuple(sticks)))
+            Detections(context.get_time(), previous.frame + 1, tuple(sticks), shift))

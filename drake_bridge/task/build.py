@@ -177,8 +177,12 @@ def build_diagram(scenario: Scenario, design: BridgeDesign, options: BuildOption
     builder = DiagramBuilder()
     station = add_station(builder, scenario, meshcat)
     cam = scenario.camera
+    # The closed loop checks the table markers at its first frame (a camera bumped after
+    # its calibration is found and corrected); the open loop is the lab's: nothing checked.
     perception = builder.AddNamedSystem("perception", PerceptionSystem(
-        calibration.camera, cam.width, cam.height, options.method, options.perception_rate_hz))
+        calibration.camera, cam.width, cam.height, options.method, options.perception_rate_hz,
+        calibration=calibration,
+        markers_xy=scenario.markers if options.loop == "closed" else None))
     builder.Connect(station.lens.GetOutputPort("image"), perception.get_input_port(0))
     centre = camera_centre(calibration, camera_fx(cam))
     # The planner looks for what it placed as far as this pipeline may be off.

@@ -50,6 +50,14 @@ def _once_per_placement(ctx: PlanningContext, s: TaskState, t, kind: str, detail
 
 def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections, q,
                      t: float) -> TaskState:
+    m = detections.marker_shift
+    if m is not None and m.moved:
+        s = ctx.report_once(s, t, "camera_moved", (0.0, 0.0),
+                            f"the table markers are seen {1000 * -m.shift[0]:+.1f} mm in x, "
+                            f"{1000 * -m.shift[1]:+.1f} mm in y from where the calibration "
+                            f"puts them ({m.markers} markers; chance: {1000 * m.noise:.1f} mm): "
+                            "the camera moved after its calibration; every detection is "
+                            f"corrected by the markers (residual {1000 * m.residual_rms:.1f} mm)")
     if ctx.cfg.loop == "open":
         s, detections = open_loop_view(ctx, s, detections, t)
     elif s.cycle is not None and not s.cycle.aborted and s.cycle.kind == "place":
