@@ -45,6 +45,13 @@ def _stop_workers(pool) -> None:
         p.join(timeout=5)
         if p.is_alive():
             p.kill()
+    # The pool's manager thread sees its workers gone and closes its wake-up pipe; at exit,
+    # Python wakes it through that pipe, and if the two race it prints an "Exception
+    # ignored ... Bad file descriptor" traceback after Ctrl-C (seen in CI, 1 in many). Let
+    # it finish first.
+    manager = getattr(pool, "_executor_manager_thread", None)
+    if manager is not None:
+        manager.join(timeout=5)
 
 
 def run_pool(fn, jobs, workers: int, on_crash):
