@@ -125,7 +125,11 @@ def run_ray(fn, jobs, workers: int, on_crash, address: str | None = None):
                          runtime_env=env, logging_level=logging.WARNING)
         except ConnectionError as e:
             raise UsageError(f"--address {address}: no Ray cluster there ({e})") from None
-    remote = ray.remote(num_cpus=1, max_retries=MAX_RETRIES)(fn)
+    # SPREAD: trials go to every node of a cluster in turn. Ray's default packs a node
+    # before it spills to the next, and with a queue of trials waiting on the first node a
+    # second one joined by --address sat idle (seen in CI: 4 trials, 2 nodes, all on one).
+    remote = ray.remote(num_cpus=1, max_retries=MAX_RETRIES,
+                        scheduling_strategy="SPREAD")(fn)
     pending = {}
     try:
         pending = {remote.remote(job): job for job in jobs}
