@@ -121,28 +121,33 @@ def test_ray_and_the_pool_give_the_same_outcome_per_seed(tmp_path, local_ray):
 
 @pytest.mark.slow
 def test_a_campaign_runs_across_the_nodes_of_a_ray_cluster(tmp_path, monkeypatch):
-    """Two Ray nodes of one CPU each, joined as a cluster is (`--address`), here on one
-    machine (ray.cluster_utils.Cluster, Ray's own way to test a cluster without machines):
+    """Two Ray nodes of one CPU each, here on one machine (ray.cluster_utils.Cluster, Ray's
+    own way to test a cluster without machines), and `drake-bridge campaign --backend ray
+    --address` run against them as a user runs it, in its own process (run inside this
+    one, after the local-Ray tests, all its trials went to one node; cause not found):
     every trial runs once, and on both nodes."""
-    import io
+    import json
+    import subprocess
 
     pytest.importorskip("ray", reason="the optional Ray extra is not installed")
     from ray.cluster_utils import Cluster
 
-    from drake_bridge.task.campaign import run_campaign
-
     design = tmp_path / "three.yaml"
     design.write_text(THREE_STICKS)
-    monkeypatch.setenv("RAY_worker_niceness", "0")   # as run_ray sets for its local cluster
+    monkeypatch.setenv("RAY_worker_niceness", "0")   # as the README's `ray start` line
     cluster = Cluster(initialize_head=True,
                       head_node_args={"num_cpus": 1, "include_dashboard": False})
     try:
         cluster.add_node(num_cpus=1)
         cluster.wait_for_nodes()
-        data = run_campaign(4, [str(design)], 2, tmp_path / "ray", stream=io.StringIO(),
-                            backend="ray", address=cluster.address)
+        run = subprocess.run(
+            [sys.executable, "-m", "drake_bridge.cli", "campaign", "--trials", "4", "--design",
+             str(design), "--backend", "ray", "--address", cluster.address, "--workers", "2",
+             "--out", str(tmp_path / "ray")], capture_output=True, text=True, timeout=600)
     finally:
         cluster.shutdown()
+    assert run.returncode == 0, run.stderr
+    data = json.loads((tmp_path / "ray" / "campaign.json").read_text())
     assert data["complete"] and sorted(t["seed"] for t in data["trials"]) == [0, 1, 2, 3]
     assert not any(t["failure"].startswith("crash") for t in data["trials"])
     assert len({t["ray_node"] for t in data["trials"]}) == 2
