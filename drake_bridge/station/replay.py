@@ -22,6 +22,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
 from drake_bridge.lab import BRIDGE_CENTRE_XY
+from drake_bridge.outputs import write_text
 
 # Motion below these is not worth a key: far under a pixel in any view a user opens.
 MOVED_M = 2e-4
@@ -53,7 +54,8 @@ class ReplayRecorder(LeafSystem):
             path = f"/drake/{prefix}/" + inspector.GetName(frame_id).replace("::", "/")
             self._frames.append((frame_id, path))
         self.animation = MeshcatAnimation(self._fps)
-        # Per frame: (frame index, pose) of its last key, and the pose last sampled.
+        # Per frame: (frame index, pose) of its last key, and its pose at the last sample
+        # (taken at frame self._last_index: every sample sees every frame).
         self._last_key: dict = {}
         self._last_seen: dict = {}
         self._last_index = -1
@@ -70,16 +72,13 @@ class ReplayRecorder(LeafSystem):
             X = RigidTransform(query.GetPoseInWorld(frame_id))  # a copy: the query's
             # pose is a view into the scene graph's cache, which the next step overwrites
             key = self._last_key.get(path)
-            if key is not None and not _moved(key[1], X):
-                self._last_seen[path] = (index, X)
-                continue
-            if key is not None:
-                held_index, held = self._last_seen[path]
-                if held_index > key[0] and held_index < index:
-                    self._key(held_index, path, held)  # hold still until it starts again
-            self._key(index, path, X)
-            self._last_key[path] = (index, X)
-            self._last_seen[path] = (index, X)
+            if key is None or _moved(key[1], X):
+                if key is not None and key[0] < self._last_index:
+                    # hold still until it starts again
+                    self._key(self._last_index, path, self._last_seen[path])
+                self._key(index, path, X)
+                self._last_key[path] = (index, X)
+            self._last_seen[path] = X
         self._last_index = index
 
     def _key(self, index: int, path: str, X: RigidTransform) -> None:
@@ -101,8 +100,7 @@ class ReplayRecorder(LeafSystem):
         meshcat.SetCameraPose(np.array(CAMERA_IN_WORLD), np.array(TARGET_IN_WORLD))
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(meshcat.StaticHtml())
-        return path
+        return write_text(path, meshcat.StaticHtml())   # whole, or not at all
 
 
 def _moved(X_old: RigidTransform, X_new: RigidTransform) -> bool:

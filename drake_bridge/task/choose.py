@@ -39,25 +39,27 @@ from drake_bridge.task.state import (
 )
 
 
-def _once_per_placement(ctx: PlanningContext, s: TaskState, t, kind: str, detail: str,
-                        index: int) -> TaskState:
-    """The re-plan's word on a placement, said once: a retry of the same placement (another
-    stick, a stick turned first) plans from the same completion and would repeat it."""
-    if any(e.kind == kind and e.placement == index for e in s.events):
+def _say_once(ctx: PlanningContext, s: TaskState, t, kind: str, detail: str,
+              placement: int | None) -> TaskState:
+    """An event said once per placement (None: once per build): a retry of the same
+    placement (another stick, a stick turned first) plans from the same completion and
+    would repeat the re-plan's word; every frame carries the same marker check."""
+    if any(e.kind == kind and e.placement == placement for e in s.events):
         return s
-    return ctx.event(s, t, kind, detail, index)
+    return ctx.event(s, t, kind, detail, placement)
 
 
 def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections, q,
                      t: float) -> TaskState:
     m = detections.marker_shift
     if m is not None and m.moved:
-        s = ctx.report_once(s, t, "camera_moved", (0.0, 0.0),
-                            f"the table markers are seen {1000 * -m.shift[0]:+.1f} mm in x, "
-                            f"{1000 * -m.shift[1]:+.1f} mm in y from where the calibration "
-                            f"puts them ({m.markers} markers; chance: {1000 * m.noise:.1f} mm): "
-                            "the camera moved after its calibration; every detection is "
-                            f"corrected by the markers (residual {1000 * m.residual_rms:.1f} mm)")
+        s = _say_once(ctx, s, t, "camera_moved",
+                      f"the table markers are seen {1000 * -m.shift[0]:+.1f} mm in x, "
+                      f"{1000 * -m.shift[1]:+.1f} mm in y from where the calibration "
+                      f"puts them ({m.markers} markers; chance: {1000 * m.noise:.1f} mm): "
+                      "the camera moved after its calibration; every detection is "
+                      f"corrected by the markers (residual {1000 * m.residual_rms:.1f} mm)",
+                      None)
     if ctx.cfg.loop == "open":
         s, detections = open_loop_view(ctx, s, detections, t)
     elif s.cycle is not None and not s.cycle.aborted and s.cycle.kind == "place":
@@ -94,20 +96,20 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
                         f"{target.margin_mm:.2f} mm); the build stops", index)
         return ctx.stop(s, t, "predicted collapse")
     if not target.robust and (ctx.cfg.loop == "closed" or index == 0):
-        s = _once_per_placement(ctx, s, t, "no_robust_completion",
-                        f"placement {index + 1}: no completion keeps the required "
-                        f"{target.required_margin_mm:.2f} mm margin in every stage; the best "
-                        f"found keeps {target.margin_mm:.2f} mm (the design's offsets "
-                        f"{target.design_margin_mm:.2f} mm); placing into it", index)
+        s = _say_once(ctx, s, t, "no_robust_completion",
+                      f"placement {index + 1}: no completion keeps the required "
+                      f"{target.required_margin_mm:.2f} mm margin in every stage; the best "
+                      f"found keeps {target.margin_mm:.2f} mm (the design's offsets "
+                      f"{target.design_margin_mm:.2f} mm); placing into it", index)
     shift = target.shift_mm(ctx.design)
     moved = [round(p.y_mm - q.y_mm, 1) for p, q in
              zip(target.placements[1:], ctx.design.placements[index + 1:])]
     if abs(shift) > 1e-9 or any(moved):
-        s = _once_per_placement(ctx, s, t, "replanned",
-                        f"placement {index + 1}: {shift:+.1f} mm from its design offset, "
-                        f"{target.margin_mm:.2f} mm margin (design offsets: "
-                        f"{target.design_margin_mm:.2f} mm); the later ones moved "
-                        f"{max(map(abs, moved), default=0.0):.1f} mm at most", index)
+        s = _say_once(ctx, s, t, "replanned",
+                      f"placement {index + 1}: {shift:+.1f} mm from its design offset, "
+                      f"{target.margin_mm:.2f} mm margin (design offsets: "
+                      f"{target.design_margin_mm:.2f} mm); the later ones moved "
+                      f"{max(map(abs, moved), default=0.0):.1f} mm at most", index)
     x, y, z, yaw = target_pose(ctx.design, target.next)
     candidates, unyawed, untrusted = [], [], []
     for d in detections.sticks:
