@@ -444,7 +444,8 @@ def make_parser() -> argparse.ArgumentParser:
     des = sub.add_parser("design", **_page("design"),
                          help="a bridge design: stages, span, margin, robustness")
     des.add_argument("--design", default="lab",
-                     help="harmonic | lab | optimal | FILE.yaml/.json of your own (default lab)")
+                     help="harmonic | lab | optimal | longest | FILE.yaml/.json of your own "
+                          "(default lab)")
     des.add_argument("--sticks", type=int, default=11, help="number of sticks (odd, >= 3)")
     des.add_argument("--friction", type=float, default=0.0, help="Coulomb friction coefficient")
     des.add_argument("--error-mm", type=float, default=2.0,
@@ -478,11 +479,13 @@ def make_parser() -> argparse.ArgumentParser:
                          help="the whole lab: perceive, plan, pick, stack, measure")
     _scenario_options(bld, seed=True)
     bld.add_argument("--design", default="lab",
-                     help="lab | harmonic | optimal | FILE.yaml/.json of your own (default lab)")
+                     help="lab | harmonic | optimal | longest | FILE.yaml/.json of your own "
+                          "(default lab)")
     _pipeline_options(bld)
     _loop_option(bld)
     bld.add_argument("--design-error-mm", type=float, default=None, metavar="MM",
-                     help="the placement error (+-MM, uniform) the optimal design is made "
+                     help="the placement error (+-MM, uniform) the optimal or longest design is "
+                          "made "
                           "robust to at 95 %%, in [0.5, 30] (default: the pipeline's expected "
                           "error, at least 2)")
     bld.add_argument("--out", default=None, help="output folder (report.json and pictures)")
@@ -498,7 +501,7 @@ def make_parser() -> argparse.ArgumentParser:
                           "(PERCEPTION+CALIBRATION), loops; every cell runs the same seeds")
     cam.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     cam.add_argument("--design", action="append", default=None,
-                     help="a design to run: lab | harmonic | optimal | FILE.yaml/.json "
+                     help="a design to run: lab | harmonic | optimal | longest | FILE.yaml/.json "
                           "(repeat for several; default lab)")
     _scenario_options(cam)
     _pipeline_options(cam)

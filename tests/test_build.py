@@ -143,6 +143,6 @@ def test_a_design_error_is_checked_and_only_for_the_optimal_design(default_scena
     with pytest.raises(UsageError, match=r"design_error_mm \(--design-error-mm\) must be in "
                                          r"\[0\.5, 30\] mm; got 0\.1"):
         BuildOptions(design_error_mm=0.1)
-    with pytest.raises(UsageError, match="applies to the optimal design only; got the "
-                                         "design 'lab'"):
+    with pytest.raises(UsageError, match="applies to the optimal and longest designs only; "
+                                         "got the design 'lab'"):
         resolve_design(default_scenario, "lab", BuildOptions(design_error_mm=5.0))

@@ -190,14 +190,14 @@ def _smallest_robust(robust, probability, start, tol):
     return design, p
 
 
-def _cache_file(params: dict) -> Path:
-    """A per-user cache file for an optimal design, keyed by its parameters and by the code
+def _cache_file(params: dict, kind: str = "optimal", extra=()) -> Path:
+    """A per-user cache file for a searched design, keyed by its parameters and by the code
     that computes it (a change to the analysis invalidates every cached design)."""
     here = Path(__file__).parent
     code = b"".join((here / f).read_bytes() for f in
-                    ("bridge.py", "stability.py", "robustness.py", "optimizer.py"))
+                    ("bridge.py", "stability.py", "robustness.py", "optimizer.py", *extra))
     key = hashlib.sha256(json.dumps(params, sort_keys=True).encode() + code).hexdigest()[:20]
-    return cache_dir() / f"optimal-{key}.json"
+    return cache_dir() / f"{kind}-{key}.json"
 
 
 def _load_cached(path: Path, n_sticks: int, friction: float) -> OptimalResult | None:

@@ -26,10 +26,16 @@ def design_report(name: str, n_sticks: int = 11, friction: float = 0.0, error_mm
         raise ValueError(f"--error-mm must be >= 0, got {error_mm:g}")
     if samples < 10:
         raise ValueError(f"--samples must be >= 10, got {samples}")
-    design = get_design(name, n_sticks, friction, error_mm)
+    searched = None
+    if name == "longest":
+        from drake_bridge.design.longest import longest_design_cached
+        searched = longest_design_cached(n_sticks, friction, error_mm)
+        design = searched.design
+    else:
+        design = get_design(name, n_sticks, friction, error_mm)
     analysis = analyze_build(design, friction)
     final = analysis.final
-    return {
+    report = {
         "design": design.name,
         "sticks": len(design.placements),
         "friction": friction,
@@ -47,6 +53,15 @@ def design_report(name: str, n_sticks: int = 11, friction: float = 0.0, error_mm
             for k, (p, stage) in enumerate(zip(design.placements, analysis.stages))],
         "_analysis": analysis,
     }
+    if searched is not None:
+        report["profile"] = design.notes.get("profile")
+        report["profiles"] = [
+            {"profile": r.profile, "span_mm": r.span_mm, "margin_mm": r.margin_mm,
+             "p_stand": r.p_stand, "buildable": r.buildable, "reason": r.reason}
+            for r in searched.profiles]
+        report["unbuildable"] = None if searched.unbuildable is None else next(
+            row for row in report["profiles"] if row["profile"] == searched.unbuildable.profile)
+    return report
 
 
 def format_report(report: dict) -> str:
@@ -65,4 +80,19 @@ def format_report(report: dict) -> str:
     ]
     if report["binding"]:
         lines.append("binding " + "; ".join(report["binding"]))
+    if "profiles" in report:
+        lines.append(f"profile {report['profile']} (the longest buildable of these, each "
+                     f"searched for +-{report['error_mm']:g} mm at 95 %):")
+        lines.append(f"  {'profile':<42} {'span (mm)':>9} {'margin':>7} {'stands':>7}")
+        for row in report["profiles"]:
+            if row["span_mm"] is None:
+                lines.append(f"  {row['profile']:<42} {'-':>9} {'-':>7} {'-':>7}  "
+                             f"{row['reason']}")
+                continue
+            lines.append(f"  {row['profile']:<42} {row['span_mm']:9.1f} "
+                         f"{row['margin_mm']:7.2f} {row['p_stand']:7.0%}"
+                         + ("" if row["buildable"] else f"  NOT BUILDABLE: {row['reason']}"))
+        if report["unbuildable"] is not None:
+            u = report["unbuildable"]
+            lines.append(f"longer  {u['profile']}: {u['span_mm']:.1f} mm, but {u['reason']}")
     return "\n".join(lines)

@@ -87,8 +87,9 @@ class BuildOptions:
                              f"got {e!r}")
 
 
-# The optimal design's default requirement: stand at 95 % under +-2 mm placement errors.
+# The searched designs' default requirement: stand at 95 % under +-2 mm placement errors.
 DEFAULT_DESIGN_ERROR_MM = 2.0
+SEARCHED_DESIGNS = ("optimal", "longest")
 # Beyond 30 mm no 11-stick bridge of two towers is robust (a stick is 75 mm long).
 DESIGN_ERROR_RANGE_MM = (0.5, 30.0)
 
@@ -109,20 +110,21 @@ def design_error_mm(scenario: Scenario, options: BuildOptions) -> float:
 
 def resolve_design(scenario: Scenario, design: BridgeDesign | str, options: BuildOptions,
                    progress=None) -> BridgeDesign:
-    """A design by name or file; `optimal` is the one robust to this pipeline's error."""
-    if options.design_error_mm is not None and design != "optimal":
+    """A design by name or file; `optimal` and `longest` are the ones robust to this
+    pipeline's error."""
+    if options.design_error_mm is not None and design not in SEARCHED_DESIGNS:
         name = design if isinstance(design, str) else design.name
         raise UsageError(f"--design-error-mm (BuildOptions.design_error_mm) applies to the "
-                         f"optimal design only; got the design {name!r}")
+                         f"optimal and longest designs only; got the design {name!r}")
     if not isinstance(design, str):
         return design
-    if design != "optimal":
+    if design not in SEARCHED_DESIGNS:
         return get_design(design)
     error_mm = design_error_mm(scenario, options)
-    resolved = get_design("optimal", error_mm=error_mm)
+    resolved = get_design(design, error_mm=error_mm)
     resolved.notes = dict(resolved.notes, design_error_mm=error_mm)
     if progress is not None and error_mm != DEFAULT_DESIGN_ERROR_MM:
-        progress(f"note: the optimal design is planned for this pipeline's expected "
+        progress(f"note: the {design} design is planned for this pipeline's expected "
                  f"placement error, +-{error_mm:g} mm at 95 % (span "
                  f"{resolved.span_mm():.1f} mm)")
     return resolved
