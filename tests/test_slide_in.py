@@ -111,3 +111,37 @@ def test_collision_prone_placements_are_found_by_geometry(default_scenario):
     # The first level-5 stick, and the top stick over separated level-5 sticks, have room.
     assert clearance(lab_design(), 8) > 0.003
     assert clearance(greedy_design(11, "separated", 2.2), 10) > 0.003
+
+
+def test_the_slide_in_comes_from_the_side_its_neighbours_leave_open():
+    from drake_bridge.design.bridge import BridgeDesign, Placement
+    from drake_bridge.motion.slide_in import slide_in_side
+
+    # The report's penultimate stick: its neighbour is the other tower's, at the centre.
+    lab = lab_design()
+    assert lab.placements[9].y_mm < 0 and slide_in_side(lab, 9) == -1.0
+    assert slide_in_side(lab, 8) == 1.0
+    # A counterweight placed first on the outer side: the tower stick slides in from the
+    # centre's side, against it.
+    weighted = BridgeDesign("weighted", [Placement(1, 100.0), Placement(1, 25.0)])
+    assert slide_in_side(weighted, 1) == -1.0
+    # Between two sticks, from the wider gap; a stick lower down does not count.
+    between = BridgeDesign("between", [Placement(1, 0.0), Placement(2, 120.0),
+                                       Placement(2, -90.0), Placement(2, 10.0)])
+    assert slide_in_side(between, 3) == 1.0       # 35 mm to +y, 25 mm to -y
+
+
+def test_a_stick_placed_against_an_outer_counterweight_slides_in_from_the_centre(
+        default_scenario):
+    # Level 1 of a +y tower with its counterweight placed first: the tower stick touches it
+    # end to end on the centre's side, so the diagonal comes from -y (away from the
+    # counterweight), not from the side away from the bridge centre.
+    from drake_bridge.design.bridge import BridgeDesign, Placement
+
+    design = BridgeDesign("weighted", [Placement(1, 110.0), Placement(1, 35.0)])
+    plan = plan_build(default_scenario, design)
+    move = plan.moves[1]
+    assert move.kind == "slide_in", plan.events
+    at = {w.label: w for w in move.waypoints}
+    start, end = at["diagonal_start"].X_WT[:3, 3], at["place"].X_WT[:3, 3]
+    assert start[1] < end[1] - 0.015 and start[2] > end[2] + 0.015

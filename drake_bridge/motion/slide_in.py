@@ -77,10 +77,10 @@ class SlideInConfig:
         return max(0.0, 1.0 - self.contact_length() / self.distance)
 
 
-def _diagonal_poses(place_xy, place_top_z, outward, yaw_deg, cfg: SlideInConfig):
+def _diagonal_poses(place_xy, place_top_z, side, yaw_deg, cfg: SlideInConfig):
     a = math.radians(cfg.angle_deg)
     end = np.array([place_xy[0], place_xy[1], place_top_z + HOVER])
-    direction = np.array([0.0, outward * math.cos(a), math.sin(a)])
+    direction = np.array([0.0, side * math.cos(a), math.sin(a)])
     start = end + cfg.distance * direction
     return start, end
 
@@ -221,18 +221,36 @@ def top_down_clearance(world: PlanningWorld, kin, stick, split: RotationSplit, d
                for q in cartesian_segment(kin, X_above, X_stop, solutions[0], step=0.002))
 
 
+def slide_in_side(design, index: int) -> float:
+    """The side the slide-in onto placement `index` comes from, along the bridge axis: +1
+    from +y, -1 from -y. Away from the sticks already placed beside it (on its level or
+    above, within a stick's length of its ends: what it is slid against or past); with sticks
+    on both sides, from the wider gap; with none, away from the bridge centre (the report's
+    penultimate block, whose neighbour is the other tower's top stick)."""
+    p = design.placements[index]
+    gap = {1.0: math.inf, -1.0: math.inf}
+    for q in design.placements[:index]:
+        apart = abs(q.y_mm - p.y_mm) - 1000 * lab.STICK_LENGTH   # end to end, mm
+        if q.level >= p.level and apart < 1000 * lab.STICK_LENGTH:
+            side = 1.0 if q.y_mm > p.y_mm else -1.0
+            gap[side] = min(gap[side], apart)
+    away_from_centre = 1.0 if p.y_mm >= 0 else -1.0
+    if gap[1.0] == gap[-1.0]:
+        return away_from_centre
+    return 1.0 if gap[1.0] > gap[-1.0] else -1.0
+
+
 def slide_in_move(world: PlanningWorld, kin, arm_plant, q_start, stick, split: RotationSplit,
                   design, index: int, t0: float, limits: MotionLimits = MotionLimits(),
                   cfg: SlideInConfig = SlideInConfig()):
-    """A move whose placement slides in along the diagonal (coming from the side away from
-    the bridge centre); (None, note) if it cannot be planned (the caller then falls back to
-    the top-down primitive and reports the note). `arm_plant` times the pieces (TOPPRA)."""
+    """A move whose placement slides in along the diagonal (from the side slide_in_side
+    chooses); (None, note) if it cannot be planned (the caller then falls back to the
+    top-down primitive and reports the note). `arm_plant` times the pieces (TOPPRA)."""
     targets = design.world_targets()
     x, y, z, yaw = targets[index]
     top_z = z + lab.STICK_HEIGHT / 2
-    hy = design.centre_xy[1]
-    outward = 1.0 if y >= hy else -1.0
-    start, end = _diagonal_poses((x, y), top_z, outward, split.place_yaw_deg, cfg)
+    side = slide_in_side(design, index)
+    start, end = _diagonal_poses((x, y), top_z, side, split.place_yaw_deg, cfg)
     builder = MoveBuilder(kin, arm_plant, limits, q_start, t0)
     X_place = top_down_pose(*end, math.radians(split.place_yaw_deg))
     try:
