@@ -83,11 +83,43 @@ def _design(args) -> int:
         plot_side_view(analysis.final, plot,
                        f"{report['design']}: span {report['span_mm']:.1f} mm, margin "
                        f"{report['margin_mm']:.2f} mm (binding contacts in red)")
+    report["robot"] = _placeable(analysis.design)
     from drake_bridge.jsonio import dumps
-    print(dumps(report) if args.json else format_report(report))
+    print(dumps(report) if args.json else format_report(report) + "\n" +
+          _format_placeable(report["robot"]))
     if plot and not args.json:
         print(f"plot    {plot}")
     return 0
+
+
+def _placeable(design) -> dict:
+    """Whether the default scenario's arm places every stick of the design: top-down reach
+    at each target, and the side a stick placed against a neighbour slides in from."""
+    from drake_bridge import lab
+    from drake_bridge.motion.reachability import top_down_reach
+    from drake_bridge.motion.slide_in import slide_in_side
+    from drake_bridge.robot import robot_kinematics
+    from drake_bridge.scenario import load_scenario
+
+    kin = robot_kinematics(load_scenario(None))
+    out_of_reach, slide_ins = [], []
+    for i, ((x, y, z, _), p) in enumerate(zip(design.world_targets(), design.placements)):
+        if not top_down_reach(kin, f"stick {i + 1}", x, y, z + lab.STICK_HEIGHT / 2).reachable:
+            out_of_reach.append(i + 1)
+        touching = [q for q in design.placements[:i] if q.level >= p.level and
+                    abs(abs(q.y_mm - p.y_mm) - 1000 * lab.STICK_LENGTH) < 1.0]
+        if touching:
+            slide_ins.append({"stick": i + 1, "from": "+y" if slide_in_side(design, i) > 0
+                              else "-y"})
+    return {"out_of_reach": out_of_reach, "slide_in": slide_ins}
+
+
+def _format_placeable(robot: dict) -> str:
+    reach = ("every placement in the arm's top-down reach" if not robot["out_of_reach"] else
+             "OUT OF REACH: sticks " + ", ".join(map(str, robot["out_of_reach"])))
+    slides = "; ".join(f"stick {s['stick']} slides in from {s['from']} (it is placed against "
+                       "a neighbour)" for s in robot["slide_in"])
+    return f"robot   {reach}" + (f"; {slides}" if slides else "")
 
 
 def _golden(args) -> int:

@@ -79,6 +79,17 @@ def test_the_optimal_design_stands_with_its_span():
     assert report.stands and report.span_mm >= 283.0, report.outcome_line()
 
 
+@pytest.mark.slow
+def test_the_longest_design_is_built_within_2_mm_of_its_span():
+    # Issue 16's target for the robot's build: within 2 mm of the design (the full
+    # pipeline places a stick within ~0.6 mm; the span adds the two bottom sticks' errors).
+    from drake_bridge.design import get_design
+    report = build(None, "longest")
+    span = get_design("longest").span_mm()
+    assert report.stands and report.sticks_placed == 11, report.outcome_line()
+    assert abs(report.span_mm - span) < 2.0, (report.span_mm, span)
+
+
 def test_a_build_writes_a_self_contained_meshcat_replay(default_scenario, full_calibration,
                                                         tmp_path, allow_meshcat):
     report = build(default_scenario, first("lab", 1), out_dir=tmp_path, html=True)

@@ -66,3 +66,33 @@ def test_the_whole_lab_bridge_built_open_loop(default_scenario, plan):
     for assignment in plan.assignments:
         target = np.array(targets[assignment.placement][:3])
         assert np.linalg.norm(positions[assignment.stick] - target) < 0.002
+
+
+def _top_counterweights():
+    from drake_bridge.design.longest import Profile, build_profile
+    return build_profile(Profile("top-counterweights", 4, top_counterweights=True),
+                         [2.0] * 4, c_top=68.0)
+
+
+def test_a_profile_with_counterweights_is_planned_placement_by_placement(default_scenario):
+    # The top layer of design --design longest's top-counterweights profile: the two
+    # counterweights on the outer ends of the level-4 sticks, then the top stick between
+    # them; each goes straight down (the gaps beside the top stick are ~30 mm).
+    design = _top_counterweights()
+    plan = plan_build(default_scenario, design)
+    assert len(plan.moves) == 11 and plan.events == []
+    assert [m.kind for m in plan.moves] == ["top_down"] * 11
+    targets = design.world_targets()
+    for move, target in zip(plan.moves[8:], targets[8:]):
+        place = {w.label: w for w in move.waypoints}["place"].X_WT[:3, 3]
+        assert np.allclose(place[:2], target[:2], atol=1e-6)
+    assert [p.level for p in design.placements[8:]] == [5, 5, 5]
+
+
+@pytest.mark.slow
+def test_the_top_counterweights_profile_is_built_and_stands():
+    from drake_bridge.task.build import build
+    design = _top_counterweights()
+    report = build(None, design)
+    assert report.stands and report.sticks_placed == 11, report.outcome_line()
+    assert abs(report.span_mm - design.span_mm()) < 2.0
