@@ -185,6 +185,26 @@ def test_a_stick_that_fell_off_the_tower_is_placed_again_once(default_scenario,
     assert again.phase is Phase.SETTLE
 
 
+def test_a_new_stick_seen_near_the_one_below_is_not_taken_for_it(default_scenario):
+    # The lab's pipeline (a 12 mm expected error: an 18 mm gate): the new stick landed
+    # 11.8 mm from its release, on the level-2 stick, and is seen 1.8 mm from where that one
+    # was measured (measured in lab + lab builds: 1.7-2.6 mm). A stick seen whole again
+    # is within its detection's repeatability (1 mm): this one is the new stick.
+    planner, state, frame = _planner_state(default_scenario, [(0.27, 0.3398)], 0.012)
+    s = measure_last(planner.context, state, frame, 10.0)
+    assert s.next_placement == 5 and abs(s.built[-1].y - 0.3398) < 1e-9
+    assert [e.kind for e in s.events] == []
+
+
+def test_a_detection_near_a_covered_stick_is_not_that_stick(default_scenario):
+    # 1.5 mm from where the level-1 stick was measured, but the level-2 stick lies on it:
+    # it cannot be seen whole, so the detection is the new stick (16.5 mm from its release,
+    # inside the lab pipeline's gate).
+    planner, state, frame = _planner_state(default_scenario, [(0.27, 0.3445)], 0.012)
+    s = measure_last(planner.context, state, frame, 10.0)
+    assert s.next_placement == 5 and abs(s.built[-1].y - 0.3445) < 1e-9
+
+
 def test_a_stick_no_split_can_place_is_turned_where_it_lies_first(full_calibration):
     # From yaw 90 deg no split turns this stick onto placement 0 within the joint limits
     # (the IK branch flips on a straight segment); turned where it lies, it places.

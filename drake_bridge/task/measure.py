@@ -10,7 +10,7 @@ from drake_bridge import lab
 from drake_bridge.perception.system import Detections
 from drake_bridge.task.context import PlanningContext
 from drake_bridge.task.receding import MeasuredStick
-from drake_bridge.task.state import BUILT_SEEN, RELEASE_GATE, TaskState
+from drake_bridge.task.state import BUILT_SEEN, RELEASE_GATE, SEEN_AGAIN, TaskState
 
 
 def measure_last(ctx: PlanningContext, s: TaskState, detections: Detections,
@@ -35,7 +35,7 @@ def measure_last(ctx: PlanningContext, s: TaskState, detections: Detections,
         dist = math.hypot(p[0] - ref[0], p[1] - ref[1])
         if not math.isfinite(dist):
             continue
-        if dist > RELEASE_GATE and ctx.built_seen(d, s) < BUILT_SEEN:
+        if dist > RELEASE_GATE and _seen_again(ctx, d, s):
             # A built stick seen again where it was measured, farther from the release
             # than a stick lands: not the new one (a pipeline's wide gate must not take
             # the stick below, uncovered when the new one fell off, for it). Nearer, the
@@ -80,3 +80,19 @@ def measure_last(ctx: PlanningContext, s: TaskState, detections: Detections,
               f"{1000 * (my - y):+.1f} mm along the axis, {1000 * (mx - x):+.1f} mm across")
     return dataclasses.replace(s, built=s.built + (m,), records=records,
                                next_placement=c.placement + 1, cycle=None)
+
+
+def _seen_again(ctx: PlanningContext, d, s: TaskState) -> bool:
+    """Whether a detection is a built stick seen whole again: within its detection's
+    repeatability (SEEN_AGAIN) of where a built stick with nothing built on it was
+    measured. Only such a stick can be seen whole (one under another is hidden or seen
+    off), and only its repeatability tells it from a new stick landed on it: a pipeline
+    whose sticks land 5-15 mm from their release (the lab's) puts a new stick a couple of
+    millimetres from where the one below was seen, in towers planned nearly vertical."""
+    for m in s.built:
+        covered = any(b.level == m.level + 1 and abs(b.y - m.y) < lab.STICK_LENGTH and
+                      abs(b.x - m.x) < lab.STICK_WIDTH for b in s.built)
+        if not covered and math.dist(ctx.at_height(d, m.level * lab.STICK_HEIGHT),
+                                     (m.x, m.y)) < SEEN_AGAIN:
+            return True
+    return False

@@ -21,6 +21,12 @@ OFF_CENTRE = 0.003       # m: a seal farther than this from the stick is let go
 # this plus the pipeline's expected position error (PlannerConfig.position_error).
 RELEASE_GATE = 0.006
 BUILT_SEEN = 0.003       # m: a detection this close to a built stick is that stick
+# m: a built stick seen whole again, nothing placed on it, is detected this close to where
+# it was measured: the detection's repeatability (measured: <= 0.19 mm frame to frame on a
+# still table, 4 pipelines x 4 seeds; <= 0.62 mm for untouched built sticks over four
+# builds, lab + lab and robust + full). A stick partly covered is seen ~3.4 mm off, and a
+# new stick landed on one is seen 1.7-2.6 mm from it (lab + lab, nearly vertical towers).
+SEEN_AGAIN = 0.001
 TURN_STEPS_DEG = (90.0, -90.0, 45.0, -45.0, 135.0, -135.0)  # a stick turned where it lies
 TURN_CLEARANCE = 0.005   # m: a turned stick's footprint keeps this far from the others
 # A stick may be turned where it lies this many times: the placement is planned from the
