@@ -31,9 +31,9 @@ from dataclasses import dataclass, field
 
 from drake_bridge.design.bridge import STICK_MM, BridgeDesign, Placement, _check_sticks
 from drake_bridge.design.optimizer import (
-    _cache_file,
     _check,
     _smallest_robust,
+    cached_search,
     margin_profile,
     optimal_design_cached,
 )
@@ -47,7 +47,6 @@ from drake_bridge.design.stability import (
 )
 from drake_bridge.errors import DesignError
 from drake_bridge.jsonio import dumps
-from drake_bridge.outputs import write_text
 
 _HALF = STICK_MM / 2
 _TOL = 1e-3           # mm: the bisections' resolution
@@ -342,19 +341,8 @@ def longest_design_cached(n_sticks: int = 11, friction: float = 0.0, error_mm: f
     """longest_design(), remembered per user: the search over profiles takes minutes."""
     params = dict(n_sticks=n_sticks, friction=friction, error_mm=error_mm,
                   probability=probability, samples=samples, seed=seed)
-    path = _cache_file(params, "longest", ("longest.py",))
-    if use_cache and path.is_file():
-        try:
-            cached = _from_json(path.read_text(), n_sticks, friction)
-        except OSError:
-            cached = None
-        if cached is not None:
-            return cached
-    result = longest_design(n_sticks, friction, error_mm, probability, samples, seed)
-    if use_cache:
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            write_text(path, _to_json(result))
-        except OSError:
-            pass  # no cache, no harm
-    return result
+    return cached_search(
+        "longest", params,
+        lambda: longest_design(n_sticks, friction, error_mm, probability, samples, seed),
+        lambda path: _from_json(path.read_text(), n_sticks, friction), _to_json, use_cache,
+        extra=("longest.py",))

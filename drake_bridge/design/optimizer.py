@@ -223,25 +223,42 @@ def _load_cached(path: Path, n_sticks: int, friction: float) -> OptimalResult | 
         return None
 
 
+def cached_search(kind: str, params: dict, compute, load, dump, use_cache: bool = True,
+                  extra=()):
+    """compute(), remembered per user in a file keyed by `params` and the code (_cache_file):
+    load(path) gives the cached result or None (checked, corrupt: recomputed), dump(result)
+    its text. No cache (unwritable), no harm."""
+    path = _cache_file(params, kind, extra)
+    if use_cache and path.is_file():
+        try:
+            cached = load(path)
+        except OSError:
+            cached = None
+        if cached is not None:
+            return cached
+    result = compute()
+    if use_cache:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            write_text(path, dump(result))
+        except OSError:
+            pass
+    return result
+
+
 def optimal_design_cached(n_sticks: int = 11, friction: float = 0.0, error_mm: float = 2.0,
                           probability: float = 0.95, samples: int = 200, seed: int = 0,
                           use_cache: bool = True) -> OptimalResult:
     """optimal_design(), remembered per user: the search takes tens of seconds."""
     params = dict(n_sticks=n_sticks, friction=friction, error_mm=error_mm,
                   probability=probability, samples=samples, seed=seed)
-    path = _cache_file(params)
-    if use_cache and path.is_file():
-        cached = _load_cached(path, n_sticks, friction)
-        if cached is not None:
-            return cached
-    result = optimal_design(n_sticks, friction, error_mm, probability, samples=samples, seed=seed)
-    if use_cache:
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            write_text(path, dumps(dict(
-                placements=[dataclasses.asdict(p) for p in result.design.placements],
-                notes=result.design.notes, span_mm=result.span_mm, margin_mm=result.margin_mm,
-                p_stand=result.p_stand, candidates=result.candidates)))
-        except OSError:
-            pass  # no cache, no harm
-    return result
+    return cached_search(
+        "optimal", params,
+        lambda: optimal_design(n_sticks, friction, error_mm, probability, samples=samples,
+                               seed=seed),
+        lambda path: _load_cached(path, n_sticks, friction),
+        lambda result: dumps(dict(
+            placements=[dataclasses.asdict(p) for p in result.design.placements],
+            notes=result.design.notes, span_mm=result.span_mm, margin_mm=result.margin_mm,
+            p_stand=result.p_stand, candidates=result.candidates)),
+        use_cache)
