@@ -41,6 +41,7 @@ bench: $(INSTALLED)
 	$(PY) benchmarks/simulation.py
 	$(PY) benchmarks/time_step.py
 	$(PY) benchmarks/design.py
+	$(PY) benchmarks/longest.py --out out/bench/longest
 	$(PY) benchmarks/planning.py
 	$(PY) benchmarks/perception.py
 	$(PY) benchmarks/build.py
