@@ -68,6 +68,7 @@ def test_a_counterweight_beside_a_tower_stick_cannot_stand_without_friction():
     assert build_profile(p, [0.0] * 4, stages=False) is None
 
 
+@pytest.mark.slow   # two searches with Monte Carlo, ~20 s
 def test_the_longest_design_stands_robustly_and_reaches_at_least_the_optimal_one():
     samples, error = 40, 2.0
     result = longest_design(5, error_mm=error, samples=samples)
