@@ -96,16 +96,15 @@ def _placeable(design) -> dict:
     """Whether the default scenario's arm places every stick of the design: top-down reach
     at each target, and the side a stick placed against a neighbour slides in from."""
     from drake_bridge import lab
-    from drake_bridge.motion.reachability import top_down_reach
+    from drake_bridge.motion.reachability import unreachable_placements
     from drake_bridge.motion.slide_in import slide_in_side
     from drake_bridge.robot import robot_kinematics
     from drake_bridge.scenario import load_scenario
 
     kin = robot_kinematics(load_scenario(None))
-    out_of_reach, slide_ins = [], []
-    for i, ((x, y, z, _), p) in enumerate(zip(design.world_targets(), design.placements)):
-        if not top_down_reach(kin, f"stick {i + 1}", x, y, z + lab.STICK_HEIGHT / 2).reachable:
-            out_of_reach.append(i + 1)
+    out_of_reach = [i + 1 for i in unreachable_placements(kin, design)]
+    slide_ins = []
+    for i, p in enumerate(design.placements):
         touching = [q for q in design.placements[:i] if q.level >= p.level and
                     abs(abs(q.y_mm - p.y_mm) - 1000 * lab.STICK_LENGTH) < 1.0]
         if touching:
@@ -517,9 +516,8 @@ def make_parser() -> argparse.ArgumentParser:
     _loop_option(bld)
     bld.add_argument("--design-error-mm", type=float, default=None, metavar="MM",
                      help="the placement error (+-MM, uniform) the optimal or longest design is "
-                          "made "
-                          "robust to at 95 %%, in [0.5, 30] (default: the pipeline's expected "
-                          "error, at least 2)")
+                          "made robust to at 95 %%, in [0.5, 30] (default: the pipeline's "
+                          "expected error, at least 2)")
     bld.add_argument("--out", default=None, help="output folder (report.json and pictures)")
     bld.add_argument("--html", action="store_true", help="also write the Meshcat replay")
     bld.set_defaults(run=_build)

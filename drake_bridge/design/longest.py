@@ -37,12 +37,11 @@ from drake_bridge.design.optimizer import (
     margin_profile,
     optimal_design_cached,
 )
-from drake_bridge.design.robustness import perturbed_placements, unit_errors
+from drake_bridge.design.robustness import p_stand, unit_errors
 from drake_bridge.design.stability import (
     _feasible,
     analyze_build,
     build_margin,
-    build_stands,
     find_contacts,
 )
 from drake_bridge.errors import DesignError
@@ -217,27 +216,13 @@ def _robust(p, friction, error_mm, probability, units, tapers, stages, delta_tol
                 return None, 0.0
             if error_mm == 0:
                 return design, 1.0 if build_margin(design, friction) >= 0 else 0.0
-            return design, _p(design, error_mm, friction, units, stages)
+            return design, p_stand(design, error_mm, friction, units=units, stages=stages)
 
         found = _smallest_robust(robust, probability, max(error_mm, 1.0), delta_tol)
         if found is not None and found[0] is not None and (
                 best is None or found[0].span_mm() > best[0].span_mm()):
             best = found
     return best
-
-
-def _p(design, error_mm, friction, units, stages: bool) -> float:
-    """P(stand) under the errors `units` x error_mm (robustness.p_stand's samples): every
-    stage, or the finished structure only. A sample whose stick cannot go where it is put
-    (the top stick between two counterweights pushed closer than a stick's length) falls."""
-    def stands(u):
-        placed = perturbed_placements(design, error_mm * u)
-        try:
-            return build_stands([placed[: k + 1] for k in range(len(placed))] if stages
-                                else [placed], friction)
-        except (DesignError, ValueError):
-            return False
-    return sum(stands(u) for u in units) / len(units)
 
 
 def longest_design(n_sticks: int = 11, friction: float = 0.0, error_mm: float = 2.0,

@@ -52,14 +52,21 @@ def unit_errors(design: BridgeDesign, samples: int, seed: int) -> np.ndarray:
 
 
 def p_stand(design: BridgeDesign, error_mm: float, friction: float = 0.0, samples: int = 200,
-            seed: int = 0, units: np.ndarray | None = None) -> float:
-    """Probability that every stage stands under uniform +-error_mm placement errors."""
+            seed: int = 0, units: np.ndarray | None = None, stages: bool = True) -> float:
+    """Probability that every stage stands under uniform +-error_mm placement errors (with
+    stages=False: that the finished bridge stands). A sample with a stick that cannot go
+    where it is put (a top stick between two sticks pushed closer than its length) falls."""
     if error_mm < 0:
         raise ValueError(f"placement error must be >= 0 mm, got {error_mm:g}")
     units = unit_errors(design, samples, seed) if units is None else units
-    stood = sum(build_stands(_stages(perturbed_placements(design, error_mm * u)), friction)
-                for u in units)
-    return stood / len(units)
+
+    def stands(u) -> bool:
+        placed = perturbed_placements(design, error_mm * u)
+        try:
+            return build_stands(_stages(placed) if stages else [placed], friction)
+        except DesignError:   # sticks of one level overlap
+            return False
+    return sum(stands(u) for u in units) / len(units)
 
 
 def e95(design: BridgeDesign, friction: float = 0.0, samples: int = 200, seed: int = 0,

@@ -50,6 +50,14 @@ def top_down_reach(kin: UR3Kinematics, name: str, x: float, y: float, top_z: flo
     return Reach(name, x, y, top_z, tuple(float(a) for a in yaws[ok]))
 
 
+def unreachable_placements(kin: UR3Kinematics, design) -> list[int]:
+    """The indices of a design's placements the arm cannot reach top-down (at the placed
+    stick's top)."""
+    return [i for i, (x, y, z, _) in enumerate(design.world_targets())
+            if not top_down_reach(kin, f"placement {i + 1}", x, y,
+                                  z + lab.STICK_HEIGHT / 2).reachable]
+
+
 def stick_reach(kin: UR3Kinematics, scenario) -> list[Reach]:
     """Reachability of every stick of a scenario's layout, named stick_k."""
     return [top_down_reach(kin, f"stick_{k}", p.x, p.y, lab.STICK_HEIGHT)

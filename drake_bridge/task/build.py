@@ -22,7 +22,6 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 
-from drake_bridge import lab
 from drake_bridge.design import get_design
 from drake_bridge.design.bridge import BridgeDesign
 from drake_bridge.errors import DesignError, ScenarioError, UsageError
@@ -275,7 +274,7 @@ class BuildReport:
 def check_sticks_for(scenario: Scenario, design: BridgeDesign, progress=None) -> None:
     """Refuse up front a layout with fewer sticks than the design places (ScenarioError),
     rather than find out at the placement that has none; say so when fewer are in reach."""
-    from drake_bridge.motion.reachability import stick_reach, top_down_reach
+    from drake_bridge.motion.reachability import stick_reach, unreachable_placements
 
     need = len(design.placements)
     poses = stick_poses(scenario)
@@ -283,11 +282,13 @@ def check_sticks_for(scenario: Scenario, design: BridgeDesign, progress=None) ->
         raise ScenarioError(f"scenario field 'sticks' lays out {len(poses)} sticks; the "
                             f"{design.name} design places {need}")
     kin = robot_kinematics(scenario)
-    for i, (x, y, z, _) in enumerate(design.world_targets()):
-        if not top_down_reach(kin, f"placement {i + 1}", x, y, z + lab.STICK_HEIGHT / 2).reachable:
-            raise DesignError(f"the {design.name} design's placement {i + 1} (level "
-                              f"{design.placements[i].level}) at ({x:.3f}, {y:.3f}) m is out "
-                              "of the arm's top-down reach")
+    unreachable = unreachable_placements(kin, design)
+    if unreachable:
+        i = unreachable[0]
+        x, y, _, _ = design.world_targets()[i]
+        raise DesignError(f"the {design.name} design's placement {i + 1} (level "
+                          f"{design.placements[i].level}) at ({x:.3f}, {y:.3f}) m is out "
+                          "of the arm's top-down reach")
     reach = stick_reach(kin, scenario)
     out = [r for r in reach if not r.reachable]
     if len(poses) - len(out) < need and progress is not None:
