@@ -4,7 +4,8 @@
 
 1. Agreement: N randomly perturbed designs (the harmonic, lab and both optimal designs, each
    stick's y moved by a uniform error of a random size up to 12 mm, overlaps resolved as a
-   robot would place them) are spawned in the Drake simulation and left for S seconds; the
+   robot would place them) are spawned in the Drake simulation all at once (the finished
+   structure: many of them have a stage that falls) and left for S seconds; the
    analysis predicts stand or fall: with the simulation's friction (0.5), for rigid sticks
    (margin >= 0) and for the simulated sticks, whose corner spheres put every contact point
    0.5 mm inside the true edge (margin >= 0.5 mm); and frictionless with that inset, as the
@@ -73,7 +74,8 @@ def main() -> None:
         placed = perturbed_placements(design, rng.uniform(-scale, scale, len(design.placements)))
         margin = analyze(placed, friction=SIM_FRICTION, binding=False).margin_mm
         predicted = margin >= 0.0
-        physics = simulate_placed(design, placed, seconds=args.seconds).stands
+        physics = simulate_placed(design, placed, seconds=args.seconds,
+                                  order="together").stands
         agree["rigid"] += predicted == physics
         agree["inset"] += (margin >= SIM_INSET_MM) == physics
         # The simulation's friction is regularized (a loaded contact creeps slowly), so a

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from drake_bridge.design.bridge import two_tower_design
+from drake_bridge.design.bridge import BridgeDesign, Placement, two_tower_design
 from drake_bridge.design.optimizer import greedy_design, margin_profile
 from drake_bridge.design.robustness import perturbed_placements
 from drake_bridge.design.stability import analyze, analyze_build
@@ -41,3 +41,26 @@ def test_a_design_just_past_its_limit_falls(level4_mm, stands):
     assert check.stands is stands, f"moved {check.max_motion_mm:.2f} mm"
     if not stands:
         assert check.max_motion_mm > 10.0
+
+
+def _held_by_a_counterweight() -> BridgeDesign:
+    """A stick 7.5 mm past the end of the one under it, held by a counterweight on its
+    inner part: the finished stack stands (their centre of mass is 5 mm inside), the stage
+    before the counterweight does not."""
+    return BridgeDesign("counterweighted", [Placement(1, 0.0), Placement(2, 45.0),
+                                            Placement(3, 20.0)])
+
+
+def test_spawned_in_the_build_order_a_stage_that_cannot_stand_falls():
+    design = _held_by_a_counterweight()
+    analysis = analyze_build(design)
+    assert analysis.final.balanced and not analysis.stages[1].balanced
+    together = simulate_placed(design, seconds=1.0, order="together")
+    assert together.stands, f"moved {together.max_motion_mm:.2f} mm"
+    built = simulate_placed(design, seconds=1.0)
+    assert not built.stands and built.max_motion_mm > 10.0
+
+
+def test_an_unknown_spawn_order_is_refused():
+    with pytest.raises(ValueError, match="spawn order 'sideways'; allowed: built, together"):
+        simulate_placed(_held_by_a_counterweight(), order="sideways")

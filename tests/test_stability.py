@@ -12,6 +12,7 @@ from drake_bridge.design.stability import (
     analyze,
     analyze_build,
     build_margin,
+    build_stands,
     find_contacts,
 )
 
@@ -115,3 +116,13 @@ def test_forces_balance_the_weights():
     total_up_from_table = sum(f[0] + f[2] for c, f in zip(result.contacts, result.forces)
                               if c.kind == "table")
     assert total_up_from_table == pytest.approx(11.0)
+
+
+def test_an_inset_takes_its_width_off_every_contact():
+    # A stick 0.3 mm inside the end of the one under it: it stands on rigid edges, and not
+    # on contact points 0.5 mm inside them (the simulated sticks' corner spheres).
+    stack = [Placement(1, 0.0), Placement(2, 37.5 - 0.3)]
+    assert build_stands([stack])
+    assert build_stands([stack], inset_mm=0.29)
+    assert not build_stands([stack], inset_mm=0.5)
+    assert not build_stands([stack], friction=0.5, inset_mm=0.5)  # friction holds no moment

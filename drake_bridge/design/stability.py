@@ -332,10 +332,11 @@ def build_margin(design_or_stages, friction: float = 0.0, tol: float = 1e-4) -> 
     return margin
 
 
-def build_stands(stages, friction: float = 0.0) -> bool:
-    """Whether every stage balances (one program over all stages)."""
+def build_stands(stages, friction: float = 0.0, inset_mm: float = 0.0) -> bool:
+    """Whether every stage balances (one program over all stages), every contact interval
+    shrunk by inset_mm at both ends (a model whose contact points sit inside the edges)."""
     contacts = [find_contacts(stage) for stage in stages]
-    return _feasible(stages, contacts, 0.0, friction)
+    return _feasible(stages, contacts, inset_mm, friction)
 
 
 def _check_inputs(sticks, friction) -> None:

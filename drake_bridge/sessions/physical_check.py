@@ -1,5 +1,16 @@
 """Physics as the judge of a design: spawn its sticks at their targets in the Drake
-simulation (no robot motion) and see whether they stay there."""
+simulation (no robot motion) and see whether they stay there.
+
+Two spawn orders. `built` (default): one stick at a time in the build order, each set
+down on the sticks under it where they have settled and left SETTLE_S before the next, as
+the arm sets them down (the suction's release lowers a stick onto its supports, it does not
+drop it); every stage of the build is judged, as the design requires. `together`: every
+stick at once at its nominal height, the finished structure alone. Spawned together, the
+whole bridge drops into its contact compliance at once (measured on the longest design: the
+top stick 0.9 mm down in 10 ms, then back up 0.3 mm), an impulse no build has, and at the
+default 3 ms step the towers then creep apart by 2-11 mm where one at a time they move
+0.02 mm (benchmarks/longest.py).
+"""
 
 from __future__ import annotations
 
@@ -8,12 +19,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_bridge.design.bridge import BridgeDesign, Placement
+from drake_bridge.design.bridge import STICK_MM, BridgeDesign, Placement
+from drake_bridge.lab import STICK_HEIGHT
 from drake_bridge.scenario import Explicit, Scenario, StickPose, load_scenario
 from drake_bridge.station import resting_station
-from drake_bridge.station.placement import place_sticks, stick_positions
+from drake_bridge.station.placement import place_stick, place_sticks, stick_positions
 
 STANDS_MM = 2.0  # a stick that moves more than this has not stood
+SETTLE_S = 0.3   # s each stick rests before the next (the build's settling after a release)
+ORDERS = ("built", "together")
 
 
 @dataclass
@@ -30,9 +44,21 @@ def targets_of(design: BridgeDesign, placements: list[Placement] | None = None):
     return BridgeDesign(design.name, placements, design.centre_xy).world_targets()
 
 
+def _supports(placements: list[Placement], k: int) -> list[int]:
+    """The sticks placed before stick k on the level under it that it overlaps."""
+    p = placements[k]
+    return [i for i, q in enumerate(placements[:k])
+            if q.level == p.level - 1 and abs(q.y_mm - p.y_mm) < STICK_MM]
+
+
 def simulate_placed(design: BridgeDesign, placements: list[Placement] | None = None,
-                    seconds: float = 5.0, scenario: Scenario | None = None) -> PhysicalCheck:
-    """Spawn the sticks at the design's targets (or at `placements`), simulate, measure."""
+                    seconds: float = 5.0, scenario: Scenario | None = None,
+                    order: str = "built") -> PhysicalCheck:
+    """Spawn the sticks at the design's targets (or at `placements`) in `order` (see the
+    module), simulate `seconds` more, measure how far each moved from its target."""
+    if order not in ORDERS:
+        raise ValueError(f"spawn order {order!r}; allowed: {', '.join(ORDERS)}")
+    placements = list(design.placements if placements is None else placements)
     targets = targets_of(design, placements)
     scenario = copy.deepcopy(scenario or load_scenario())
     # The station needs one stick per target; their table poses are overwritten at once.
@@ -42,9 +68,18 @@ def simulate_placed(design: BridgeDesign, placements: list[Placement] | None = N
     context = simulator.get_mutable_context()
     plant, models = station.plant, station.models
     plant_context = plant.GetMyContextFromRoot(context)
-    place_sticks(plant, plant_context, models, targets)
     spawned = np.array([t[:3] for t in targets])
-    simulator.AdvanceTo(seconds)
+    if order == "together":
+        place_sticks(plant, plant_context, models, targets)
+    else:
+        for k, (x, y, z, yaw) in enumerate(targets):
+            under = _supports(placements, k)
+            if under:   # onto where its supports have settled, not dropped from nominal
+                now = stick_positions(plant, plant_context, models)
+                z = max(now[i][2] for i in under) + STICK_HEIGHT
+            place_stick(plant, plant_context, models, k, (x, y, z, yaw))
+            simulator.AdvanceTo(context.get_time() + SETTLE_S)
+    simulator.AdvanceTo(context.get_time() + seconds)
     motion = np.linalg.norm(stick_positions(plant, plant_context, models) - spawned, axis=1)
     return PhysicalCheck(bool(motion.max() * 1000 < STANDS_MM), float(motion.max() * 1000),
                          seconds)

@@ -19,10 +19,17 @@ def place_sticks(plant, plant_context, models: LabModels, targets) -> None:
     bodies = stick_bodies(plant, models)
     if len(targets) > len(bodies):
         raise ValueError(f"{len(targets)} targets for {len(bodies)} sticks")
-    for body, (x, y, z, yaw) in zip(bodies, targets):
-        plant.SetFreeBodyPose(plant_context, body,
-                              RigidTransform(RotationMatrix.MakeZRotation(yaw), [x, y, z]))
-        plant.SetFreeBodySpatialVelocity(plant_context, body, _zero_velocity())
+    for k, target in enumerate(targets):
+        place_stick(plant, plant_context, models, k, target)
+
+
+def place_stick(plant, plant_context, models: LabModels, index: int, target) -> None:
+    """Set stick `index` to an (x, y, z, yaw rad) pose, at rest; the others stay."""
+    x, y, z, yaw = target
+    body = stick_bodies(plant, models)[index]
+    plant.SetFreeBodyPose(plant_context, body,
+                          RigidTransform(RotationMatrix.MakeZRotation(yaw), [x, y, z]))
+    plant.SetFreeBodySpatialVelocity(plant_context, body, _zero_velocity())
 
 
 def plant_stick_poses(plant, plant_context, models: LabModels) -> list[RigidTransform]:
