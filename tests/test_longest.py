@@ -17,6 +17,7 @@ from drake_bridge.design.longest import (
     falling_stage,
     longest_design,
     profiles,
+    span_limit,
 )
 from drake_bridge.design.optimizer import optimal_design
 from drake_bridge.design.robustness import p_stand, unit_errors
@@ -28,7 +29,8 @@ def test_profiles_use_every_stick():
         assert all(p.sticks() == n for p in profiles(n))
     names = [p.name for p in profiles(11)]
     assert names == ["spine-touching", "spine-separated", "top-counterweights",
-                     "counterweight-level-2", "counterweight-level-3", "counterweight-level-4"]
+                     "counterweight-level-2", "counterweight-level-3", "counterweight-level-4",
+                     "stacked-counterweights"]
 
 
 def test_top_counterweights_stand_stage_by_stage_with_the_margin_they_were_built_for():
@@ -49,6 +51,20 @@ def test_top_counterweights_stand_stage_by_stage_with_the_margin_they_were_built
     assert analyze_build(wider).margin_mm < 2.0
 
 
+def test_stacked_counterweights_sit_on_the_outer_ends_of_the_top_ones_and_stand():
+    p = Profile("stacked-counterweights", 3, top_counterweights=True, stacked=True)
+    design = build_profile(p, [2.0] * 3, c_top=70.0)
+    assert len(design.placements) == 11
+    (w, mw), (s, ms), top = design.placements[6:8], design.placements[8:10], \
+        design.placements[10]
+    assert w.level == mw.level == top.level == 4 and s.level == ms.level == 5
+    # On the outer end of the one under it, 2 mm (the top layer's margin) inside its edge.
+    assert s.y_mm == pytest.approx(w.y_mm + 37.5 - 2.0, abs=0.01) and s.y_mm == -ms.y_mm
+    analysis = analyze_build(design)
+    assert analysis.buildable
+    assert all(stage.margin_mm >= 2.0 - 0.01 for stage in analysis.stages)
+
+
 def test_the_build_order_costs_the_top_counterweights_length():
     # Required only finished, the same profile reaches further; built bottom-up, the
     # level-4 stick is placed before anything loads its outer end, and falls.
@@ -66,6 +82,26 @@ def test_a_counterweight_beside_a_tower_stick_cannot_stand_without_friction():
     # itself no longer stands on it: frictionless, not even the finished structure stands.
     p = Profile("counterweight-level-3", 4, side_level=3)
     assert build_profile(p, [0.0] * 4, stages=False) is None
+
+
+def test_placed_exactly_the_spine_reaches_the_loaded_harmonic_stack():
+    # No margin: each tower is a harmonic stack over its bottom stick's inner end, loaded at
+    # the tip with half the top stick: level k from the top overhangs the one under it by
+    # L / (2 (k + 1/2)) below the top one's L / 3, and the level-5 sticks' ends meet under
+    # the top stick's ends (each 75 mm from the centre).
+    L = 75.0
+    reach = L * sum(1.0 / (2 * k + 1) for k in range(1, 5))
+    expected = 2 * (L + reach) + L
+    assert span_limit(Profile("spine-separated", 5)) == pytest.approx(expected, abs=0.01)
+    assert expected == pytest.approx(343.1, abs=0.05)
+
+
+def test_placed_exactly_the_top_counterweights_are_longest_only_when_finished():
+    p = Profile("top-counterweights", 4, top_counterweights=True)
+    built, finished = span_limit(p), span_limit(p, stages=False)
+    spine = span_limit(Profile("spine-separated", 5))
+    assert built < spine < finished
+    assert span_limit(Profile("counterweight-level-3", 4, side_level=3), stages=False) is None
 
 
 @pytest.mark.slow   # two searches with Monte Carlo, ~20 s
@@ -88,6 +124,10 @@ def test_the_longest_design_stands_robustly_and_reaches_at_least_the_optimal_one
     again = _from_json(_to_json(result), 5, 0.0)
     assert again.span_mm == result.span_mm and [r.profile for r in again.profiles] == \
         [r.profile for r in result.profiles]
+    assert [r.limit_finished_mm for r in again.profiles] == \
+        [r.limit_finished_mm for r in result.profiles]
+    assert all(r.span_mm <= r.limit_finished_mm + 1e-6 for r in result.profiles
+               if r.span_mm is not None)
     broken = json.loads(_to_json(result))
     broken["span_mm"] += 1.0
     assert _from_json(json.dumps(broken), 5, 0.0) is None
@@ -103,4 +143,7 @@ def test_design_longest_prints_the_profiles_and_the_longer_unbuildable_one(tmp_p
     assert "profile spine-separated" in text and "top-counterweights" in text
     assert "longer  top-counterweights (finished only)" in text
     assert "cannot stand when it is placed" in text
+    exact = span_limit(Profile("top-counterweights", 4, top_counterweights=True), stages=False)
+    assert "limit   placed exactly (no placement error), none of these profiles is longer " \
+        f"than {exact:.1f} mm (top-counterweights, finished)" in text
     assert (tmp_path / "longest.png").stat().st_size > 10_000

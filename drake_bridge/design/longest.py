@@ -8,6 +8,8 @@ further):
 - `spine-touching`, `spine-separated`: one stick per tower level (optimizer.py's designs).
 - `top-counterweights`: the top layer holds the top stick and, on each side, a
   counterweight on the outer end of the highest tower stick; one tower level fewer.
+- `stacked-counterweights`: as top-counterweights, with a second counterweight on the
+  outer end of each (several counterweights); two tower levels fewer.
 - `counterweight-level-k`: one stick per tower level and, at level k, a second stick
   beside the tower's on its outer side, resting on the level below; one tower level fewer.
 
@@ -56,17 +58,19 @@ _TOP_GRID = 10        # top-layer support positions tried for the top counterwei
 class Profile:
     """Where a design's sticks go: `levels` tower levels under the top layer; a
     counterweight beside the tower stick of `side_level` (0: none); counterweights in the
-    top layer (`top_counterweights`); the highest tower sticks touching under the top stick
-    or apart (`separated`)."""
+    top layer (`top_counterweights`), each with a second one on it (`stacked`); the
+    highest tower sticks touching under the top stick or apart (`separated`)."""
 
     name: str
     levels: int
     side_level: int = 0
     top_counterweights: bool = False
     separated: bool = True
+    stacked: bool = False
 
     def sticks(self) -> int:
-        return 2 * self.levels + 1 + 2 * (self.side_level > 0) + 2 * self.top_counterweights
+        return (2 * self.levels + 1 + 2 * (self.side_level > 0)
+                + 2 * self.top_counterweights + 2 * self.stacked)
 
 
 def profiles(n_sticks: int) -> list[Profile]:
@@ -78,12 +82,17 @@ def profiles(n_sticks: int) -> list[Profile]:
         out.append(Profile("top-counterweights", n - 1, top_counterweights=True))
         # Level 1 is left out: beside a stick on the table a counterweight holds nothing up.
         out += [Profile(f"counterweight-level-{k}", n - 1, side_level=k) for k in range(2, n)]
+    if n >= 3:
+        out.append(Profile("stacked-counterweights", n - 2, top_counterweights=True,
+                           stacked=True))
     return out
 
 
-def _placements(p: Profile, tower_top_down: list[float], w: float | None) -> list[Placement]:
+def _placements(p: Profile, tower_top_down: list[float], w: float | None,
+                stack_mm: float = 0.0) -> list[Placement]:
     """The build order of a profile whose tower sticks are at `tower_top_down` (+y offsets,
-    highest first; the lowest of them on the table) and top counterweights at +-w."""
+    highest first; the lowest of them on the table) and top counterweights at +-w (and,
+    stacked, a second one on each, stack_mm further out)."""
     k = len(tower_top_down)
     out = []
     for i, c in enumerate(reversed(tower_top_down)):
@@ -93,6 +102,8 @@ def _placements(p: Profile, tower_top_down: list[float], w: float | None) -> lis
             out += [Placement(level, c + STICK_MM), Placement(level, -c - STICK_MM)]
     if w is not None:
         out += [Placement(k + 1, w), Placement(k + 1, -w)]
+        if p.stacked:
+            out += [Placement(k + 2, w + stack_mm), Placement(k + 2, -w - stack_mm)]
     out.append(Placement(k + 1, 0.0))
     return out
 
@@ -126,12 +137,16 @@ def build_profile(p: Profile, deltas_top_down, friction: float = 0.0, stages: bo
     deltas = list(deltas_top_down)
     if len(deltas) != p.levels:
         raise DesignError(f"{len(deltas)} margins given for {p.levels} tower levels")
-    w = None
+    w, stack = None, 0.0
     if p.top_counterweights:
         if c_top is None:
             raise DesignError("the top counterweights need the highest tower sticks' offset")
         tower = [c_top]
-        w = _push(lambda x: _stands(_placements(p, tower, x), deltas[0], friction, stages),
+        # A stacked counterweight sits on the outer end of the one under it, as far out as
+        # it stands there with the top layer's margin.
+        stack = _HALF - deltas[0] - _TOL if p.stacked else 0.0
+        w = _push(lambda x: _stands(_placements(p, tower, x, stack), deltas[0], friction,
+                                    stages),
                   STICK_MM + _TOL, c_top + _HALF)
         if w is None:
             return None
@@ -145,14 +160,16 @@ def build_profile(p: Profile, deltas_top_down, friction: float = 0.0, stages: bo
         tower = [_HALF]
     for k in range(1, p.levels):
         c = tower[-1]
-        nxt = _push(lambda x: _stands(_placements(p, tower + [x], w), deltas[k], friction,
-                                      stages), c, c + STICK_MM)
+        nxt = _push(lambda x: _stands(_placements(p, tower + [x], w, stack), deltas[k],
+                                      friction, stages), c, c + STICK_MM)
         if nxt is None:
             return None
         tower.append(nxt)
-    design = BridgeDesign(p.name, _placements(p, tower, w))
+    design = BridgeDesign(p.name, _placements(p, tower, w, stack))
     design.notes.update(profile=p.name, tower_offsets_mm=list(reversed(tower)),
-                        top_counterweight_mm=w, friction=friction)
+                        top_counterweight_mm=w,
+                        stacked_counterweight_mm=w + stack if p.stacked else None,
+                        friction=friction)
     return design
 
 
@@ -172,6 +189,15 @@ def _design(p, deltas, friction, stages):
     if p.top_counterweights:
         return _best_top(p, deltas, friction, stages)
     return build_profile(p, deltas, friction, stages)
+
+
+def span_limit(p: Profile, friction: float = 0.0, stages: bool = True) -> float | None:
+    """The profile's span with no margin at all (placed exactly: no placement error), every
+    stage standing or (stages=False) only the finished structure; None if none stands.
+    The same push as the robust designs' with every margin 0, so none of them is longer:
+    what is left of the profile when no error has to be survived."""
+    d = _design(p, [0.0] * p.levels, friction, stages)
+    return None if d is None else d.span_mm()
 
 
 def falling_stage(design: BridgeDesign, friction: float = 0.0) -> str:
@@ -194,6 +220,8 @@ class ProfileResult:
     buildable: bool
     reason: str = ""             # why not buildable, or why it has no design
     design: BridgeDesign | None = field(default=None, repr=False)
+    limit_mm: float | None = None            # span_limit(): no margin, every stage
+    limit_finished_mm: float | None = None   # no margin, the finished structure only
 
 
 @dataclass
@@ -225,6 +253,40 @@ def _robust(p, friction, error_mm, probability, units, tapers, stages, delta_tol
     return best
 
 
+def _profile_results(p, spine, friction, error_mm, probability, samples, seed, tapers,
+                     delta_tol, results) -> None:
+    """Append the profile's best design (or why it has none) to results, and the longer
+    one that stands only when finished if there is one."""
+    if not p.top_counterweights and not p.side_level:
+        c = spine.candidates.get("separated" if p.separated else "touching")
+        results.append(ProfileResult(p.name, *(c[:3] if c else (None,) * 3), c is not None,
+                                     "" if c else "no design meets the requirement",
+                                     spine.design if c and c[0] == spine.span_mm else None))
+        return
+    units = unit_errors(BridgeDesign("", _placements(p, [0.0] * p.levels, None if not
+                                     p.top_counterweights else 0.0)), samples, seed)
+    found = _robust(p, friction, error_mm, probability, units, tapers, True, delta_tol)
+    if found is not None:
+        d, ps = found
+        results.append(ProfileResult(p.name, d.span_mm(), build_margin(d, friction), ps,
+                                     True, design=d))
+    else:
+        results.append(ProfileResult(p.name, None, None, None, False,
+                                     "no arrangement stands while it is built"))
+    finished = _robust(p, friction, error_mm, probability, units, tapers, False,
+                       delta_tol)
+    if finished is None:
+        if not results[-1].buildable:
+            results[-1].reason = "no arrangement stands even when finished"
+        return
+    d, ps = finished
+    why = falling_stage(d, friction)
+    if why and (found is None or d.span_mm() > found[0].span_mm()):
+        # Longer when only the finished structure has to stand: the build order's cost.
+        results.append(ProfileResult(f"{p.name} (finished only)", d.span_mm(),
+                                     build_margin(d, friction), ps, False, why, design=d))
+
+
 def longest_design(n_sticks: int = 11, friction: float = 0.0, error_mm: float = 2.0,
                    probability: float = 0.95, samples: int = 200, seed: int = 0,
                    tapers=(0.0, 0.4, 0.8), delta_tol: float = 0.05) -> LongestResult:
@@ -235,34 +297,18 @@ def longest_design(n_sticks: int = 11, friction: float = 0.0, error_mm: float = 
     spine = optimal_design_cached(n_sticks, friction, error_mm, probability, samples, seed)
     results = []
     for p in profiles(n_sticks):
-        if not p.top_counterweights and not p.side_level:
-            c = spine.candidates.get("separated" if p.separated else "touching")
-            results.append(ProfileResult(p.name, *(c[:3] if c else (None,) * 3), c is not None,
-                                         "" if c else "no design meets the requirement",
-                                         spine.design if c and c[0] == spine.span_mm else None))
-            continue
-        units = unit_errors(BridgeDesign("", _placements(p, [0.0] * p.levels, None if not
-                                         p.top_counterweights else 0.0)), samples, seed)
-        found = _robust(p, friction, error_mm, probability, units, tapers, True, delta_tol)
-        if found is not None:
-            d, ps = found
-            results.append(ProfileResult(p.name, d.span_mm(), build_margin(d, friction), ps,
-                                         True, design=d))
-        else:
+        limits = dict(limit_mm=span_limit(p, friction),
+                      limit_finished_mm=span_limit(p, friction, stages=False))
+        if limits["limit_finished_mm"] is None:
+            # Not even placed exactly: the Monte Carlo searches would find nothing.
             results.append(ProfileResult(p.name, None, None, None, False,
-                                         "no arrangement stands while it is built"))
-        finished = _robust(p, friction, error_mm, probability, units, tapers, False,
-                           delta_tol)
-        if finished is None:
-            if not results[-1].buildable:
-                results[-1].reason = "no arrangement stands even when finished"
+                                         "no arrangement stands even when finished", **limits))
             continue
-        d, ps = finished
-        why = falling_stage(d, friction)
-        if why and (found is None or d.span_mm() > found[0].span_mm()):
-            # Longer when only the finished structure has to stand: the build order's cost.
-            results.append(ProfileResult(f"{p.name} (finished only)", d.span_mm(),
-                                         build_margin(d, friction), ps, False, why, design=d))
+        first = len(results)
+        _profile_results(p, spine, friction, error_mm, probability, samples, seed, tapers,
+                         delta_tol, results)
+        for k in range(first, len(results)):
+            results[k] = dataclasses.replace(results[k], **limits)
     buildable = [r for r in results if r.buildable and r.span_mm is not None]
     best = max(buildable, key=lambda r: r.span_mm)
     design = best.design if best.design is not None else spine.design

@@ -57,11 +57,16 @@ def design_report(name: str, n_sticks: int = 11, friction: float = 0.0, error_mm
         report["profile"] = design.notes.get("profile")
         report["profiles"] = [
             {"profile": r.profile, "span_mm": r.span_mm, "margin_mm": r.margin_mm,
-             "p_stand": r.p_stand, "buildable": r.buildable, "reason": r.reason}
+             "p_stand": r.p_stand, "buildable": r.buildable, "reason": r.reason,
+             "limit_mm": r.limit_mm, "limit_finished_mm": r.limit_finished_mm}
             for r in searched.profiles]
         report["unbuildable"] = None if searched.unbuildable is None else next(
             row for row in report["profiles"] if row["profile"] == searched.unbuildable.profile)
     return report
+
+
+def _mm(value) -> str:
+    return "-" if value is None else f"{value:.1f}"
 
 
 def format_report(report: dict) -> str:
@@ -83,16 +88,29 @@ def format_report(report: dict) -> str:
     if "profiles" in report:
         lines.append(f"profile {report['profile']} (the longest buildable of these, each "
                      f"searched for +-{report['error_mm']:g} mm at 95 %):")
-        lines.append(f"  {'profile':<42} {'span (mm)':>9} {'margin':>7} {'stands':>7}")
+        lines.append(f"  {'profile':<38} {'span (mm)':>9} {'margin':>7} {'stands':>7} "
+                     f"{'placed exactly: built / finished (mm)':>38}")
         for row in report["profiles"]:
+            limits = f"{_mm(row['limit_mm']):>19} / {_mm(row['limit_finished_mm']):<8}"
             if row["span_mm"] is None:
-                lines.append(f"  {row['profile']:<42} {'-':>9} {'-':>7} {'-':>7}  "
-                             f"{row['reason']}")
+                lines.append(f"  {row['profile']:<38} {'-':>9} {'-':>7} {'-':>7} {limits}"
+                             f"  {row['reason']}")
                 continue
-            lines.append(f"  {row['profile']:<42} {row['span_mm']:9.1f} "
-                         f"{row['margin_mm']:7.2f} {row['p_stand']:7.0%}"
+            lines.append(f"  {row['profile']:<38} {row['span_mm']:9.1f} "
+                         f"{row['margin_mm']:7.2f} {row['p_stand']:7.0%} {limits}"
                          + ("" if row["buildable"] else f"  NOT BUILDABLE: {row['reason']}"))
         if report["unbuildable"] is not None:
             u = report["unbuildable"]
             lines.append(f"longer  {u['profile']}: {u['span_mm']:.1f} mm, but {u['reason']}")
+        exact = [r for r in report["profiles"] if r["limit_finished_mm"] is not None]
+        if exact:
+            top = max(exact, key=lambda r: r["limit_finished_mm"])
+            built = max((r for r in exact if r["limit_mm"] is not None),
+                        key=lambda r: r["limit_mm"], default=None)
+            lines.append(
+                f"limit   placed exactly (no placement error), none of these profiles is "
+                f"longer than {top['limit_finished_mm']:.1f} mm ({top['profile']}, finished)"
+                + ("" if built is None else
+                   f";\n        with every stage standing {built['limit_mm']:.1f} mm "
+                   f"({built['profile']})"))
     return "\n".join(lines)
