@@ -198,6 +198,9 @@ class Disturbances:
     grasp_offset_mm: sigma (mm) of where the cup seals along and across the stick, per pick
       (a cup sealing off-centre pulls the stick that far; the planner does not know).
     stick_mass_fraction: sigma of each stick's mass, as a fraction of the nominal.
+    stick_length_mm: sigma (mm) of each stick's length about the nominal 75 mm (the
+      sticks are cut by hand; the planner and the analysis assume 75 mm). A stick's mass
+      follows its length.
     camera_shift_mm / camera_turn_deg: the camera bumped after its calibration: moved by
       this much (mm, in a seeded direction in the horizontal plane) and tipped (deg, about
       a seeded horizontal axis). The calibration is the undisturbed camera's.
@@ -208,6 +211,7 @@ class Disturbances:
     preset: str = "none"
     grasp_offset_mm: typing.Optional[float] = None
     stick_mass_fraction: typing.Optional[float] = None
+    stick_length_mm: typing.Optional[float] = None
     camera_shift_mm: typing.Optional[float] = None
     camera_turn_deg: typing.Optional[float] = None
     extra_noise_std: typing.Optional[float] = None
@@ -215,8 +219,8 @@ class Disturbances:
 
 # Named disturbance presets; each number says where it came from.
 PRESETS = {
-    "none": dict(grasp_offset_mm=0.0, stick_mass_fraction=0.0, camera_shift_mm=0.0,
-                 camera_turn_deg=0.0, extra_noise_std=0.0),
+    "none": dict(grasp_offset_mm=0.0, stick_mass_fraction=0.0, stick_length_mm=0.0,
+                 camera_shift_mm=0.0, camera_turn_deg=0.0, extra_noise_std=0.0),
     "lab": dict(
         # The report: "inaccuracies in block pick up causes the blocks to touch each
         # other on its way down" with the towers' ends designed touching, i.e. pick
@@ -225,6 +229,9 @@ PRESETS = {
         # LAB_FACTS: the course's cubes weigh 22.5 g per 31.8 mm; hand-cut wooden cubes
         # of one batch: assumed 3 % (not measured).
         stick_mass_fraction=0.03,
+        # Hand-cut cubes glued three in a row: assumed 0.3 mm per cube, so ~0.5 mm per
+        # stick (not measured; the report gives no lengths).
+        stick_length_mm=0.5,
         # A webcam on a clamp over a shared bench, bumped between calibration and the
         # run: assumed 2 mm and 0.3 deg (the report only says the camera "is not pointing
         # perfectly down"; the lens stage's 2.5 deg tilt is there already).
@@ -266,6 +273,15 @@ def disturbed_camera(scenario: "Scenario") -> "Camera":
 def undisturbed(scenario: "Scenario") -> "Scenario":
     """The scenario without its disturbances: what the camera was calibrated on."""
     return dataclasses.replace(scenario, disturbances=Disturbances())
+
+
+def stick_lengths(scenario: "Scenario", n: int) -> np.ndarray:
+    """Each stick's length in m (the disturbance, within 3 sigma; the nominal without)."""
+    sigma = disturbance_values(scenario.disturbances)["stick_length_mm"] / 1000
+    if not sigma:
+        return np.full(n, lab.STICK_LENGTH)
+    rng = np.random.default_rng([scenario.random_seed, 20261218])   # its own stream
+    return lab.STICK_LENGTH + sigma * np.clip(rng.standard_normal(n), -3.0, 3.0)
 
 
 def stick_mass_factors(scenario: "Scenario", n: int) -> np.ndarray:
@@ -650,8 +666,8 @@ def validate(s: Scenario) -> None:
     _require(d.preset in PRESETS, f"scenario field 'disturbances.preset' = {d.preset!r}: "
              f"must be one of {', '.join(PRESETS)}")
     for name, hi, unit in (("grasp_offset_mm", 10.0, " mm"), ("stick_mass_fraction", 0.3, ""),
-                           ("camera_shift_mm", 50.0, " mm"), ("camera_turn_deg", 5.0, " deg"),
-                           ("extra_noise_std", 0.1, "")):
+                           ("stick_length_mm", 3.0, " mm"), ("camera_shift_mm", 50.0, " mm"),
+                           ("camera_turn_deg", 5.0, " deg"), ("extra_noise_std", 0.1, "")):
         _in_range(disturbance_values(d)[name], 0.0, hi, f"disturbances.{name}", unit)
 
     c = s.camera

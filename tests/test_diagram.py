@@ -185,7 +185,14 @@ def test_a_stick_stands_inside_its_balance_point_and_falls_past_it(default_scena
 def test_a_disturbed_station_has_its_camera_bumped_and_its_sticks_weighed(default_scenario):
     import dataclasses
 
-    from drake_bridge.scenario import Disturbances, disturbed_camera, stick_mass_factors
+    from pydrake.geometry import Box
+
+    from drake_bridge.scenario import (
+        Disturbances,
+        disturbed_camera,
+        stick_lengths,
+        stick_mass_factors,
+    )
     from drake_bridge.station import set_stick_masses
 
     scenario = dataclasses.replace(default_scenario, disturbances=Disturbances(preset="lab"))
@@ -197,6 +204,16 @@ def test_a_disturbed_station_has_its_camera_bumped_and_its_sticks_weighed(defaul
     for inst, f in zip(station.models.sticks, factors):
         body = station.plant.GetBodyByName("stick", inst)
         assert body.get_mass(plant_context) == pytest.approx(body.default_mass() * f)
+    # Each stick as long as the scenario cut it: its collision box, and its mass with it.
+    lengths = stick_lengths(scenario, len(station.models.sticks))
+    assert lengths.std() > 0
+    inspector = station.scene_graph.model_inspector()
+    for inst, length in zip(station.models.sticks, lengths):
+        body = station.plant.GetBodyByName("stick", inst)
+        (box,) = [inspector.GetShape(g) for g in station.plant.GetCollisionGeometriesForBody(body)
+                  if isinstance(inspector.GetShape(g), Box)]
+        assert box.width() == pytest.approx(length, abs=1e-9)
+        assert body.default_mass() == pytest.approx(0.033 * length / 0.075, rel=1e-6)
     # The camera that renders is the bumped one (2 mm), not the calibrated mount.
     X = station.camera.default_X_PB()
     bumped = true_camera_pose(disturbed_camera(scenario)).translation()

@@ -82,3 +82,15 @@ def test_a_stick_never_moved_from_where_it_lay_in_the_site_has_not_fallen():
     moved = [RigidTransform([0.1, 0.0, 0.0125])] * 4
     o = measure_outcome(design, poses + [spare], still(4), start_poses=moved)
     assert not o.stands and o.fallen == [3]
+
+
+def test_the_span_reaches_the_sticks_true_ends():
+    # Sticks cut long or short (the stick_length_mm disturbance): the span is measured to
+    # their real ends, not the nominal 75 mm.
+    design = get_design("lab")
+    poses = poses_at_design(design)
+    lengths = [0.075] * len(poses)
+    lengths[0], lengths[1] = 0.0762, 0.0741   # the two bottom sticks: +1.2 mm, -0.9 mm
+    nominal = measure_outcome(design, poses, still(len(poses))).span_mm
+    o = measure_outcome(design, poses, still(len(poses)), lengths=lengths)
+    assert o.span_mm == pytest.approx(nominal + (1.2 - 0.9) / 2, abs=1e-6)

@@ -180,8 +180,10 @@ def test_disturbances_are_off_by_default_and_presets_say_every_number():
         Disturbances,
         disturbance_values,
         disturbed_camera,
+        stick_lengths,
         stick_mass_factors,
     )
+    from drake_bridge.lab import STICK_LENGTH
     s = load_scenario_text("")
     assert all(v == 0 for v in disturbance_values(s.disturbances).values())
     assert disturbed_camera(s) is s.camera and (stick_mass_factors(s, 11) == 1).all()
@@ -198,6 +200,10 @@ def test_disturbances_are_off_by_default_and_presets_say_every_number():
                                                + values["extra_noise_std"])
     factors = stick_mass_factors(lab, 11)
     assert 0.5 <= factors.min() < 1 < factors.max() <= 1.5
+    assert (stick_lengths(s, 11) == STICK_LENGTH).all()   # the nominal, exactly
+    lengths_mm = 1000 * stick_lengths(lab, 11)
+    sigma = values["stick_length_mm"]
+    assert lengths_mm.std() > 0 and np.abs(lengths_mm - 75.0).max() <= 3 * sigma + 1e-9
     # Seeded: the same seed, the same bump; another seed, another.
     assert disturbed_camera(lab) == cam
     other = dataclasses.replace(lab, random_seed=1)
@@ -209,6 +215,8 @@ def test_disturbances_are_off_by_default_and_presets_say_every_number():
     ("disturbances: {preset: wild}\n", "'disturbances.preset' = 'wild': must be one of none, lab"),
     ("disturbances: {grasp_offset_mm: -1}\n",
      "'disturbances.grasp_offset_mm' = -1 mm is out of range [0, 10] mm"),
+    ("disturbances: {stick_length_mm: 4}\n",
+     "'disturbances.stick_length_mm' = 4 mm is out of range [0, 3] mm"),
     ("disturbances: {camera_turn_deg: 9}\n",
      "'disturbances.camera_turn_deg' = 9 deg is out of range [0, 5] deg"),
     ("disturbances: {grasp: 1}\n", "'disturbances.grasp' is unknown"),

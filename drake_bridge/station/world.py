@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import Parser
@@ -20,7 +21,8 @@ from drake_bridge.kinematics import JOINT_NAMES
 from drake_bridge.layout import stick_poses
 from drake_bridge.paths import model_file
 from drake_bridge.robot import home_q, joint_limits
-from drake_bridge.scenario import Scenario
+from drake_bridge.scenario import Scenario, stick_lengths
+from drake_bridge.station.stick_model import stick_model_text
 
 
 @dataclass
@@ -72,8 +74,12 @@ def add_lab(plant: MultibodyPlant, scenario: Scenario, with_sticks: bool = True,
     if with_sticks:
         stick_file = model_file("stick_hydroelastic.sdf" if scenario.physics.contact ==
                                 "hydroelastic" else "stick.sdf")
-        for k, pose in enumerate(stick_poses(scenario)):
-            (inst,) = Parser(plant, stick_name(k)).AddModels(stick_file)
+        poses = stick_poses(scenario)
+        lengths = stick_lengths(scenario, len(poses))
+        nominal = Path(stick_file).read_text()
+        for k, (pose, length) in enumerate(zip(poses, lengths)):
+            (inst,) = Parser(plant, stick_name(k)).AddModelsFromString(
+                stick_model_text(nominal, float(length)), "sdf")
             body = plant.GetBodyByName("stick", inst)
             plant.SetDefaultFloatingBaseBodyPose(body, stick_pose_on_table(pose.x, pose.y, pose.yaw_deg))
             sticks.append(inst)

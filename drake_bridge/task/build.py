@@ -36,7 +36,7 @@ from drake_bridge.perception.calibration import (
 from drake_bridge.perception.detection import YAW_TRUSTED_DEG
 from drake_bridge.perception.system import PerceptionSystem
 from drake_bridge.robot import robot_kinematics
-from drake_bridge.scenario import Scenario, camera_fx, stick_mass_factors
+from drake_bridge.scenario import Scenario, camera_fx, stick_lengths, stick_mass_factors
 from drake_bridge.sessions.calibration import calibration_for
 from drake_bridge.station import add_station, set_stick_masses
 from drake_bridge.task.faults import (
@@ -356,8 +356,9 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
     plant = h.station.plant
     plant_context = plant.GetMyContextFromRoot(context)
     settling = h.recorder.GetOutputPort("settling").Eval(h.recorder.GetMyContextFromRoot(context))
-    outcome = measure_outcome(design, plant_stick_poses(plant, plant_context, h.station.models),
-                              settling, options.planner.friction, start_poses)
+    poses = plant_stick_poses(plant, plant_context, h.station.models)
+    outcome = measure_outcome(design, poses, settling, options.planner.friction, start_poses,
+                              stick_lengths(scenario, len(poses)))
     records = {r.placement: r for r in status.records}
     placements = []
     for po in outcome.placements:

@@ -110,8 +110,8 @@ class Outcome:
     placed_stand: bool = False
 
 
-def _lowest_z(X: RigidTransform) -> float:
-    half = np.array([lab.STICK_LENGTH, lab.STICK_WIDTH, lab.STICK_HEIGHT]) / 2
+def _lowest_z(X: RigidTransform, length: float = lab.STICK_LENGTH) -> float:
+    half = np.array([length, lab.STICK_WIDTH, lab.STICK_HEIGHT]) / 2
     corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
     return float((corners @ X.rotation().matrix().T + X.translation())[:, 2].min())
 
@@ -123,10 +123,14 @@ def _yaw_deg(X: RigidTransform) -> float:
 
 def measure_outcome(design: BridgeDesign, stick_poses: list[RigidTransform],
                     settling: Settling, friction: float = 0.0,
-                    start_poses: list[RigidTransform] | None = None) -> Outcome:
+                    start_poses: list[RigidTransform] | None = None,
+                    lengths: list[float] | None = None) -> Outcome:
     """The outcome from the sticks' final poses and the settling record (module docstring).
     `start_poses`: where each stick lay when the build began; one still there (within
-    UNMOVED) was never touched and has not fallen, even inside the bridge's site."""
+    UNMOVED) was never touched and has not fallen, even inside the bridge's site.
+    `lengths`: each stick's true length in m (the scenario's; default nominal): the span is
+    measured to the sticks' real ends."""
+    lengths = [lab.STICK_LENGTH] * len(stick_poses) if lengths is None else list(lengths)
     targets = design.world_targets()
     pairs = sorted((math.hypot(X.translation()[0] - t[0], X.translation()[1] - t[1]), i, k)
                    for i, t in enumerate(targets) for k, X in enumerate(stick_poses)
@@ -157,7 +161,7 @@ def measure_outcome(design: BridgeDesign, stick_poses: list[RigidTransform],
     unmoved = {k for k, (X, X0) in enumerate(zip(stick_poses, start_poses or []))
                if np.linalg.norm(X.translation() - X0.translation()) < UNMOVED}
     fallen = [k for k, X in enumerate(stick_poses)
-              if k not in bottom and k not in unmoved and _lowest_z(X) < TABLE_TOUCH
+              if k not in bottom and k not in unmoved and _lowest_z(X, lengths[k]) < TABLE_TOUCH
               and site[0] <= X.translation()[0] <= site[1]
               and site[2] <= X.translation()[1] <= site[3]]
     moves = np.array(settling.max_move_m) if settling.max_move_m else np.zeros(0)
@@ -177,7 +181,7 @@ def measure_outcome(design: BridgeDesign, stick_poses: list[RigidTransform],
     for po in placed:
         X = stick_poses[po.stick]
         axis_y = X.rotation().matrix()[1, 0]
-        ends += [X.translation()[1] + s * lab.STICK_LENGTH / 2 * abs(axis_y) for s in (-1, 1)]
+        ends += [X.translation()[1] + s * lengths[po.stick] / 2 * abs(axis_y) for s in (-1, 1)]
     span = 1000 * (max(ends) - min(ends)) if ends else 0.0
     achieved = [Placement(po.level, 1000 * (po.achieved[1] - design.centre_xy[1]))
                 for po in placed]

@@ -1,0 +1,48 @@
+"""A stick's model at another length: the lab's cut sticks are not all 75 mm.
+
+The model files (models/stick.sdf, models/stick_hydroelastic.sdf) describe the nominal
+stick; a stick of another length keeps their structure and has every length along its
+axis scaled: the three blocks' visuals, the collision box, the corner spheres (still flush
+with the ends), the mass (the same wood) and the inertia of a solid box.
+"""
+
+from __future__ import annotations
+
+import re
+
+from drake_bridge import lab
+
+_SPHERE_R = 0.0005   # models/stick.sdf's corner spheres
+
+
+def _fmt(v: float) -> str:
+    return f"{v:.9g}"
+
+
+def stick_model_text(text: str, length: float) -> str:
+    """The SDF text of a stick model (the file's text) at `length` m along its axis."""
+    if abs(length - lab.STICK_LENGTH) < 1e-12:
+        return text
+    scale = length / lab.STICK_LENGTH
+    mass = float(re.search(r"<mass>([^<]+)</mass>", text).group(1)) * scale
+    h = lab.BLOCK
+    out = re.sub(r"<mass>[^<]+</mass>", f"<mass>{_fmt(mass)}</mass>", text, count=1)
+    out = re.sub(r"<ixx>[^<]+</ixx><iyy>[^<]+</iyy><izz>[^<]+</izz>",
+                 f"<ixx>{_fmt(mass * 2 * h * h / 12)}</ixx>"
+                 f"<iyy>{_fmt(mass * (length ** 2 + h * h) / 12)}</iyy>"
+                 f"<izz>{_fmt(mass * (length ** 2 + h * h) / 12)}</izz>", out, count=1)
+    # Along the axis: the collision box, each block's visual (a third of the stick).
+    out = out.replace(f"<size>{lab.STICK_LENGTH:.3f} 0.025 0.025</size>",
+                      f"<size>{_fmt(length)} 0.025 0.025</size>")
+    out = out.replace("<size>0.025 0.025 0.025</size>",
+                      f"<size>{_fmt(length / 3)} 0.025 0.025</size>")
+    out = re.sub(r"<pose>(-?)0\.0250 0 0 0 0 0</pose>",
+                 lambda m: f"<pose>{m.group(1)}{_fmt(length / 3)} 0 0 0 0 0</pose>", out)
+    # The corner spheres stay flush with the ends.
+    end = lab.STICK_LENGTH / 2 - _SPHERE_R
+    out = re.sub(rf"<pose>(-?){end:.5f} ",
+                 lambda m: f"<pose>{m.group(1)}{_fmt(length / 2 - _SPHERE_R)} ", out)
+    if f"<size>{_fmt(length)} 0.025 0.025</size>" not in out:
+        raise ValueError("the stick model's collision box is not the nominal "
+                         f"{lab.STICK_LENGTH * 1000:g} mm one this scaling expects")
+    return out
