@@ -344,13 +344,27 @@ def test_a_stick_the_reports_arcsin_gives_no_yaw_is_turned_when_no_other_is_left
     yaws = [math.degrees(math.atan2(w.X_WT[1, 0], w.X_WT[0, 0])) for w in s.sent[-1].move.waypoints
             if w.label in ("pick", "place")]
     assert abs((yaws[1] - yaws[0] + 180.0) % 360.0 - 180.0) == pytest.approx(90.0, abs=0.5)
-    # 50 mm from another stick (itself unusable), which the turn could sweep into: it is
-    # not turned, and the build says no stick is left.
+    # 50 mm from another stick of unknown yaw (itself unusable), which the turn could sweep
+    # into: it is not turned there but carried to the nearest spot clear of every footprint
+    # either may have (their discs), off the bridge's site, and put down turned there.
     neighbour = DetectedStick(0.06, -0.13, 0.0125, math.nan, 0.0, (), False,
                               "no yellow or green block fits this purple block")
     s = _plan_from(default_scenario, "lab", [unyawed, neighbour])
-    assert "turned_stick" not in [e.kind for e in s.events]
-    assert s.events[-1].kind == "no_stick"
+    (turn,) = [e for e in s.events if e.kind == "turned_stick"]
+    assert "lies too near others to be turned there: carried to" in turn.detail
+    assert s.phase is Phase.EXECUTE and s.cycle.kind == "turn"
+    assert s.cycle.pick_xy == (0.06, -0.18) and len(s.turned) == 2
+    put = s.turned[1]
+    reach = math.hypot(0.075, 0.025) / 2
+    assert math.hypot(put[0] - 0.06, put[1] + 0.13) >= 2 * reach
+    place = [w for w in s.sent[-1].move.waypoints if w.label == "place"][0]
+    assert place.X_WT[:2, 3] == pytest.approx(put, abs=1e-6)
+    # Carried once, it is not carried again: seen unyawed where it was put (next to another
+    # of unknown yaw), no stick is left.
+    again = dataclasses.replace(unyawed, x=put[0], y=put[1])
+    close = dataclasses.replace(neighbour, x=put[0], y=put[1] + 0.05)
+    s2 = _plan_from(default_scenario, "lab", [again, close], turned=s.turned)
+    assert s2.events[-1].kind == "no_stick"
 
 
 def test_a_stick_on_top_seen_where_the_one_below_was_measured_is_the_new_one(

@@ -173,6 +173,23 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
     return ctx.stop(s, t, f"no stick left for placement {index + 1}")
 
 
+def _table_spots(ctx: PlanningContext, x: float, y: float):
+    """Spots on the table where random layouts put sticks to pick, nearest (x, y) first,
+    5 cm and more out of the bridge's site and where a top-down pick does not fold the arm
+    onto its base."""
+    x0, x1, y0, y1 = Random().region
+    spots = [(float(sx), float(sy)) for sx in np.arange(x0, x1 + 1e-9, CLEAR_GRID)
+             for sy in np.arange(y0, y1 + 1e-9, CLEAR_GRID)]
+    spots.sort(key=lambda p: math.hypot(p[0] - x, p[1] - y))
+    site = ctx.site
+    for sx, sy in spots:
+        if site[0] - 0.05 <= sx <= site[1] + 0.05 and site[2] - 0.05 <= sy <= site[3] + 0.05:
+            continue
+        if base_radius(ctx.kin, sx, sy) < MIN_PICK_RADIUS + 0.02:
+            continue
+        yield sx, sy
+
+
 def plan_clear(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, others,
                where: str):
     """Pick a stick lying on the towers off them (its top at its resting level) and put
@@ -182,18 +199,9 @@ def plan_clear(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, o
     top_z = level * lab.STICK_HEIGHT
     px, py = ctx.at_height(d, top_z)
     built = ctx.built_centres(s)
-    x0, x1, y0, y1 = Random().region   # where random layouts put sticks to pick
-    spots = [(x, y) for x in np.arange(x0, x1 + 1e-9, CLEAR_GRID)
-             for y in np.arange(y0, y1 + 1e-9, CLEAR_GRID)]
-    spots.sort(key=lambda p: math.hypot(p[0] - px, p[1] - py))
-    site = ctx.site
     tried = 0
-    for sx, sy in spots:
-        if site[0] - 0.05 <= sx <= site[1] + 0.05 and site[2] - 0.05 <= sy <= site[3] + 0.05:
-            continue
-        if base_radius(ctx.kin, sx, sy) < MIN_PICK_RADIUS + 0.02:
-            continue
-        footprint = StickPose(float(sx), float(sy), d.yaw_deg)
+    for sx, sy in _table_spots(ctx, px, py):
+        footprint = StickPose(sx, sy, d.yaw_deg)
         if not stick_fits(footprint, ctx.scenario.markers) or any(
                 footprint_gap(footprint, StickPose(o.x, o.y, o.yaw_deg)) < TURN_CLEARANCE
                 for o in others if o is not d and math.isfinite(o.yaw_deg)):
@@ -316,17 +324,20 @@ def plan_turn(ctx: PlanningContext, s: TaskState, d, target: Completion, index: 
 
 
 def start_turn(ctx: PlanningContext, s: TaskState, t: float, index: int, d, found,
-               yaw_after_deg: float = math.nan) -> TaskState:
+               yaw_after_deg: float = math.nan, put_xy=None) -> TaskState:
     """The state that executes a planned turn of stick `d` where it lies (its pick and its
-    put-down both at d), the stick remembered as turned once more."""
+    put-down both at d; or put down at put_xy), the stick remembered as turned once more
+    (where it lay and where it is put)."""
+    put_xy = (d.x, d.y) if put_xy is None else tuple(put_xy)
     move, home, trajectory = found.move, found.home, found.trajectory
     cycle = dataclasses.replace(
         make_cycle(index, (d.x, d.y), (d.x, d.y), move, home, kind="turn"),
         yaw_after_deg=yaw_after_deg)
     s = ctx.send(s, t, "turn", index, move, trajectory, home.end_time())
+    turned = ((d.x, d.y),) + ((put_xy,) if put_xy != (d.x, d.y) else ())
     return dataclasses.replace(
         s, phase=Phase.EXECUTE, trajectory=trajectory, suction=tuple(move.suction),
-        cycle=cycle, turned=s.turned + ((d.x, d.y),))
+        cycle=cycle, turned=s.turned + turned)
 
 
 def _clear_to_turn(ctx: PlanningContext, d, may_lie, others) -> bool:
@@ -369,14 +380,16 @@ def plan_align(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, o
     return start_turn(ctx, s, t, index, d, found, after), s
 
 
-def turn_splits(ctx: PlanningContext, here, yaw_from_deg: float, yaw_to_deg: float) -> list:
+def turn_splits(ctx: PlanningContext, here, yaw_from_deg: float, yaw_to_deg: float,
+                there=None) -> list:
     """The rotation splits that turn a stick lying at `here` from one yaw to another where
-    it lies, one per bias: the rule's own split can turn the cup through a yaw out of
-    reach."""
+    it lies (or put down at `there`), one per bias: the rule's own split can turn the cup
+    through a yaw out of reach."""
+    there = here if there is None else there
     splits = []
     for bias in np.arange(-180.0, 180.0, 30.0):
         try:
-            splits.append(plan_rotation(ctx.kin, here, here, yaw_from_deg, yaw_to_deg, bias,
+            splits.append(plan_rotation(ctx.kin, here, there, yaw_from_deg, yaw_to_deg, bias,
                                         False, biases=[bias]))
         except (RotationError, PlanningError):
             continue
@@ -384,26 +397,52 @@ def turn_splits(ctx: PlanningContext, here, yaw_from_deg: float, yaw_to_deg: flo
 
 
 def plan_blind_turn(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, others):
-    """Turn by 90 deg, where it lies, a stick the report's arcsin gave no yaw (its axis is
-    within 45 deg of the world y axis, so turned it is within 45 deg of x, where the
-    arcsin works): picked at its centre, put down there. Every yaw it may have is checked
-    to keep the turned footprint clear of the other sticks (a stick of unknown yaw: the
-    disc it may cover). (the new state in 'execute', s) or (None, s)."""
+    """Turn by 90 deg a stick the report's arcsin gave no yaw (its axis is within 45 deg of
+    the world y axis, so turned it is within 45 deg of x, where the arcsin works): picked
+    at its centre and put down where it lies, if every yaw it may have keeps the turned
+    footprint clear of the other sticks (a stick of unknown yaw: the disc it may cover).
+    Otherwise, once, carried to the nearest free spot on the table and put down turned
+    there: lifted straight up it sweeps nothing, and the spot is clear of every footprint
+    it may have after the turn. (the new state in 'execute', s) or (None, s)."""
     here = (d.x, d.y, lab.STICK_HEIGHT)
     reach = math.hypot(lab.STICK_LENGTH, lab.STICK_WIDTH) / 2
+
+    def clear_of_unyawed(x, y):   # another of unknown yaw: the disc it may cover
+        return not any(o is not d and not math.isfinite(o.yaw_deg) and
+                       math.hypot(o.x - x, o.y - y) < 2 * reach + TURN_CLEARANCE
+                       for o in others)
+
     may_lie = [StickPose(d.x, d.y, a) for a in np.linspace(45.0, 225.0, 9)]  # before, after
-    if any(o is not d and not math.isfinite(o.yaw_deg) and
-           math.hypot(o.x - d.x, o.y - d.y) < 2 * reach + TURN_CLEARANCE for o in others):
-        return None, s   # another of unknown yaw: the disc it may cover
-    if not _clear_to_turn(ctx, d, may_lie, others):
-        return None, s
-    found, _ = ctx.placements.plan(StickPose(d.x, d.y, 90.0), (d.x, d.y),
-                                   turn_splits(ctx, here, 90.0, 180.0), here, ctx.design, 0,
-                                   q, t, slide_in=False, built=ctx.built_centres(s))
-    if found is None:
-        return None, s
-    s = ctx.event(s, t, "turned_stick",
-                  f"placement {index + 1}: no stick with a yaw is left; the stick at "
-                  f"({d.x:.3f}, {d.y:.3f}) m, which the report's arcsin gives no yaw, is "
-                  "turned 90 deg where it lies to be seen again", index)
-    return start_turn(ctx, s, t, index, d, found), s
+    if clear_of_unyawed(d.x, d.y) and _clear_to_turn(ctx, d, may_lie, others):
+        found, _ = ctx.placements.plan(StickPose(d.x, d.y, 90.0), (d.x, d.y),
+                                       turn_splits(ctx, here, 90.0, 180.0), here, ctx.design,
+                                       0, q, t, slide_in=False, built=ctx.built_centres(s))
+        if found is not None:
+            s = ctx.event(s, t, "turned_stick",
+                          f"placement {index + 1}: no stick with a yaw is left; the stick at "
+                          f"({d.x:.3f}, {d.y:.3f}) m, which the report's arcsin gives no yaw, "
+                          "is turned 90 deg where it lies to be seen again", index)
+            return start_turn(ctx, s, t, index, d, found), s
+    if any(same_stick((d.x, d.y), a) for a in s.turned):
+        return None, s   # carried or turned once already
+    tried = 0
+    for sx, sy in _table_spots(ctx, d.x, d.y):
+        after = [StickPose(sx, sy, a) for a in np.linspace(135.0, 225.0, 5)]
+        if not clear_of_unyawed(sx, sy) or not _clear_to_turn(ctx, d, after, others):
+            continue
+        there = (sx, sy, lab.STICK_HEIGHT)
+        found, _ = ctx.placements.plan(StickPose(d.x, d.y, 90.0), (d.x, d.y),
+                                       turn_splits(ctx, here, 90.0, 180.0, there), there,
+                                       ctx.design, 0, q, t, slide_in=False,
+                                       built=ctx.built_centres(s))
+        tried += 1
+        if found is not None:
+            s = ctx.event(s, t, "turned_stick",
+                          f"placement {index + 1}: no stick with a yaw is left; the stick at "
+                          f"({d.x:.3f}, {d.y:.3f}) m, which the report's arcsin gives no yaw, "
+                          f"lies too near others to be turned there: carried to ({sx:.3f}, "
+                          f"{sy:.3f}) m and put down turned 90 deg, to be seen again", index)
+            return start_turn(ctx, s, t, index, d, found, put_xy=(sx, sy)), s
+        if tried >= 8:
+            break
+    return None, s

@@ -92,7 +92,8 @@ class Cycle:
     end_time: float            # back home
     aborted: bool = False
     grip_confirmed: bool = False
-    kind: str = "place"        # or "turn" (put back down where it lay, turned) or "clear"
+    kind: str = "place"        # or "turn" (put down turned, where it lay or at a free
+    #                            spot) or "clear"
     yaw_after_deg: float = math.nan  # a turn's: the yaw the stick is put down at
 
 
