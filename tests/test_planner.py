@@ -222,7 +222,7 @@ sticks: !Explicit
 
 
 def _plan_from(default_scenario, design_name, detections, next_placement=0, built=(),
-               turned=(), dropped_at=(), config=None):
+               turned=(), dropped_at=(), config=None, seen_before=()):
     """The planner's decision (no simulation) at home with one frame of detections."""
     from drake_bridge.perception.system import Detections
     from drake_bridge.station.arm_controller import hold_trajectory
@@ -230,7 +230,8 @@ def _plan_from(default_scenario, design_name, detections, next_placement=0, buil
 
     planner, q_home = home_planner(default_scenario, get_design(design_name), config)
     state = TaskState(Phase.OBSERVE, hold_trajectory(q_home), next_placement=next_placement,
-                      built=tuple(built), turned=tuple(turned), dropped_at=tuple(dropped_at))
+                      built=tuple(built), turned=tuple(turned), dropped_at=tuple(dropped_at),
+                      seen_before=tuple(seen_before))
     return observe_and_plan(planner.context, state, Detections(1.0, 1, tuple(detections)), q_home,
                                      1.0)
 
@@ -446,3 +447,32 @@ def test_the_replans_word_on_a_placement_is_said_once_across_retries(default_sce
                              frame, q_home, 2.0)
     assert [e.kind for e in again.events].count("no_robust_completion") == 1
     assert [e.kind for e in again.events].count("replanned") == kinds.count("replanned")
+
+
+def test_towers_that_lost_a_stick_since_the_last_frame_stop_the_build(default_scenario):
+    # The lab design's two bottom sticks are built; in this frame the +y one is gone and a
+    # stick seen whole lies on the table 40 mm across the axis from it, where none lay in
+    # the last frame: the towers fell, and the build stops instead of placing on them.
+    from drake_bridge.perception.detection import DetectedStick
+    from drake_bridge.task.receding import MeasuredStick
+
+    built = (MeasuredStick(0, 1, 0.27, 0.343, 90.0), MeasuredStick(1, 1, 0.27, 0.177, 90.0))
+    other = DetectedStick(0.27, 0.177, 0.0125, 90.0, 1.0, (0, 1, 2))
+    fallen = DetectedStick(0.23, 0.35, 0.0125, 70.0, 1.0, (3, 4, 5))
+    table = DetectedStick(0.06, -0.18, 0.0125, 10.0, 1.0, (6, 7, 8))
+    before = [(0.27, 0.343), (0.27, 0.177), (0.06, -0.18)]
+    s = _plan_from(default_scenario, "lab", [other, fallen, table], next_placement=2,
+                   built=built, seen_before=before)
+    (fell,) = [e for e in s.events if e.kind == "bridge_fell"]
+    assert "built stick 1 (level 1) is not seen where it was measured" in fell.detail
+    assert "(0.230, 0.350) m" in fell.detail
+    assert s.stop_reason == "the towers fell"
+    # The same stick lying there in the last frame too (it was never on the towers), or
+    # the built stick still seen: not a fall; the build goes on.
+    for detections, seen in (([other, fallen, table], before + [(0.23, 0.35)]),
+                             ([DetectedStick(0.27, 0.343, 0.0125, 90.0, 1.0, (9, 10, 11)),
+                               other, fallen, table], before)):
+        s = _plan_from(default_scenario, "lab", detections, next_placement=2, built=built,
+                       seen_before=seen)
+        assert "bridge_fell" not in [e.kind for e in s.events]
+        assert s.phase is Phase.EXECUTE

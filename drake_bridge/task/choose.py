@@ -27,6 +27,7 @@ from drake_bridge.task.receding import (
 )
 from drake_bridge.task.state import (
     CLEAR_GRID,
+    FALL_ZONE,
     MAX_TURNS,
     TURN_CLEARANCE,
     TURN_STEPS_DEG,
@@ -68,6 +69,19 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
             return s
     s = dataclasses.replace(s, cycle=None)
     index = s.next_placement
+    fallen = None
+    if ctx.cfg.loop == "closed":
+        fallen = ctx.fallen_from_towers(detections, s)
+        s = dataclasses.replace(s, seen_before=tuple((d.x, d.y) for d in detections.sticks))
+    if fallen is not None:
+        m, d = fallen
+        s = ctx.event(s, t, "bridge_fell",
+                      f"placement {index + 1}: built stick {m.placement + 1} (level "
+                      f"{m.level}) is not seen where it was measured, and a stick lies on "
+                      f"the table at the bridge's site, ({d.x:.3f}, {d.y:.3f}) m, "
+                      f"{1000 * ctx.built_seen(d, s):.0f} mm from every built stick: the "
+                      "towers fell; the build stops", index)
+        return ctx.stop(s, t, "the towers fell")
     foreign = ctx.dropped_on_towers(detections, s)
     if foreign:
         d = foreign[0]
@@ -175,7 +189,7 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
 
 def _table_spots(ctx: PlanningContext, x: float, y: float):
     """Spots on the table where random layouts put sticks to pick, nearest (x, y) first,
-    5 cm and more out of the bridge's site and where a top-down pick does not fold the arm
+    FALL_ZONE and more out of the bridge's site and where a top-down pick does not fold the arm
     onto its base."""
     x0, x1, y0, y1 = Random().region
     spots = [(float(sx), float(sy)) for sx in np.arange(x0, x1 + 1e-9, CLEAR_GRID)
@@ -183,7 +197,8 @@ def _table_spots(ctx: PlanningContext, x: float, y: float):
     spots.sort(key=lambda p: math.hypot(p[0] - x, p[1] - y))
     site = ctx.site
     for sx, sy in spots:
-        if site[0] - 0.05 <= sx <= site[1] + 0.05 and site[2] - 0.05 <= sy <= site[3] + 0.05:
+        if site[0] - FALL_ZONE <= sx <= site[1] + FALL_ZONE and \
+                site[2] - FALL_ZONE <= sy <= site[3] + FALL_ZONE:
             continue
         if base_radius(ctx.kin, sx, sy) < MIN_PICK_RADIUS + 0.02:
             continue

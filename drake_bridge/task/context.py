@@ -19,7 +19,9 @@ from drake_bridge.task.state import (
     BUILT_MATCH,
     BUILT_SEEN,
     DROP_SEARCH,
+    FALL_ZONE,
     FOREIGN_YAW_DEG,
+    SAME_STICK,
     Event,
     Phase,
     PlannerConfig,
@@ -163,6 +165,37 @@ class PlanningContext:
                 if any(math.hypot(d.x - p[0], d.y - p[1]) < DROP_SEARCH for p in s.dropped_at)
                 and self.on_bridge(d, s) and not self.lost_on_site(d, s)
                 and not self.is_built(d, s)]
+
+    def fallen_from_towers(self, detections: Detections, s: TaskState):
+        """(a built stick not seen again, a stick that no built stick explains) when the
+        towers have visibly lost a stick since the last frame, else None. Both must hold:
+        an uncovered built stick (nothing built on it) seen nowhere near where it was
+        measured (BUILT_MATCH plus the pipeline's expected error), and a stick seen whole
+        within FALL_ZONE of the bridge's site, as far from every built stick, that was not
+        there in the last frame and is not near where one was lost in the carry (those
+        are picked up or cleared)."""
+        if not s.built or not s.seen_before:
+            return None
+        tol = BUILT_MATCH + self.cfg.position_error
+        x0, x1, y0, y1 = self.site
+        stray = [d for d in detections.sticks
+                 if len(d.blocks) == 3 and x0 - FALL_ZONE <= d.x <= x1 + FALL_ZONE
+                 and y0 - FALL_ZONE <= d.y <= y1 + FALL_ZONE and self.built_seen(d, s) > tol
+                 and not any(math.hypot(d.x - p[0], d.y - p[1]) < SAME_STICK + tol
+                             for p in s.seen_before)
+                 and not any(math.hypot(d.x - p[0], d.y - p[1]) < DROP_SEARCH
+                             for p in s.dropped_at)]
+        if not stray:
+            return None
+        for m in s.built:
+            if any(b.level == m.level + 1 and abs(b.y - m.y) < lab.STICK_LENGTH
+                   for b in s.built):
+                continue   # covered: seen off or not at all
+            seen = min((math.dist(self.at_height(d, m.level * lab.STICK_HEIGHT), (m.x, m.y))
+                        for d in detections.sticks), default=math.inf)
+            if seen > tol:
+                return m, stray[0]
+        return None
 
     def lost_on_site(self, d, s: TaskState) -> bool:
         """Whether a detection on the bridge's site is a stick lost from the cup there, not a

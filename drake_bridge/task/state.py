@@ -16,6 +16,9 @@ from drake_bridge.task.receding import REQUIRED_MARGIN_MM, Completion, MeasuredS
 
 SAME_STICK = 0.015       # m: detections this close are the same stick
 BRIDGE_SITE_MARGIN = 0.015  # m around the design's footprint where no stick is picked
+# m around the site where no stick is ever put down (the planner's table spots keep out of
+# it): a stick that appears there, not built, fell from the towers.
+FALL_ZONE = 0.05
 OFF_CENTRE = 0.003       # m: a seal farther than this from the stick is let go
 # m: a placed stick lands this close to where it was released; it is looked for within
 # this plus the pipeline's expected position error (PlannerConfig.position_error).
@@ -123,6 +126,7 @@ class TaskState:
     avoid: tuple[tuple[float, float], ...] = ()   # sticks never to pick again
     turned: tuple[tuple[float, float], ...] = ()  # sticks turned where they lay, once a turn
     dropped_at: tuple[tuple[float, float], ...] = ()  # where the cup was when a stick was lost
+    seen_before: tuple[tuple[float, float], ...] = ()  # every stick of the last frame (x, y)
     reported: tuple[tuple[str, tuple[float, float]], ...] = ()  # (kind, where): said once
     # Counters the decisions use (never the event log):
     fell_retried: tuple[int, ...] = ()   # placements tried again after their stick fell off
