@@ -451,8 +451,8 @@ def test_the_replans_word_on_a_placement_is_said_once_across_retries(default_sce
 
 def test_towers_that_lost_a_stick_since_the_last_frame_stop_the_build(default_scenario):
     # The lab design's two bottom sticks are built; in this frame the +y one is gone and a
-    # stick seen whole lies on the table 40 mm across the axis from it, where none lay in
-    # the last frame: the towers fell, and the build stops instead of placing on them.
+    # stick lies on the table 40 mm across the axis from it, where none lay in the last
+    # frame: the towers fell, and the build stops instead of placing on them.
     from drake_bridge.perception.detection import DetectedStick
     from drake_bridge.task.receding import MeasuredStick
 

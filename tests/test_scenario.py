@@ -175,6 +175,7 @@ def test_an_untagged_layout_is_explicit_as_drake_reads_and_writes_it():
 
 
 def test_disturbances_are_off_by_default_and_presets_say_every_number():
+    from drake_bridge.lab import STICK_LENGTH
     from drake_bridge.scenario import (
         PRESETS,
         Disturbances,
@@ -183,7 +184,6 @@ def test_disturbances_are_off_by_default_and_presets_say_every_number():
         stick_lengths,
         stick_mass_factors,
     )
-    from drake_bridge.lab import STICK_LENGTH
     s = load_scenario_text("")
     assert all(v == 0 for v in disturbance_values(s.disturbances).values())
     assert disturbed_camera(s) is s.camera and (stick_mass_factors(s, 11) == 1).all()

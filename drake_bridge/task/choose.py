@@ -77,8 +77,8 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
         m, d = fallen
         s = ctx.event(s, t, "bridge_fell",
                       f"placement {index + 1}: built stick {m.placement + 1} (level "
-                      f"{m.level}) is not seen where it was measured, and a stick lies on "
-                      f"the table at the bridge's site, ({d.x:.3f}, {d.y:.3f}) m, "
+                      f"{m.level}) is not seen where it was measured, and a stick lies "
+                      f"beside the bridge's site, ({d.x:.3f}, {d.y:.3f}) m, "
                       f"{1000 * ctx.built_seen(d, s):.0f} mm from every built stick: the "
                       "towers fell; the build stops", index)
         return ctx.stop(s, t, "the towers fell")

@@ -21,7 +21,6 @@ from drake_bridge.task.state import (
     DROP_SEARCH,
     FALL_ZONE,
     FOREIGN_YAW_DEG,
-    SAME_STICK,
     Event,
     Phase,
     PlannerConfig,
@@ -170,19 +169,18 @@ class PlanningContext:
         """(a built stick not seen again, a stick that no built stick explains) when the
         towers have visibly lost a stick since the last frame, else None. Both must hold:
         an uncovered built stick (nothing built on it) seen nowhere near where it was
-        measured (BUILT_MATCH plus the pipeline's expected error), and a stick seen whole
-        within FALL_ZONE of the bridge's site, as far from every built stick, that was not
-        there in the last frame and is not near where one was lost in the carry (those
+        measured (BUILT_MATCH plus the pipeline's expected error), and a stick seen within
+        FALL_ZONE of the bridge's site, as far from every built stick, where none was in
+        the last frame (SAME_STICK) and not near where one was lost in the carry (those
         are picked up or cleared)."""
         if not s.built or not s.seen_before:
             return None
         tol = BUILT_MATCH + self.cfg.position_error
         x0, x1, y0, y1 = self.site
         stray = [d for d in detections.sticks
-                 if len(d.blocks) == 3 and x0 - FALL_ZONE <= d.x <= x1 + FALL_ZONE
+                 if x0 - FALL_ZONE <= d.x <= x1 + FALL_ZONE
                  and y0 - FALL_ZONE <= d.y <= y1 + FALL_ZONE and self.built_seen(d, s) > tol
-                 and not any(math.hypot(d.x - p[0], d.y - p[1]) < SAME_STICK + tol
-                             for p in s.seen_before)
+                 and not any(same_stick((d.x, d.y), p) for p in s.seen_before)
                  and not any(math.hypot(d.x - p[0], d.y - p[1]) < DROP_SEARCH
                              for p in s.dropped_at)]
         if not stray:
