@@ -28,6 +28,7 @@ from drake_bridge.task.state import (
     TaskState,
     same_stick,
     seen_whole,
+    uncovered,
 )
 
 
@@ -186,9 +187,8 @@ class PlanningContext:
         if not stray:
             return None
         for m in s.built:
-            if any(b.level == m.level + 1 and abs(b.y - m.y) < lab.STICK_LENGTH
-                   for b in s.built):
-                continue   # covered: seen off or not at all
+            if not uncovered(m, s.built):
+                continue   # seen off or not at all
             seen = min((math.dist(self.at_height(d, m.level * lab.STICK_HEIGHT), (m.x, m.y))
                         for d in detections.sticks), default=math.inf)
             if seen > tol:

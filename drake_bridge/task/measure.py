@@ -10,7 +10,13 @@ from drake_bridge import lab
 from drake_bridge.perception.system import Detections
 from drake_bridge.task.context import PlanningContext
 from drake_bridge.task.receding import MeasuredStick
-from drake_bridge.task.state import BUILT_SEEN, RELEASE_GATE, SEEN_AGAIN, TaskState
+from drake_bridge.task.state import (
+    BUILT_SEEN,
+    RELEASE_GATE,
+    SEEN_AGAIN,
+    TaskState,
+    uncovered,
+)
 
 
 def measure_last(ctx: PlanningContext, s: TaskState, detections: Detections,
@@ -90,9 +96,7 @@ def _seen_again(ctx: PlanningContext, d, s: TaskState) -> bool:
     whose sticks land 5-15 mm from their release (the lab's) puts a new stick a couple of
     millimetres from where the one below was seen, in towers planned nearly vertical."""
     for m in s.built:
-        covered = any(b.level == m.level + 1 and abs(b.y - m.y) < lab.STICK_LENGTH and
-                      abs(b.x - m.x) < lab.STICK_WIDTH for b in s.built)
-        if not covered and math.dist(ctx.at_height(d, m.level * lab.STICK_HEIGHT),
+        if uncovered(m, s.built) and math.dist(ctx.at_height(d, m.level * lab.STICK_HEIGHT),
                                      (m.x, m.y)) < SEEN_AGAIN:
             return True
     return False

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 from pydrake.trajectories import PiecewisePolynomial
 
+from drake_bridge import lab
 from drake_bridge.motion.primitives import SUCTION_DWELL, MotionLimits, PlannedMove
 from drake_bridge.motion.slide_in import SlideInConfig
 from drake_bridge.task.receding import REQUIRED_MARGIN_MM, Completion, MeasuredStick
@@ -196,3 +197,10 @@ def same_stick(a, b) -> bool:
     one definition the planner's per-stick memory (attempts, turns, sticks to avoid, faults
     said once) uses."""
     return math.hypot(a[0] - b[0], a[1] - b[1]) < SAME_STICK
+
+
+def uncovered(m: MeasuredStick, built) -> bool:
+    """Whether nothing built lies on built stick m (no stick of the level above overlaps
+    it along the axis and across): only such a stick can be seen whole."""
+    return not any(b.level == m.level + 1 and abs(b.y - m.y) < lab.STICK_LENGTH and
+                   abs(b.x - m.x) < lab.STICK_WIDTH for b in built)
