@@ -5,6 +5,7 @@ lies first)."""
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 
 import numpy as np
@@ -427,37 +428,31 @@ def plan_blind_turn(ctx: PlanningContext, s: TaskState, d, index: int, q, t: flo
                        math.hypot(o.x - x, o.y - y) < 2 * reach + TURN_CLEARANCE
                        for o in others)
 
-    may_lie = [StickPose(d.x, d.y, a) for a in np.linspace(45.0, 225.0, 9)]  # before, after
-    if clear_of_unyawed(d.x, d.y) and _clear_to_turn(ctx, d, may_lie, others):
-        found, _ = ctx.placements.plan(StickPose(d.x, d.y, 90.0), (d.x, d.y),
-                                       turn_splits(ctx, here, 90.0, 180.0), here, ctx.design,
-                                       0, q, t, slide_in=False, built=ctx.built_centres(s))
-        if found is not None:
-            s = ctx.event(s, t, "turned_stick",
-                          f"placement {index + 1}: no stick with a yaw is left; the stick at "
-                          f"({d.x:.3f}, {d.y:.3f}) m, which the report's arcsin gives no yaw, "
-                          "is turned 90 deg where it lies to be seen again", index)
-            return start_turn(ctx, s, t, index, d, found), s
-    if any(same_stick((d.x, d.y), a) for a in s.turned):
-        return None, s   # carried or turned once already
-    tried = 0
-    for sx, sy in _table_spots(ctx, d.x, d.y):
-        after = [StickPose(sx, sy, a) for a in np.linspace(135.0, 225.0, 5)]
-        if not clear_of_unyawed(sx, sy) or not _clear_to_turn(ctx, d, after, others):
-            continue
+    def put_downs():   # where it may be put down turned: where it lies, else a free spot
+        may_lie = [StickPose(d.x, d.y, a) for a in np.linspace(45.0, 225.0, 9)]  # before, after
+        if clear_of_unyawed(d.x, d.y) and _clear_to_turn(ctx, d, may_lie, others):
+            yield d.x, d.y
+        if any(same_stick((d.x, d.y), a) for a in s.turned):
+            return   # carried or turned once already
+        free = (p for p in _table_spots(ctx, d.x, d.y) if clear_of_unyawed(*p) and
+                _clear_to_turn(ctx, d, [StickPose(*p, a) for a in np.linspace(135.0, 225.0, 5)],
+                               others))
+        yield from itertools.islice(free, 8)
+
+    for sx, sy in put_downs():
         there = (sx, sy, lab.STICK_HEIGHT)
         found, _ = ctx.placements.plan(StickPose(d.x, d.y, 90.0), (d.x, d.y),
                                        turn_splits(ctx, here, 90.0, 180.0, there), there,
                                        ctx.design, 0, q, t, slide_in=False,
                                        built=ctx.built_centres(s))
-        tried += 1
-        if found is not None:
-            s = ctx.event(s, t, "turned_stick",
-                          f"placement {index + 1}: no stick with a yaw is left; the stick at "
-                          f"({d.x:.3f}, {d.y:.3f}) m, which the report's arcsin gives no yaw, "
-                          f"lies too near others to be turned there: carried to ({sx:.3f}, "
-                          f"{sy:.3f}) m and put down turned 90 deg, to be seen again", index)
-            return start_turn(ctx, s, t, index, d, found, put_xy=(sx, sy)), s
-        if tried >= 8:
-            break
+        if found is None:
+            continue
+        how = ("is turned 90 deg where it lies" if (sx, sy) == (d.x, d.y) else
+               f"lies too near others to be turned there: carried to ({sx:.3f}, {sy:.3f}) m "
+               "and put down turned 90 deg,")
+        s = ctx.event(s, t, "turned_stick",
+                      f"placement {index + 1}: no stick with a yaw is left; the stick at "
+                      f"({d.x:.3f}, {d.y:.3f}) m, which the report's arcsin gives no yaw, "
+                      f"{how} to be seen again", index)
+        return start_turn(ctx, s, t, index, d, found, put_xy=(sx, sy)), s
     return None, s
