@@ -254,37 +254,38 @@ def _robust(p, friction, error_mm, probability, units, tapers, stages, delta_tol
 
 
 def _profile_results(p, spine, friction, error_mm, probability, samples, seed, tapers,
-                     delta_tol, results) -> None:
-    """Append the profile's best design (or why it has none) to results, and the longer
-    one that stands only when finished if there is one."""
+                     delta_tol, limits: dict) -> list[ProfileResult]:
+    """The profile's best design (or why it has none) and the longer one that stands only
+    when finished if there is one, each with the profile's span limits."""
     if not p.top_counterweights and not p.side_level:
         c = spine.candidates.get("separated" if p.separated else "touching")
-        results.append(ProfileResult(p.name, *(c[:3] if c else (None,) * 3), c is not None,
-                                     "" if c else "no design meets the requirement",
-                                     spine.design if c and c[0] == spine.span_mm else None))
-        return
+        return [ProfileResult(p.name, *(c[:3] if c else (None,) * 3), c is not None,
+                              "" if c else "no design meets the requirement",
+                              spine.design if c and c[0] == spine.span_mm else None, **limits)]
     units = unit_errors(BridgeDesign("", _placements(p, [0.0] * p.levels, None if not
                                      p.top_counterweights else 0.0)), samples, seed)
     found = _robust(p, friction, error_mm, probability, units, tapers, True, delta_tol)
     if found is not None:
         d, ps = found
-        results.append(ProfileResult(p.name, d.span_mm(), build_margin(d, friction), ps,
-                                     True, design=d))
+        results = [ProfileResult(p.name, d.span_mm(), build_margin(d, friction), ps, True,
+                                 design=d, **limits)]
     else:
-        results.append(ProfileResult(p.name, None, None, None, False,
-                                     "no arrangement stands while it is built"))
+        results = [ProfileResult(p.name, None, None, None, False,
+                                 "no arrangement stands while it is built", **limits)]
     finished = _robust(p, friction, error_mm, probability, units, tapers, False,
                        delta_tol)
     if finished is None:
         if not results[-1].buildable:
             results[-1].reason = "no arrangement stands even when finished"
-        return
+        return results
     d, ps = finished
     why = falling_stage(d, friction)
     if why and (found is None or d.span_mm() > found[0].span_mm()):
         # Longer when only the finished structure has to stand: the build order's cost.
         results.append(ProfileResult(f"{p.name} (finished only)", d.span_mm(),
-                                     build_margin(d, friction), ps, False, why, design=d))
+                                     build_margin(d, friction), ps, False, why, design=d,
+                                     **limits))
+    return results
 
 
 def longest_design(n_sticks: int = 11, friction: float = 0.0, error_mm: float = 2.0,
@@ -304,11 +305,8 @@ def longest_design(n_sticks: int = 11, friction: float = 0.0, error_mm: float = 
             results.append(ProfileResult(p.name, None, None, None, False,
                                          "no arrangement stands even when finished", **limits))
             continue
-        first = len(results)
-        _profile_results(p, spine, friction, error_mm, probability, samples, seed, tapers,
-                         delta_tol, results)
-        for k in range(first, len(results)):
-            results[k] = dataclasses.replace(results[k], **limits)
+        results += _profile_results(p, spine, friction, error_mm, probability, samples, seed,
+                                    tapers, delta_tol, limits)
     buildable = [r for r in results if r.buildable and r.span_mm is not None]
     best = max(buildable, key=lambda r: r.span_mm)
     design = best.design if best.design is not None else spine.design
