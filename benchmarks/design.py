@@ -27,10 +27,11 @@ from drake_bridge.design.bridge import harmonic_design, lab_design
 from drake_bridge.design.optimizer import optimal_design_cached
 from drake_bridge.design.robustness import perturbed_placements
 from drake_bridge.design.stability import analyze, analyze_build, build_stands
-from drake_bridge.sessions.physical_check import simulate_placed
-
-SIM_FRICTION = 0.5  # models/stick.sdf and models/lab_table.sdf
-SIM_INSET_MM = 0.5  # the corner spheres' radius in models/stick.sdf
+from drake_bridge.sessions.physical_check import (
+    SIM_FRICTION,
+    SIM_INSET_MM,
+    simulate_placed,
+)
 
 
 def timed(fn, repeat=5) -> float:

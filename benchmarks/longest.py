@@ -33,10 +33,12 @@ from drake_bridge.design.stability import analyze, build_stands
 from drake_bridge.jsonio import dumps
 from drake_bridge.outputs import write_text
 from drake_bridge.scenario import load_scenario
-from drake_bridge.sessions.physical_check import ORDERS, simulate_placed
-
-SIM_INSET_MM = 0.5  # the corner spheres' radius in models/stick.sdf (benchmarks/design.py)
-SIM_FRICTION = 0.5  # models/stick.sdf and models/lab_table.sdf
+from drake_bridge.sessions.physical_check import (
+    ORDERS,
+    SIM_FRICTION,
+    SIM_INSET_MM,
+    simulate_placed,
+)
 
 
 def _predictions(placed) -> dict:

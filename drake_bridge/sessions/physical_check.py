@@ -26,6 +26,11 @@ from drake_bridge.station import resting_station
 from drake_bridge.station.placement import place_stick, place_sticks, stick_positions
 
 STANDS_MM = 2.0  # a stick that moves more than this has not stood
+# The simulated sticks as the analysis sees them: their friction (models/stick.sdf and
+# models/lab_table.sdf) and how far inside a stick's edges its corner spheres put every
+# contact point (their radius in models/stick.sdf).
+SIM_FRICTION = 0.5
+SIM_INSET_MM = 0.5
 SETTLE_S = 0.3   # s each stick rests before the next (the build's settling after a release)
 ORDERS = ("built", "together")
 
