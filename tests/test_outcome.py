@@ -56,6 +56,23 @@ def test_errors_are_measured_against_the_design():
     assert not math.isnan(o.achieved_margin_mm)
 
 
+def test_a_stick_is_matched_to_and_measured_from_the_target_it_was_placed_for():
+    # The receding horizon moved placement 3 (level 2) 15 mm from its design offset and
+    # every stick landed 6 mm along the axis from its target (the lab's pipeline, regrasping:
+    # measured). Against the design that stick is 21 mm off, past the match; against its
+    # committed target, 6 mm, like the others.
+    design = get_design("lab")
+    committed = [(x, y + (0.015 if i == 2 else 0.0), z, yaw)
+                 for i, (x, y, z, yaw) in enumerate(design.world_targets())]
+    poses = [RigidTransform(RotationMatrix.MakeZRotation(yaw), [x, y + 0.006, z])
+             for x, y, z, yaw in committed]
+    assert measure_outcome(design, poses, still(11)).placements[2].achieved is None
+    o = measure_outcome(design, poses, still(11), targets=committed)
+    assert o.sticks_placed == 11 and o.levels == 6
+    assert all(p.error_mm == pytest.approx(6.0) for p in o.placements)
+    assert o.placements[2].design[1] == pytest.approx(design.world_targets()[2][1])
+
+
 def test_a_partial_build_does_not_stand_as_a_bridge():
     """Four of eleven sticks placed and still: what was placed stands (two levels), but the
     bridge does not (the report used to say `stands: true, levels: 0` for one stick)."""

@@ -357,9 +357,11 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
     plant_context = plant.GetMyContextFromRoot(context)
     settling = h.recorder.GetOutputPort("settling").Eval(h.recorder.GetMyContextFromRoot(context))
     poses = plant_stick_poses(plant, plant_context, h.station.models)
-    outcome = measure_outcome(design, poses, settling, options.planner.friction, start_poses,
-                              stick_lengths(scenario, len(poses)))
     records = {r.placement: r for r in status.records}
+    committed = [records[i].target_xyz_yaw_rad if i in records else None
+                 for i in range(len(design.placements))]
+    outcome = measure_outcome(design, poses, settling, options.planner.friction, start_poses,
+                              stick_lengths(scenario, len(poses)), committed)
     placements = []
     for po in outcome.placements:
         r = records.get(po.placement)

@@ -26,6 +26,7 @@ from drake_bridge.design.stability import analyze, build_margin
 
 MOVE_LIMIT_MM = 2.0       # a standing bridge moves less than this in the settling window
 MATCH_XY = 0.02           # m: a stick this close to a placement's target is that placement
+#                           (its committed target: the receding horizon moves them)
 MATCH_Z = 0.008           # m: ... and at its level's height
 TABLE_TOUCH = 0.002       # m: a stick whose lowest point is this close to the table is on it
 # m: a stick this close to where it lay at the start was never moved (a build's own picks
@@ -87,7 +88,7 @@ class PlacementOutcome:
     design: tuple[float, float, float, float]        # x, y, z (m), yaw (deg)
     achieved: tuple[float, float, float, float] | None
     stick: int | None                                # plant stick index
-    error_mm: float = math.nan                       # horizontal distance to the design
+    error_mm: float = math.nan                       # horizontal distance to its target
     height_error_mm: float = math.nan
     yaw_error_deg: float = math.nan
 
@@ -124,14 +125,20 @@ def _yaw_deg(X: RigidTransform) -> float:
 def measure_outcome(design: BridgeDesign, stick_poses: list[RigidTransform],
                     settling: Settling, friction: float = 0.0,
                     start_poses: list[RigidTransform] | None = None,
-                    lengths: list[float] | None = None) -> Outcome:
+                    lengths: list[float] | None = None, targets=None) -> Outcome:
     """The outcome from the sticks' final poses and the settling record (module docstring).
     `start_poses`: where each stick lay when the build began; one still there (within
     UNMOVED) was never touched and has not fallen, even inside the bridge's site.
     `lengths`: each stick's true length in m (the scenario's; default nominal): the span is
-    measured to the sticks' real ends."""
+    measured to the sticks' real ends. `targets`: each placement's committed target (x, y,
+    z, yaw rad), None where it was not placed (default: the design's): the receding
+    horizon moves a placement from its design offset, and the pipeline's error moves the
+    whole build with it; a stick is matched to, and its error measured from, the target it
+    was placed for."""
     lengths = [lab.STICK_LENGTH] * len(stick_poses) if lengths is None else list(lengths)
-    targets = design.world_targets()
+    designed = design.world_targets()
+    targets = [c if c is not None else w for c, w in
+               zip(targets if targets is not None else [None] * len(designed), designed)]
     pairs = sorted((math.hypot(X.translation()[0] - t[0], X.translation()[1] - t[1]), i, k)
                    for i, t in enumerate(targets) for k, X in enumerate(stick_poses)
                    if abs(X.translation()[2] - t[2]) < MATCH_Z)
@@ -140,18 +147,19 @@ def measure_outcome(design: BridgeDesign, stick_poses: list[RigidTransform],
         if dist < MATCH_XY and i not in match and k not in match.values():
             match[i] = k
     placements = []
-    for i, (p, t) in enumerate(zip(design.placements, targets)):
-        d = (t[0], t[1], t[2], math.degrees(t[3]))
+    for i, (p, t, w) in enumerate(zip(design.placements, targets, designed)):
+        d = (w[0], w[1], w[2], math.degrees(w[3]))
         k = match.get(i)
         if k is None:
             placements.append(PlacementOutcome(i, p.level, d, None, None))
             continue
         X = stick_poses[k]
         a = (*map(float, X.translation()), _yaw_deg(X))
-        yaw_err = abs((a[3] - d[3] + 90) % 180 - 90)  # a stick is symmetric end for end here
+        # a stick is symmetric end for end here
+        yaw_err = abs((a[3] - math.degrees(t[3]) + 90) % 180 - 90)
         placements.append(PlacementOutcome(i, p.level, d, a, k,
-                                           1000 * math.hypot(a[0] - d[0], a[1] - d[1]),
-                                           1000 * (a[2] - d[2]), yaw_err))
+                                           1000 * math.hypot(a[0] - t[0], a[1] - t[1]),
+                                           1000 * (a[2] - t[2]), yaw_err))
     placed = [po for po in placements if po.stick is not None]
     # Sticks on the table at the bridge site that are not a bottom placement have fallen.
     bottom = {po.stick for po in placed if po.level == 1}
