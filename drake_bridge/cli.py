@@ -243,12 +243,13 @@ def _design_name(name: str) -> str:
 
 
 def _build(args) -> int:
-    from drake_bridge.task.build import BuildOptions, run_build
+    from drake_bridge.task.build import REGRASP, BuildOptions, run_build
 
     design = _design_name(args.design)
     options = BuildOptions(method=_perception_method(args.method),
                            calibration=_calibration_kind(args.calibration), loop=_loop(args.loop),
-                           design_error_mm=args.design_error_mm)
+                           design_error_mm=args.design_error_mm,
+                           regrasp=_one_of(args.regrasp, REGRASP, "--regrasp"))
     if args.html and not args.out:
         raise UsageError("--html needs --out (the folder replay.html is written to)")
     scenario = _scenario_of(args)
@@ -514,6 +515,11 @@ def make_parser() -> argparse.ArgumentParser:
                           "(default lab)")
     _pipeline_options(bld)
     _loop_option(bld)
+    bld.add_argument("--regrasp", default="auto",
+                     help="on | off | auto: put every stick down at one spot first and pick it "
+                          "from there, so that the camera's error is the same for every stick "
+                          "(auto: where the pipeline's error could tip a stick off the one "
+                          "below, closed loop only; default auto)")
     bld.add_argument("--design-error-mm", type=float, default=None, metavar="MM",
                      help="the placement error (+-MM, uniform) the optimal or longest design is "
                           "made robust to at 95 %%, in [0.5, 30] (default: the pipeline's "

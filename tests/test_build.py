@@ -147,6 +147,27 @@ def test_the_optimal_design_follows_the_pipelines_expected_error(default_scenari
     assert asked[-1] == 4.0
 
 
+def test_the_regrasp_is_on_where_the_pipelines_error_could_tip_a_stick(default_scenario):
+    """auto: on for the lab's calibration (two sticks each 12-16 mm off, in opposite
+    directions, are half a width apart), off for the full one; closed loop only."""
+    from drake_bridge.perception.calibration import expected_position_error
+    from drake_bridge.sessions.calibration import calibration_for
+    from drake_bridge.task.build import BuildOptions, regrasp_needed
+
+    def error(method, kind):
+        return expected_position_error(calibration_for(default_scenario, kind), method)
+
+    assert regrasp_needed(error("lab", "lab")) and regrasp_needed(error("robust", "lab"))
+    assert not regrasp_needed(error("lab", "full")) and not regrasp_needed(error("robust", "full"))
+    design = lab_design()
+    for options, on in ((BuildOptions(method="lab", calibration="lab"), True),
+                        (BuildOptions(method="lab", calibration="lab", loop="open"), False),
+                        (BuildOptions(method="lab", calibration="lab", regrasp="off"), False),
+                        (BuildOptions(regrasp="on"), True), (BuildOptions(), False)):
+        h = build_diagram(default_scenario, design, options)
+        assert h.planner.context.cfg.regrasp is on, options
+
+
 def test_a_design_error_is_checked_and_only_for_the_optimal_design(default_scenario):
     from drake_bridge.errors import UsageError
     from drake_bridge.task.build import BuildOptions, resolve_design

@@ -159,7 +159,10 @@ def test_build_bad_options_get_one_line_errors(tmp_path):
                           (["--html"], "--html needs --out"),
                           (["--perception", "hough"], "--perception must be one of robust, lab"),
                           (["--calibration", "none"], "--calibration must be one of lab, full"),
-                          (["--loop", "half"], "--loop must be one of closed, open")):
+                          (["--loop", "half"], "--loop must be one of closed, open"),
+                          (["--regrasp", "always"], "--regrasp must be one of auto, on, off"),
+                          (["--regrasp", "on", "--loop", "open"],
+                           "(--regrasp) 'on' needs the closed loop")):
         result = run_cli("build", *args)
         assert result.returncode == 2, result.stderr
         assert message in result.stderr and "Traceback" not in result.stderr

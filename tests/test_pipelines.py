@@ -30,6 +30,19 @@ def test_a_three_stick_bridge_stands_with_the_labs_pipeline(default_scenario, me
                for i, r in enumerate(replans))
     if loop == "closed":   # measured: the prefix it re-planned on grows by one each time
         assert [len(r["measured_prefix_y_mm"]) for r in replans] == [0, 1, 2]
+    # The lab's calibration (16.2 mm expected error) regrasps in the closed loop: every
+    # stick is put down at the one spot first and placed from there with the same turn,
+    # so the three land with the same offset (within what the arm adds to it).
+    regrasped = calibration == "lab" and loop == "closed"
+    assert report.regrasp is regrasped
+    kinds = [e["kind"] for e in report.events]
+    assert kinds.count("regrasp") == (3 if regrasped else 0) and \
+        kinds.count("regrasp_spot") == regrasped
+    if regrasped:
+        import numpy as np
+        offsets = np.array([[p["achieved"]["x"] - p["target"]["x"],
+                             p["achieved"]["y"] - p["target"]["y"]] for p in report.placements])
+        assert np.ptp(1000 * offsets, axis=0).max() <= 2 * ARM_MM, offsets
 
 
 def test_a_camera_bumped_after_its_calibration_is_found_by_the_markers(default_scenario,

@@ -476,3 +476,65 @@ def test_towers_that_lost_a_stick_since_the_last_frame_stop_the_build(default_sc
                        seen_before=seen)
         assert "bridge_fell" not in [e.kind for e in s.events]
         assert s.phase is Phase.EXECUTE
+
+
+def test_a_regrasping_build_puts_each_stick_down_at_one_spot_first_and_places_it_from_there(
+        default_scenario):
+    from drake_bridge.perception.detection import DetectedStick
+    from drake_bridge.robot import base_radius
+    from drake_bridge.task.state import REGRASP_TURN_DEG, PlannerConfig
+
+    # The lab's pipeline (its expected error, 16.2 mm), regrasping. At the first frame the
+    # spot is chosen on the arm's side of the bridge, clear of every stick by the error a
+    # stick put there may land with; the nearest stick is put down there along the x axis.
+    cfg = PlannerConfig(position_error=0.0162, regrasp=True, yaw_trusted_deg=18.0)
+    sticks = [DetectedStick(0.06, -0.18, 0.0125, 10.0, 1.0),
+              DetectedStick(0.14, 0.00, 0.0125, -5.0, 1.0)]
+    planner, q_home = home_planner(default_scenario, get_design("lab"), cfg)
+    s = _plan_from(default_scenario, "lab", sticks, config=cfg)
+    (spot_event,) = [e for e in s.events if e.kind == "regrasp_spot"]
+    spot = s.regrasp_xy
+    ctx = planner.context
+    x0, x1, y0, y1 = ctx.site
+    assert all(base_radius(ctx.kin, spot[0], spot[1]) < base_radius(ctx.kin, x, y)
+               for x in (x0, x1) for y in (y0, y1))
+    room = 0.005 + 0.006 + 0.0162
+    assert all(math.hypot(d.x - spot[0], d.y - spot[1]) > room + 0.0125 for d in sticks)
+    assert s.cycle.kind == "regrasp" and s.cycle.stick_xy == (0.14, 0.0)  # nearest the spot
+    place = [w for w in s.sent[-1].move.waypoints if w.label == "place"][0]
+    assert place.X_WT[:2, 3] == pytest.approx(spot, abs=1e-6)
+    # Seen at the spot (the camera's error there: 6 mm), it is placed from there, the cup
+    # turning +90 deg (always the same turn: the same offset from the cup on every stick).
+    seen = DetectedStick(spot[0] - 0.006, spot[1] + 0.002, 0.0125, 1.5, 1.0)
+    s3 = _place_from_spot(default_scenario, cfg, spot, [sticks[0], seen])
+    assert s3.cycle.kind == "place" and s3.cycle.stick_xy == (seen.x, seen.y)
+    yaws = [math.degrees(math.atan2(w.X_WT[1, 0], w.X_WT[0, 0]))
+            for w in s3.sent[-1].move.waypoints if w.label in ("pick", "place")]
+    assert (yaws[1] - yaws[0]) % 360.0 == pytest.approx(REGRASP_TURN_DEG, abs=5.0)
+
+
+def _place_from_spot(default_scenario, cfg, spot, detections):
+    from drake_bridge.perception.system import Detections
+    from drake_bridge.station.arm_controller import hold_trajectory
+    from drake_bridge.task.state import TaskState
+
+    planner, q_home = home_planner(default_scenario, get_design("lab"), cfg)
+    state = TaskState(Phase.OBSERVE, hold_trajectory(q_home), regrasp_xy=spot,
+                      regrasp_tried=True)
+    return observe_and_plan(planner.context, state, Detections(1.0, 1, tuple(detections)),
+                            q_home, 1.0)
+
+
+def test_no_clear_spot_for_the_regrasp_places_every_stick_as_it_lies(default_scenario):
+    from drake_bridge.perception.detection import DetectedStick
+    from drake_bridge.task.state import PlannerConfig
+
+    # A pipeline whose sticks may land 0.3 m off: no table spot on the arm's side keeps
+    # that clear of three sticks spread over the table; said once, and the nearest stick
+    # is placed as it lies.
+    cfg = PlannerConfig(position_error=0.3, regrasp=True)
+    sticks = [DetectedStick(x, y, 0.0125, 10.0, 1.0)
+              for x, y in ((0.06, -0.18), (0.15, 0.35), (0.10, 0.10))]
+    s = _plan_from(default_scenario, "lab", sticks, config=cfg)
+    assert [e.kind for e in s.events].count("regrasp_skipped") == 1
+    assert s.regrasp_xy == () and s.cycle.kind == "place"

@@ -1,6 +1,7 @@
 """The receding-horizon re-solve: keep the design, shift only to keep the margin."""
 
 from planner_helpers import as_built
+from pytest import approx
 
 from drake_bridge.design import get_design
 from drake_bridge.design.bridge import BridgeDesign
@@ -112,3 +113,29 @@ def test_sticks_measured_far_into_each_other_are_touching_not_a_collapse():
     assert abs(a.y_mm - b.y_mm) == 75.0
     c = reoptimize(design, built, 10)
     assert c.robust and c.margin_mm > 5.0
+
+
+def test_a_stick_seen_within_the_cameras_error_of_its_aim_is_taken_where_it_was_aimed():
+    import dataclasses
+
+    from drake_bridge.task.receding import reoptimize
+
+    # Regrasping with the lab's calibration every stick lands ~1 mm from one common offset
+    # while the camera sees it up to 16 mm off: the level-2 stick seen 12 mm outward (which
+    # without a deadband moves the next placement, as above) is taken where it was aimed,
+    # and the rest keeps the design. Seen 20 mm off, beyond the camera's error, it is used.
+    design = get_design("lab")
+
+    def aimed(errors_mm):
+        return [dataclasses.replace(b, aimed_y=b.y - e / 1000)
+                for b, e in zip(as_built(design, errors_mm), errors_mm)]
+
+    seen = aimed([0.0, 0.0, 12.0, 0.0])
+    assert [p.y_mm for p in measured_placements(design, seen, deadband_mm=16.2)] == \
+        [p.y_mm for p in measured_placements(design, aimed([0.0] * 4))]
+    c = reoptimize(design, seen, 4, deadband_mm=16.2)
+    assert c.shift_mm(design) == 0.0 and c.prefix_y_mm[2] == approx(design.placements[2].y_mm)
+    assert reoptimize(design, seen, 4).shift_mm(design) != 0.0
+    far = aimed([0.0, 0.0, 20.0, 0.0])
+    assert measured_placements(design, far, deadband_mm=16.2)[2].y_mm == \
+        approx(design.placements[2].y_mm + 20.0)

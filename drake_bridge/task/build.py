@@ -22,6 +22,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 
+from drake_bridge import lab
 from drake_bridge.design import get_design
 from drake_bridge.design.bridge import BridgeDesign
 from drake_bridge.errors import DesignError, ScenarioError, UsageError
@@ -53,6 +54,16 @@ from drake_bridge.visualization import rgb_array
 PERCEPTION_RATE_HZ = 4.0  # while the planner looks; no frames otherwise
 MAX_SIM_TIME_S = 600.0
 LOOPS = ("closed", "open")
+REGRASP = ("auto", "on", "off")
+
+
+def regrasp_needed(position_error: float) -> bool:
+    """Whether a pipeline whose sticks land up to `position_error` (m) from their targets
+    needs the regrasp spot: two sticks picked where the camera saw them, each that far off
+    in opposite directions, can land half a stick's width apart across the axis, where
+    the upper one tips off the lower. (lab + lab 16.2 and robust + lab 12.1 mm: yes; lab +
+    full 5.3 and robust + full 0.8 mm: no.)"""
+    return 2 * position_error >= lab.STICK_WIDTH / 2
 
 
 @dataclass
@@ -66,6 +77,9 @@ class BuildOptions:
     # cup (VacuumFaultSpec), between perception and the planner (DetectionOffsetSpec).
     faults: tuple[VacuumFaultSpec | DetectionOffsetSpec, ...] = ()
     loop: str = "closed"              # closed | open (the lab's: one frame, nothing measured)
+    # Every stick put down at one spot first and picked from there (PlannerConfig.regrasp):
+    # on | off | auto (on where regrasp_needed, closed loop only).
+    regrasp: str = "auto"
     # The placement error (mm, uniform +-) the `optimal` design is made robust to at 95 %;
     # None: the pipeline's expected error (design_error_mm), at least the +-2 mm default.
     design_error_mm: float | None = None
@@ -73,11 +87,15 @@ class BuildOptions:
     def __post_init__(self):
         from drake_bridge.perception.calibration import KINDS
         from drake_bridge.perception.detection import METHODS
-        for name, allowed in (("method", METHODS), ("calibration", KINDS), ("loop", LOOPS)):
+        for name, allowed in (("method", METHODS), ("calibration", KINDS), ("loop", LOOPS),
+                              ("regrasp", REGRASP)):
             value = getattr(self, name)
             if value not in allowed:
                 raise UsageError(f"BuildOptions.{name} must be one of {', '.join(allowed)}; "
                                  f"got {value!r}")
+        if self.regrasp == "on" and self.loop == "open":
+            raise UsageError("BuildOptions.regrasp (--regrasp) 'on' needs the closed loop (the "
+                             "stick is seen again at the regrasp spot); got --loop open")
         e = self.design_error_mm
         if e is not None and not (isinstance(e, (int, float)) and
                                   DESIGN_ERROR_RANGE_MM[0] <= e <= DESIGN_ERROR_RANGE_MM[1]):
@@ -187,9 +205,12 @@ def build_diagram(scenario: Scenario, design: BridgeDesign, options: BuildOption
     builder.Connect(station.lens.GetOutputPort("image"), perception.get_input_port(0))
     centre = camera_centre(calibration, camera_fx(cam))
     # The planner looks for what it placed as far as this pipeline may be off.
+    error = expected_position_error(calibration, options.method)
     planner_config = dataclasses.replace(
-        options.planner, position_error=expected_position_error(calibration, options.method),
-        loop=options.loop, yaw_trusted_deg=YAW_TRUSTED_DEG[options.method])
+        options.planner, position_error=error, loop=options.loop,
+        yaw_trusted_deg=YAW_TRUSTED_DEG[options.method],
+        regrasp=options.loop == "closed" and (
+            options.regrasp == "on" or (options.regrasp == "auto" and regrasp_needed(error))))
     planner = builder.AddNamedSystem("bridge_planner", BridgePlanner(
         scenario, design, centre, planner_config, progress))
     detections = perception.GetOutputPort("detections")
@@ -247,6 +268,7 @@ class BuildReport:
     files: dict = field(default_factory=dict)
     placed_stand: bool = False   # what was placed stands (`stands`: the whole bridge does)
     loop: str = "closed"         # closed (every placement measured) | open (the lab's)
+    regrasp: bool = False        # every stick put down at the regrasp spot first
     # Every trajectory sent to the arm (PlannedMove, the way home included), in order;
     # written to moves.json beside report.json, not into it.
     moves: list = field(default_factory=list, repr=False, compare=False)
@@ -395,7 +417,7 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
         outcome.predicted_margin_mm, outcome.achieved_margin_mm, outcome.max_move_mm,
         dataclasses.asdict(h.calibration.report), options.method,
         placed_stand=outcome.placed_stand, loop=options.loop,
-        moves=[m.move for m in status.sent])
+        regrasp=h.planner.context.cfg.regrasp, moves=[m.move for m in status.sent])
     if out_dir is not None:
         from drake_bridge.task.figures import write_figures
         report.files = write_figures(Path(out_dir), h, context, design, outcome, first_frame,

@@ -201,7 +201,8 @@ def _failure_kind(report) -> str:
     if not report.stands and report.sticks_placed == report.sticks_total:
         return "fell"
     faults = [e["kind"] for e in report.events
-              if e["kind"] not in ("slide_in", "replanned", "no_robust_completion")]
+              if e["kind"] not in ("slide_in", "replanned", "no_robust_completion",
+                                   "regrasp_spot", "regrasp")]
     return faults[-1] if faults else ("fell" if not report.stands else "incomplete")
 
 

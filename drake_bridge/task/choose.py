@@ -30,6 +30,9 @@ from drake_bridge.task.state import (
     CLEAR_GRID,
     FALL_ZONE,
     MAX_TURNS,
+    REGRASP_TURN_DEG,
+    REGRASP_YAW_DEG,
+    RELEASE_GATE,
     TURN_CLEARANCE,
     TURN_STEPS_DEG,
     Phase,
@@ -125,9 +128,56 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
                       f"{target.margin_mm:.2f} mm margin (design offsets: "
                       f"{target.design_margin_mm:.2f} mm); the later ones moved "
                       f"{max(map(abs, moved), default=0.0):.1f} mm at most", index)
-    x, y, z, yaw = target_pose(ctx.design, target.next)
+    planned, s = _plan_next(ctx, s, detections.sticks, target, index, q, t)
+    if planned is not None:
+        return planned
+    s = ctx.event(s, t, "no_stick",
+                    f"placement {index + 1}: no detected stick can be picked and placed there",
+                    index)
+    return ctx.stop(s, t, f"no stick left for placement {index + 1}")
+
+
+def _plan_next(ctx: PlanningContext, s: TaskState, sticks, target: Completion, index: int,
+               q, t: float):
+    """The next move for placement `index`: (the new state in 'execute', s) or (None, s).
+    Regrasping (PlannerConfig.regrasp), a stick at the regrasp spot is placed from there
+    (with the cup turning REGRASP_TURN_DEG); with none there, one is put down there
+    first. Without a spot, or when nothing plans that way, a stick is placed as it lies."""
+    if ctx.cfg.regrasp and ctx.cfg.loop == "closed" and not s.regrasp_tried:
+        s = choose_regrasp_spot(ctx, s, sticks, t)
+    if not s.regrasp_xy:
+        return _plan_from(ctx, s, sticks, sticks, target, index, q, t, "direct")
+    gate = ctx.cfg.regrasp_gate()
+    spot = s.regrasp_xy
+    at_spot = sorted((d for d in sticks if math.dist((d.x, d.y), spot) < gate),
+                     key=lambda d: math.dist((d.x, d.y), spot))
+    if not at_spot:
+        planned, s = _plan_from(ctx, s, sticks, sticks, target, index, q, t, "stage")
+        if planned is not None:
+            return planned, s
+        s = _say_once(ctx, s, t, "regrasp_skipped",
+                      f"placement {index + 1}: no stick can be put down at the regrasp spot;"
+                      " one is placed as it lies", index)
+        return _plan_from(ctx, s, sticks, sticks, target, index, q, t, "direct")
+    # (Every detection there: the report's method can see one stick as two.)
+    planned, s = _plan_from(ctx, s, at_spot, sticks, target, index, q, t, "from_spot")
+    if planned is not None:
+        return planned, s
+    s = _say_once(ctx, s, t, "regrasp_skipped",
+                  f"placement {index + 1}: the stick at the regrasp spot cannot be placed "
+                  "from there; another is placed as it lies", index)
+    return _plan_from(ctx, s, [d for d in sticks if all(d is not a for a in at_spot)], sticks,
+                      target, index, q, t, "direct")
+
+
+def _plan_from(ctx: PlanningContext, s: TaskState, sticks, all_sticks, target: Completion,
+               index: int, q, t: float, mode: str):
+    """The first of `sticks` that plans, nearest first (nearest the target; "stage": nearest
+    the regrasp spot): as it lies ("direct"), put down at the regrasp spot ("stage"), from
+    the spot ("from_spot"); else one turned where it lies first (to be read true, or to be
+    placed). (the new state in 'execute', s) or (None, s)."""
     candidates, unyawed, untrusted = [], [], []
-    for d in detections.sticks:
+    for d in sticks:
         xy = (d.x, d.y)
         if ctx.on_bridge(d, s) and not ctx.lost_on_site(d, s):
             continue
@@ -150,48 +200,57 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
             untrusted.append(d)
             continue
         candidates.append(d)
+    x, y = s.regrasp_xy if mode == "stage" else target_pose(ctx.design, target.next)[:2]
     near = lambda d: math.hypot(d.x - x, d.y - y)  # noqa: E731
+    others = all_sticks
     candidates.sort(key=near)
     unyawed.sort(key=near)
     untrusted.sort(key=near)
+    def place(d):   # as it lies, or (stage) to the regrasp spot first
+        if mode == "stage":
+            return plan_regrasp(ctx, s, d, index, q, t, others)
+        if mode == "from_spot":
+            planned, s2 = plan_cycle(ctx, s, d, target, index, q, t, REGRASP_TURN_DEG)
+            if planned is not None:
+                return planned, s2
+        return plan_cycle(ctx, s, d, target, index, q, t)
+
     for d in candidates:
-        planned, s = plan_cycle(ctx, s, d, target, index, q, t)
+        planned, s = place(d)
         if planned is not None:
-            return planned
+            return planned, s
     for d in untrusted:  # read where the method's yaw is biased: turned to read true
         if sum(same_stick((d.x, d.y), a) for a in s.turned) >= MAX_TURNS:
             continue
-        planned, s = plan_align(ctx, s, d, index, q, t, detections.sticks)
+        planned, s = plan_align(ctx, s, d, index, q, t, others)
         if planned is not None:
-            return planned
+            return planned, s
     for d in untrusted:  # none turns: used as read, the lab's way
-        planned, s = plan_cycle(ctx, s, d, target, index, q, t)
+        planned, s = place(d)
         if planned is not None:
-            return planned
+            return planned, s
     candidates += untrusted
-    for d in candidates:  # none places as it lies: turn one where it lies first
+    for d in candidates if mode != "stage" else ():  # none places as it lies: turn one
+        #                                              where it lies first
         if sum(same_stick((d.x, d.y), a) for a in s.turned) >= MAX_TURNS:
             continue
-        planned, s = plan_turn(ctx, s, d, target, index, q, t, detections.sticks)
+        planned, s = plan_turn(ctx, s, d, target, index, q, t, others)
         if planned is not None:
-            return planned
+            return planned, s
     for d in unyawed:  # none at all: turn one the report's arcsin could not yaw (the
         #                closed loop sees it again; the open loop could not)
         if sum(same_stick((d.x, d.y), a) for a in s.turned) >= MAX_TURNS:
             continue
-        planned, s = plan_blind_turn(ctx, s, d, index, q, t, detections.sticks)
+        planned, s = plan_blind_turn(ctx, s, d, index, q, t, others)
         if planned is not None:
-            return planned
-    s = ctx.event(s, t, "no_stick",
-                    f"placement {index + 1}: no detected stick can be picked and placed there",
-                    index)
-    return ctx.stop(s, t, f"no stick left for placement {index + 1}")
+            return planned, s
+    return None, s
 
 
-def _table_spots(ctx: PlanningContext, x: float, y: float):
+def _table_spots(ctx: PlanningContext, x: float, y: float, s: TaskState | None = None):
     """Spots on the table where random layouts put sticks to pick, nearest (x, y) first,
-    FALL_ZONE and more out of the bridge's site and where a top-down pick does not fold the arm
-    onto its base."""
+    FALL_ZONE and more out of the bridge's site, where a top-down pick does not fold the arm
+    onto its base, and where a stick of any yaw keeps off the regrasp spot (of s)."""
     x0, x1, y0, y1 = Random().region
     spots = [(float(sx), float(sy)) for sx in np.arange(x0, x1 + 1e-9, CLEAR_GRID)
              for sy in np.arange(y0, y1 + 1e-9, CLEAR_GRID)]
@@ -202,6 +261,8 @@ def _table_spots(ctx: PlanningContext, x: float, y: float):
                 site[2] - FALL_ZONE <= sy <= site[3] + FALL_ZONE:
             continue
         if base_radius(ctx.kin, sx, sy) < MIN_PICK_RADIUS + 0.02:
+            continue
+        if s is not None and s.regrasp_xy and _spot_gap(ctx, s, sx, sy, math.nan) < 0.0:
             continue
         yield sx, sy
 
@@ -216,7 +277,7 @@ def plan_clear(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, o
     px, py = ctx.at_height(d, top_z)
     built = ctx.built_centres(s)
     tried = 0
-    for sx, sy in _table_spots(ctx, px, py):
+    for sx, sy in _table_spots(ctx, px, py, s):
         footprint = StickPose(sx, sy, d.yaw_deg)
         if not stick_fits(footprint, ctx.scenario.markers) or any(
                 footprint_gap(footprint, StickPose(o.x, o.y, o.yaw_deg)) < TURN_CLEARANCE
@@ -246,8 +307,9 @@ def plan_clear(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, o
 
 
 def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: Completion, index: int, q,
-               t: float):
-    """(the new state in 'execute', s) if the stick could be planned, else (None, s)."""
+               t: float, turn_deg: float | None = None):
+    """(the new state in 'execute', s) if the stick could be planned, else (None, s).
+    With `turn_deg`, only moves whose cup turns by it (within 45 deg) are tried."""
     x, y, z, yaw = target_pose(ctx.design, target.next)
     top_z = z + lab.STICK_HEIGHT / 2
     stick = StickPose(d.x, d.y, d.yaw_deg)
@@ -260,6 +322,11 @@ def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: Completion, index:
                               "there folds the arm onto its base)")
         return None, dataclasses.replace(s, avoid=s.avoid + ((d.x, d.y),))
     splits = ctx.splits(d, (x, y, top_z), math.degrees(yaw))
+    if turn_deg is not None:
+        splits = [p for p in splits if abs((p.turn_deg - turn_deg + 180.0) % 360.0 - 180.0)
+                  <= 45.0]
+        if not splits:
+            return None, s
     if not splits:
         s = ctx.report_once(s, t, "unreachable_stick", (d.x, d.y),
                               f"stick at ({d.x:.3f}, {d.y:.3f}) m: no pick/place split "
@@ -292,7 +359,7 @@ def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: Completion, index:
     design_pose = ctx.targets[index]
     record = PlacementRecord(index, target.next.level, tuple(design_pose),
                              (x, y, z, yaw), target.shift_mm(ctx.design), target.margin_mm,
-                             None, kind, completion=target)
+                             None, kind, completion=target, regrasped=turn_deg is not None)
     ctx.say(f"t = {t:6.1f} s  placement {index + 1} of {len(ctx.targets)}: stick at "
               f"({d.x:.3f}, {d.y:.3f}) m, turn {split.turn_deg:+.0f} deg, {kind}"
               + (f" (attempt {attempt})" if attempt > 1 else ""))
@@ -315,7 +382,7 @@ def plan_turn(ctx: PlanningContext, s: TaskState, d, target: Completion, index: 
     built = ctx.built_centres(s)
     for delta in TURN_STEPS_DEG:
         turned = dataclasses.replace(d, yaw_deg=d.yaw_deg + delta)
-        if not _clear_to_turn(ctx, d, [StickPose(d.x, d.y, turned.yaw_deg)], others):
+        if not _clear_to_turn(ctx, s, d, [StickPose(d.x, d.y, turned.yaw_deg)], others):
             continue
         if ctx.placements.plan(StickPose(d.x, d.y, turned.yaw_deg), (d.x, d.y),
                                ctx.splits(turned, place_xyz, math.degrees(yaw)), place_xyz,
@@ -340,25 +407,102 @@ def plan_turn(ctx: PlanningContext, s: TaskState, d, target: Completion, index: 
 
 
 def start_turn(ctx: PlanningContext, s: TaskState, t: float, index: int, d, found,
-               yaw_after_deg: float = math.nan, put_xy=None) -> TaskState:
+               yaw_after_deg: float = math.nan, put_xy=None, kind: str = "turn") -> TaskState:
     """The state that executes a planned turn of stick `d` where it lies (its pick and its
     put-down both at d; or put down at put_xy), the stick remembered as turned once more
-    (where it lay and where it is put)."""
+    (where it lay and where it is put). kind "regrasp": put down at the regrasp spot, a
+    new stick there (nothing is remembered)."""
     put_xy = (d.x, d.y) if put_xy is None else tuple(put_xy)
     move, home, trajectory = found.move, found.home, found.trajectory
     cycle = dataclasses.replace(
-        make_cycle(index, (d.x, d.y), (d.x, d.y), move, home, kind="turn"),
+        make_cycle(index, (d.x, d.y), (d.x, d.y), move, home, kind=kind),
         yaw_after_deg=yaw_after_deg)
-    s = ctx.send(s, t, "turn", index, move, trajectory, home.end_time())
-    turned = ((d.x, d.y),) + ((put_xy,) if put_xy != (d.x, d.y) else ())
+    s = ctx.send(s, t, kind, index, move, trajectory, home.end_time())
+    turned = () if kind == "regrasp" else \
+        ((d.x, d.y),) + ((put_xy,) if put_xy != (d.x, d.y) else ())
     return dataclasses.replace(
         s, phase=Phase.EXECUTE, trajectory=trajectory, suction=tuple(move.suction),
         cycle=cycle, turned=s.turned + turned)
 
 
-def _clear_to_turn(ctx: PlanningContext, d, may_lie, others) -> bool:
+def _spot_gap(ctx: PlanningContext, s_or_xy, x: float, y: float, yaw_deg: float) -> float:
+    """How far (m) a stick at (x, y, yaw; nan: any yaw) keeps beyond what the regrasp spot
+    needs clear (negative: too near): TURN_CLEARANCE around a stick put down there, which
+    lands within RELEASE_GATE plus the pipeline's expected error of it (the cup held it as
+    far off as the camera erred where it was picked). Anything that keeps this clear is
+    also seen farther from the spot than the regrasp gate, for the pipelines measured."""
+    sx, sy = s_or_xy.regrasp_xy if isinstance(s_or_xy, TaskState) else s_or_xy
+    room = TURN_CLEARANCE + RELEASE_GATE + ctx.cfg.position_error
+    if not math.isfinite(yaw_deg):   # unknown yaw: the disc it may cover
+        reach = math.hypot(lab.STICK_LENGTH, lab.STICK_WIDTH) / 2
+        return math.hypot(x - sx, y - sy) - 2 * reach - room
+    return footprint_gap(StickPose(sx, sy, REGRASP_YAW_DEG), StickPose(x, y, yaw_deg)) - room
+
+
+def choose_regrasp_spot(ctx: PlanningContext, s: TaskState, sticks, t: float) -> TaskState:
+    """The regrasp spot, chosen once (at the first frame): the table spot nearest the
+    bridge's centre on the arm's side of it (nearer the arm's base axis than any of the
+    site: the carries to and from it never pass over the towers) where a stick put down
+    along the x axis, anywhere within the regrasp gate, keeps TURN_CLEARANCE from every
+    stick seen and fits beside the markers. None clear: the build places every stick as it
+    lies (said once)."""
+    hx, hy = ctx.design.centre_xy
+    s = dataclasses.replace(s, regrasp_tried=True)
+    x0, x1, y0, y1 = ctx.site
+    edge = [(x, y) for x in np.linspace(x0, x1, 5) for y in np.linspace(y0, y1, 21)]
+    site_radius = min(base_radius(ctx.kin, x, y) for x, y in edge)
+    for sx, sy in _table_spots(ctx, hx, hy):
+        if base_radius(ctx.kin, sx, sy) + lab.STICK_LENGTH / 2 >= site_radius:
+            continue
+        if not stick_fits(StickPose(sx, sy, REGRASP_YAW_DEG), ctx.scenario.markers):
+            continue
+        if all(_spot_gap(ctx, (sx, sy), d.x, d.y, d.yaw_deg) >= 0.0 for d in sticks):
+            s = dataclasses.replace(s, regrasp_xy=(sx, sy))
+            return ctx.event(s, t, "regrasp_spot",
+                             f"every stick is put down at ({sx:.3f}, {sy:.3f}) m along the x "
+                             "axis first and picked from there: the camera's error is the "
+                             "same for every stick there, so each carries the same offset "
+                             "from the cup")
+    return ctx.event(s, t, "regrasp_skipped",
+                     "no table spot on the arm's side of the bridge is clear of every stick "
+                     "by the pipeline's error: every stick is placed as it lies")
+
+
+def plan_regrasp(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, others):
+    """Pick stick d where it lies and put it down at the regrasp spot along the x axis (the
+    end nearer its reading's, the smaller turn): (the new state in 'execute', s) or
+    (None, s). Whatever the planner remembered at the spot (attempts, turns) was of the
+    sticks before it."""
+    sx, sy = s.regrasp_xy
+    here, there = (d.x, d.y, lab.STICK_HEIGHT), (sx, sy, lab.STICK_HEIGHT)
+    yaw_to = REGRASP_YAW_DEG if math.cos(math.radians(d.yaw_deg - REGRASP_YAW_DEG)) >= 0 \
+        else REGRASP_YAW_DEG + 180.0
+    found, _ = ctx.placements.plan(StickPose(d.x, d.y, d.yaw_deg), (d.x, d.y),
+                                   turn_splits(ctx, here, d.yaw_deg, yaw_to, there), there,
+                                   ctx.design, 0, q, t, slide_in=False,
+                                   built=ctx.built_centres(s))
+    if found is None:
+        return None, s
+    gate = ctx.cfg.regrasp_gate()
+    near = lambda w: math.dist(w, (sx, sy)) < gate  # noqa: E731
+    s = dataclasses.replace(
+        s, attempts=tuple(a for a in s.attempts if not near(a[0])),
+        turned=tuple(w for w in s.turned if not near(w)),
+        avoid=tuple(w for w in s.avoid if not near(w)),
+        reported=tuple(r for r in s.reported if not near(r[1])))
+    s = ctx.event(s, t, "regrasp",
+                  f"placement {index + 1}: the stick at ({d.x:.3f}, {d.y:.3f}) m is put down "
+                  f"at the regrasp spot ({sx:.3f}, {sy:.3f}) m, to be picked from there", index)
+    return start_turn(ctx, s, t, index, d, found, yaw_to, put_xy=(sx, sy), kind="regrasp"), s
+
+
+def _clear_to_turn(ctx: PlanningContext, s: TaskState, d, may_lie, others) -> bool:
     """Whether every footprint the turned stick may cover keeps TURN_CLEARANCE from the
-    other sticks seen with a yaw and fits beside the markers."""
+    other sticks seen with a yaw, fits beside the markers and (unless it lies at the regrasp
+    spot) keeps off the regrasp spot."""
+    if s.regrasp_xy and math.dist((d.x, d.y), s.regrasp_xy) >= ctx.cfg.regrasp_gate() and \
+            any(_spot_gap(ctx, s, p.x, p.y, p.yaw_deg) < 0.0 for p in may_lie):
+        return False
     for o in others:
         if o is d or not math.isfinite(o.yaw_deg):
             continue
@@ -380,7 +524,7 @@ def plan_align(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, o
     delta = -axis_from_x_deg(d.yaw_deg)
     after = d.yaw_deg + delta
     may_lie = [StickPose(d.x, d.y, a) for a in np.linspace(after - 20.0, after + 20.0, 5)]
-    if not _clear_to_turn(ctx, d, may_lie, others):
+    if not _clear_to_turn(ctx, s, d, may_lie, others):
         return None, s
     found, _ = ctx.placements.plan(StickPose(d.x, d.y, d.yaw_deg), (d.x, d.y),
                                    turn_splits(ctx, here, d.yaw_deg, after), here,
@@ -430,12 +574,12 @@ def plan_blind_turn(ctx: PlanningContext, s: TaskState, d, index: int, q, t: flo
 
     def put_downs():   # where it may be put down turned: where it lies, else a free spot
         may_lie = [StickPose(d.x, d.y, a) for a in np.linspace(45.0, 225.0, 9)]  # before, after
-        if clear_of_unyawed(d.x, d.y) and _clear_to_turn(ctx, d, may_lie, others):
+        if clear_of_unyawed(d.x, d.y) and _clear_to_turn(ctx, s, d, may_lie, others):
             yield d.x, d.y
         if any(same_stick((d.x, d.y), a) for a in s.turned):
             return   # carried or turned once already
-        free = (p for p in _table_spots(ctx, d.x, d.y) if clear_of_unyawed(*p) and
-                _clear_to_turn(ctx, d, [StickPose(*p, a) for a in np.linspace(135.0, 225.0, 5)],
+        free = (p for p in _table_spots(ctx, d.x, d.y, s) if clear_of_unyawed(*p) and
+                _clear_to_turn(ctx, s, d, [StickPose(*p, a) for a in np.linspace(135.0, 225.0, 5)],
                                others))
         yield from itertools.islice(free, 8)
 

@@ -68,7 +68,8 @@ class PlanningContext:
         if key not in self._completions:
             self._completions[key] = reoptimize(
                 self.design, list(s.built), index, self.cfg.friction,
-                self.cfg.required_margin_mm(), search=self.cfg.loop == "closed")
+                self.cfg.required_margin_mm(), search=self.cfg.loop == "closed",
+                deadband_mm=self.cfg.replan_deadband_mm())
         return self._completions[key]
 
     def say(self, text: str) -> None:

@@ -6,6 +6,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numpy as np
+
 from drake_bridge import lab
 from drake_bridge.perception.system import Detections
 from drake_bridge.task.context import PlanningContext
@@ -23,7 +25,8 @@ def measure_last(ctx: PlanningContext, s: TaskState, detections: Detections,
                  t: float) -> TaskState:
     """Where the last stick landed: the resolved detection nearest to where the arm
     released it (within the release gate: RELEASE_GATE plus the pipeline's expected
-    error). None there, but the stick below seen whole
+    error; a regrasped stick: from its release plus the offset the regrasped ones were
+    seen with). None there, but the stick below seen whole
     where it was built: the new one fell off, and the placement is tried again (once).
     (Position alone cannot tell a stick from the one below it when the level's offset
     equals the camera's parallax over one level, ~8 mm at the default camera; the
@@ -33,6 +36,8 @@ def measure_last(ctx: PlanningContext, s: TaskState, detections: Detections,
     x, y, z, _ = record.target_xyz_yaw_rad
     released = record.released_xyz_yaw_deg
     ref = released[:2] if released is not None else (x, y)
+    if record.regrasped:   # seen off its release by the offset every regrasped stick carries
+        ref = tuple(np.add(ref, _regrasp_offset(s)))
     top_z = z + lab.STICK_HEIGHT / 2
     gate = ctx.cfg.release_gate()
     best, nearest = None, math.inf
@@ -80,12 +85,23 @@ def measure_last(ctx: PlanningContext, s: TaskState, detections: Detections,
                         + ")", c.placement)
         return ctx.stop(s, t, f"placement {c.placement + 1} was not where it was put")
     _, (mx, my), yaw = best
-    m = MeasuredStick(c.placement, record.level, mx, my, yaw)
+    m = MeasuredStick(c.placement, record.level, mx, my, yaw, aimed_y=y)
     records = s.records[:-1] + (dataclasses.replace(record, measured=m),)
     ctx.say(f"t = {t:6.1f} s  placed {c.placement + 1} of {len(ctx.targets)}: seen "
               f"{1000 * (my - y):+.1f} mm along the axis, {1000 * (mx - x):+.1f} mm across")
     return dataclasses.replace(s, built=s.built + (m,), records=records,
                                next_placement=c.placement + 1, cycle=None)
+
+
+def _regrasp_offset(s: TaskState) -> tuple[float, float]:
+    """Where the camera sees a regrasped stick from its release (m, x and y): the mean over
+    the regrasped placements measured so far (each carries the same offset from the cup,
+    and the camera's error at the site with it: measured for the lab's pipeline, 7-12 mm,
+    within ~2 mm of each other); (0, 0) before the first."""
+    seen = [(r.measured.x - r.released_xyz_yaw_deg[0], r.measured.y - r.released_xyz_yaw_deg[1])
+            for r in s.records[:-1] if r.regrasped and r.measured is not None
+            and r.released_xyz_yaw_deg is not None]
+    return tuple(np.mean(seen, axis=0)) if seen else (0.0, 0.0)
 
 
 def _seen_again(ctx: PlanningContext, d, s: TaskState) -> bool:

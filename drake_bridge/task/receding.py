@@ -28,17 +28,26 @@ REQUIRED_MARGIN_MM = 1.0  # what the camera's error (< 1 mm) can take away
 
 @dataclass(frozen=True)
 class MeasuredStick:
-    """A placed stick as the camera saw it: its placement, level and world pose."""
+    """A placed stick as the camera saw it: its placement, level and world pose, and the
+    world y it was aimed at (nan: not known)."""
 
     placement: int
     level: int
     x: float
     y: float
     yaw_deg: float
+    aimed_y: float = math.nan
 
 
-def measured_placements(design: BridgeDesign, built: list[MeasuredStick]) -> list[Placement]:
+def measured_placements(design: BridgeDesign, built: list[MeasuredStick],
+                        deadband_mm: float = 0.0) -> list[Placement]:
     """The built sticks as placements of the design's 2-D model (offset along the axis).
+
+    A stick seen within `deadband_mm` of where it was aimed is taken to lie where it was
+    aimed: where the camera errs more at the site than the arm places (regrasping with the
+    lab's calibration: sticks land within ~1 mm of one common offset, the camera sees them
+    up to its expected error off, 16 mm), a measured deviation inside the camera's own
+    error is not evidence, and acting on it would move the rest by the camera's error.
 
     Two sticks of one level measured into each other (the camera's error on sticks that
     touch end to end: a fraction of a millimetre for the full calibration, several for a
@@ -46,7 +55,12 @@ def measured_placements(design: BridgeDesign, built: list[MeasuredStick]) -> lis
     solid sticks cannot overlap, and the 2-D model rejects overlaps (a rejected build
     would be taken for a collapse)."""
     hy = design.centre_xy[1]
-    out = [Placement(b.level, 1000 * (b.y - hy), design.placements[b.placement].yaw_deg)
+
+    def y_of(b):
+        if deadband_mm > 0.0 and abs(1000 * (b.y - b.aimed_y)) <= deadband_mm:
+            return b.aimed_y
+        return b.y
+    out = [Placement(b.level, 1000 * (y_of(b) - hy), design.placements[b.placement].yaw_deg)
            for b in built]
     for i, a in enumerate(out):
         for j in range(i):
@@ -83,9 +97,11 @@ def _remaining_margin(prefix, candidate, rest, friction) -> float:
 
 def next_target(design: BridgeDesign, built: list[MeasuredStick], index: int,
                 friction: float = 0.0,
-                required_margin_mm: float = REQUIRED_MARGIN_MM) -> NextTarget:
-    """Placement `index` re-solved on the measured build (see the module docstring)."""
-    prefix = measured_placements(design, built)
+                required_margin_mm: float = REQUIRED_MARGIN_MM,
+                deadband_mm: float = 0.0) -> NextTarget:
+    """Placement `index` re-solved on the measured build (see the module docstring;
+    `deadband_mm`: measured_placements)."""
+    prefix = measured_placements(design, built, deadband_mm)
     planned = design.placements[index]
     rest = design.placements[index + 1:]
     best = None
@@ -142,7 +158,8 @@ MAX_EVALUATIONS = 300   # ~2-4 s of stability analyses, only where the build wen
 
 def reoptimize(design: BridgeDesign, built: list[MeasuredStick], index: int,
                friction: float = 0.0, required_margin_mm: float = REQUIRED_MARGIN_MM,
-               search: bool = True, max_evaluations: int = MAX_EVALUATIONS) -> Completion:
+               search: bool = True, max_evaluations: int = MAX_EVALUATIONS,
+               deadband_mm: float = 0.0) -> Completion:
     """The remaining placements from `index` on, re-optimized on the measured build.
 
     Starts from `next_target`'s answer (so it is never worse than the one-step shift) and
@@ -152,10 +169,11 @@ def reoptimize(design: BridgeDesign, built: list[MeasuredStick], index: int,
     ambition: a margin spent on more span is not spent on the errors to come); then the
     distance from the design's own offsets, so that nothing moves without a reason). The
     levels and the build order are the design's. `search=False` keeps the design's own
-    offsets (the open loop: nothing measured, nothing to answer); its margins are reported."""
-    prefix = measured_placements(design, built)
+    offsets (the open loop: nothing measured, nothing to answer); its margins are reported.
+    `deadband_mm`: measured_placements."""
+    prefix = measured_placements(design, built, deadband_mm)
     rest = list(design.placements[index:])
-    one_step = next_target(design, built, index, friction, required_margin_mm)
+    one_step = next_target(design, built, index, friction, required_margin_mm, deadband_mm)
     x = [one_step.placement.y_mm if search else rest[0].y_mm] + [p.y_mm for p in rest[1:]]
     goal_span = design.span_mm()
     evaluations = 0

@@ -46,6 +46,14 @@ DROP_SEARCH = 0.10       # m: a stick lost in the carry is looked for this far f
 BUILT_MATCH = SAME_STICK + 0.005
 FOREIGN_YAW_DEG = 15.0
 CLEAR_GRID = 0.02        # m: spacing of the table spots tried for a stick picked off the towers
+# The regrasp spot (PlannerConfig.regrasp): every stick is first put down there along the
+# x axis, where every method reads its yaw true, and picked from there for its placement
+# with the cup turning by REGRASP_TURN_DEG, so that every stick carries the same offset
+# from the cup (the camera's error at that one spot: measured for the lab's calibration,
+# 4.8-6.1 mm at four spots, repeatable to <= 0.4 mm there, sticks up to 8 mm and 4 deg
+# apart). A turn of -90 instead would carry that offset to the other side of the axis.
+REGRASP_YAW_DEG = 0.0
+REGRASP_TURN_DEG = 90.0
 
 
 class Phase(enum.Enum):
@@ -81,6 +89,7 @@ class PlacementRecord:
     kind: str = "top_down"
     released_xyz_yaw_deg: tuple[float, float, float, float] | None = None
     completion: Completion | None = None   # the re-optimized rest it was committed from
+    regrasped: bool = False   # picked from the regrasp spot with the cup turning REGRASP_TURN_DEG
 
 
 @dataclass(frozen=True)
@@ -97,15 +106,15 @@ class Cycle:
     aborted: bool = False
     grip_confirmed: bool = False
     kind: str = "place"        # or "turn" (put down turned, where it lay or at a free
-    #                            spot) or "clear"
+    #                            spot), "regrasp" (put down at the regrasp spot) or "clear"
     yaw_after_deg: float = math.nan  # a turn's: the yaw the stick is put down at
 
 
 @dataclass(frozen=True)
 class SentMove:
-    """A trajectory the planner sent to the arm: when, for what (a "place", "turn" or
-    "clear" cycle, or an "abort" straight home) and the move itself (its waypoints, its
-    suction switching; the trajectory includes the way home)."""
+    """A trajectory the planner sent to the arm: when, for what (a "place", "turn",
+    "regrasp" or "clear" cycle, or an "abort" straight home) and the move itself (its
+    waypoints, its suction switching; the trajectory includes the way home)."""
 
     time: float
     kind: str
@@ -129,6 +138,10 @@ class TaskState:
     dropped_at: tuple[tuple[float, float], ...] = ()  # where the cup was when a stick was lost
     seen_before: tuple[tuple[float, float], ...] = ()  # every stick of the last frame (x, y)
     reported: tuple[tuple[str, tuple[float, float]], ...] = ()  # (kind, where): said once
+    # The regrasp spot (x, y), chosen at the first frame clear of every stick; () while
+    # none is chosen, or regrasping is off.
+    regrasp_xy: tuple[float, ...] = ()
+    regrasp_tried: bool = False   # the spot has been looked for (once, at the first frame)
     # Counters the decisions use (never the event log):
     fell_retried: tuple[int, ...] = ()   # placements tried again after their stick fell off
     clear_tries: int = 0                 # picks of a lost stick off the towers
@@ -166,6 +179,10 @@ class PlannerConfig:
     # sets it from the method: perception.detection.YAW_TRUSTED_DEG); the closed loop
     # first turns a stick read farther out so that it reads within it.
     yaw_trusted_deg: float = 90.0
+    # Every stick put down at one spot first and picked from there (REGRASP_YAW_DEG): the
+    # build turns it on where the pipeline's error could tip a stick off the one below
+    # (task.build.regrasp_needed); closed loop only (the stick is seen again there).
+    regrasp: bool = False
 
     def required_margin_mm(self) -> float:
         """The margin every remaining stage must keep (mm): what this pipeline may place a
@@ -176,6 +193,19 @@ class PlannerConfig:
     def release_gate(self) -> float:
         """How far from its release a placed stick is looked for (m)."""
         return RELEASE_GATE + self.position_error
+
+    def replan_deadband_mm(self) -> float:
+        """How far from where it was aimed a placed stick may be seen and still be taken to
+        lie there by the re-plan (task.receding.measured_placements): regrasping, the
+        pipeline's expected error (the camera's at the site: every stick is placed with the
+        same offset from the cup, ~1 mm apart); else 0 (every measurement is used)."""
+        return 1000.0 * self.position_error if self.regrasp else 0.0
+
+    def regrasp_gate(self) -> float:
+        """How far from the regrasp spot a stick put down there is seen (m): it lands as far
+        as the cup held it off (its first pick's error) and is seen as far off as the
+        camera errs there (each up to the pipeline's expected error)."""
+        return RELEASE_GATE + 2 * self.position_error
 
 
 def make_cycle(placement: int, stick_xy, pick_xy, move, home, kind: str = "place") -> Cycle:
