@@ -151,21 +151,15 @@ def _plan_next(ctx: PlanningContext, s: TaskState, sticks, target: Completion, i
     spot = s.regrasp_xy
     at_spot = sorted((d for d in sticks if math.dist((d.x, d.y), spot) < gate),
                      key=lambda d: math.dist((d.x, d.y), spot))
-    if not at_spot:
-        planned, s = _plan_from(ctx, s, sticks, sticks, target, index, q, t, "stage")
-        if planned is not None:
-            return planned, s
-        s = _say_once(ctx, s, t, "regrasp_skipped",
-                      f"placement {index + 1}: no stick can be put down at the regrasp spot;"
-                      " one is placed as it lies", index)
-        return _plan_from(ctx, s, sticks, sticks, target, index, q, t, "direct")
-    # (Every detection there: the report's method can see one stick as two.)
-    planned, s = _plan_from(ctx, s, at_spot, sticks, target, index, q, t, "from_spot")
+    # Every detection there (the report's method can see one stick as two), else stage one.
+    mode, first = ("from_spot", at_spot) if at_spot else ("stage", sticks)
+    planned, s = _plan_from(ctx, s, first, sticks, target, index, q, t, mode)
     if planned is not None:
         return planned, s
+    why = ("the stick at the regrasp spot cannot be placed from there" if at_spot else
+           "no stick can be put down at the regrasp spot")
     s = _say_once(ctx, s, t, "regrasp_skipped",
-                  f"placement {index + 1}: the stick at the regrasp spot cannot be placed "
-                  "from there; another is placed as it lies", index)
+                  f"placement {index + 1}: {why}; one is placed as it lies", index)
     return _plan_from(ctx, s, [d for d in sticks if all(d is not a for a in at_spot)], sticks,
                       target, index, q, t, "direct")
 
