@@ -423,7 +423,9 @@ HELP_PAGES = {
               "bridge stands, 1 when it does not or the build is incomplete, 2 for bad input.",
               ["drake-bridge build --out out/demo",
                "drake-bridge build --design optimal --seed 4 --out out/opt4 --html",
-               "drake-bridge build --perception lab --calibration lab --loop open --out out/lab"]),
+               "drake-bridge build --perception lab --calibration lab --loop open --out out/lab",
+               "drake-bridge build --perception lab --calibration lab --regrasp off "
+               "--out out/lab-direct"]),
     "campaign": ("Many seeded builds across processes or a Ray cluster, written to "
                  "OUT/campaign.json as they finish (--resume continues); a matrix file runs "
                  "designs x pipelines x loops x disturbances for the same seeds.",
