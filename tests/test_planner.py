@@ -538,3 +538,23 @@ def test_no_clear_spot_for_the_regrasp_places_every_stick_as_it_lies(default_sce
     s = _plan_from(default_scenario, "lab", sticks, config=cfg)
     assert [e.kind for e in s.events].count("regrasp_skipped") == 1
     assert s.regrasp_xy == () and s.cycle.kind == "place"
+
+
+def test_regrasping_the_moves_keep_clear_of_the_sticks_where_they_were_aimed(default_scenario):
+    from drake_bridge.task.receding import MeasuredStick
+    from drake_bridge.task.state import PlannerConfig, TaskState
+
+    # Measured (optimal, seed 6): a level's first stick seen 11 mm off where it was aimed
+    # (the lab's camera at the site), the second's descent judged clear on that reading
+    # struck its end and tipped it. Regrasping, a stick seen within the pipeline's error
+    # of its aim is kept clear of where it was aimed; without, where it was seen.
+    design = get_design("lab")
+    x, y, _, _ = design.world_targets()[0]
+    seen = MeasuredStick(0, 1, x, y + 0.011, 90.0, aimed_y=y)
+    for regrasp, expected in ((True, y), (False, y + 0.011)):
+        cfg = PlannerConfig(position_error=0.0162, regrasp=regrasp)
+        planner, q_home = home_planner(default_scenario, design, cfg)
+        from drake_bridge.station.arm_controller import hold_trajectory
+        s = TaskState(Phase.OBSERVE, hold_trajectory(q_home), built=(seen,))
+        (centre,) = planner.context.built_centres(s)
+        assert centre[1] == pytest.approx(expected, abs=1e-9)

@@ -23,7 +23,6 @@ from drake_bridge.task.measure import measure_last
 from drake_bridge.task.open_loop import open_loop_view
 from drake_bridge.task.receding import (
     Completion,
-    measured_placements,
     target_pose,
 )
 from drake_bridge.task.state import (
@@ -329,7 +328,7 @@ def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: Completion, index:
         return None, s
     pick = (d.x, d.y)
     built_design = BridgeDesign(ctx.design.name,
-                                measured_placements(ctx.design, list(s.built))
+                                ctx.built_placements(s)
                                 + [target.next],
                                 ctx.design.centre_xy)
     found, errors = ctx.placements.plan(stick, pick, splits, (x, y, top_z), built_design,

@@ -143,9 +143,18 @@ class PlanningContext:
                 return True
         return False
 
+    def built_placements(self, s: TaskState) -> list:
+        """The built sticks as the re-plan takes them (task.receding.measured_placements,
+        with the pipeline's deadband): what the analysis judges and the moves keep clear of.
+        (Regrasping with the lab's calibration, the raw measurements put two sticks that
+        meet end to end 3-11 mm apart; a top-down descent judged clear on them struck the
+        other's end and tipped it.)"""
+        return measured_placements(self.design, list(s.built), self.cfg.replan_deadband_mm())
+
     def built_centres(self, s: TaskState) -> list:
-        """The built sticks as measured, as world (x, y, z, yaw) centres (what a carry clears)."""
-        return BridgeDesign(self.design.name, measured_placements(self.design, list(s.built)),
+        """The built sticks (built_placements) as world (x, y, z, yaw) centres (what a carry
+        clears)."""
+        return BridgeDesign(self.design.name, self.built_placements(s),
                             self.design.centre_xy).world_targets()
 
     def resting_level(self, d, s: TaskState) -> int:
