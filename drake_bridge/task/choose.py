@@ -202,11 +202,8 @@ def _plan_from(ctx: PlanningContext, s: TaskState, sticks, all_sticks, target: C
     def place(d):   # as it lies, or (stage) to the regrasp spot first
         if mode == "stage":
             return plan_regrasp(ctx, s, d, index, q, t, others)
-        if mode == "from_spot":
-            planned, s2 = plan_cycle(ctx, s, d, target, index, q, t, REGRASP_TURN_DEG)
-            if planned is not None:
-                return planned, s2
-        return plan_cycle(ctx, s, d, target, index, q, t)
+        return plan_cycle(ctx, s, d, target, index, q, t,
+                          REGRASP_TURN_DEG if mode == "from_spot" else None)
 
     for d in candidates:
         planned, s = place(d)
@@ -255,7 +252,8 @@ def _table_spots(ctx: PlanningContext, x: float, y: float, s: TaskState | None =
             continue
         if base_radius(ctx.kin, sx, sy) < MIN_PICK_RADIUS + 0.02:
             continue
-        if s is not None and s.regrasp_xy and _spot_gap(ctx, s, sx, sy, math.nan) < 0.0:
+        if s is not None and s.regrasp_xy and \
+                _spot_gap(ctx, s.regrasp_xy, sx, sy, math.nan) < 0.0:
             continue
         yield sx, sy
 
@@ -302,7 +300,8 @@ def plan_clear(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, o
 def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: Completion, index: int, q,
                t: float, turn_deg: float | None = None):
     """(the new state in 'execute', s) if the stick could be planned, else (None, s).
-    With `turn_deg`, only moves whose cup turns by it (within 45 deg) are tried."""
+    With `turn_deg`, the moves whose cup turns by it (within 45 deg) are tried first, and
+    the placement is recorded as regrasped only if one of them plans."""
     x, y, z, yaw = target_pose(ctx.design, target.next)
     top_z = z + lab.STICK_HEIGHT / 2
     stick = StickPose(d.x, d.y, d.yaw_deg)
@@ -315,11 +314,9 @@ def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: Completion, index:
                               "there folds the arm onto its base)")
         return None, dataclasses.replace(s, avoid=s.avoid + ((d.x, d.y),))
     splits = ctx.splits(d, (x, y, top_z), math.degrees(yaw))
-    if turn_deg is not None:
-        splits = [p for p in splits if abs((p.turn_deg - turn_deg + 180.0) % 360.0 - 180.0)
-                  <= 45.0]
-        if not splits:
-            return None, s
+    turns_by = lambda p: turn_deg is not None and \
+        abs((p.turn_deg - turn_deg + 180.0) % 360.0 - 180.0) <= 45.0  # noqa: E731
+    splits.sort(key=lambda p: not turns_by(p))   # stable: the rule's order otherwise
     if not splits:
         s = ctx.report_once(s, t, "unreachable_stick", (d.x, d.y),
                               f"stick at ({d.x:.3f}, {d.y:.3f}) m: no pick/place split "
@@ -352,7 +349,7 @@ def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: Completion, index:
     design_pose = ctx.targets[index]
     record = PlacementRecord(index, target.next.level, tuple(design_pose),
                              (x, y, z, yaw), target.shift_mm(ctx.design), target.margin_mm,
-                             None, kind, completion=target, regrasped=turn_deg is not None)
+                             None, kind, completion=target, regrasped=turns_by(split))
     ctx.say(f"t = {t:6.1f} s  placement {index + 1} of {len(ctx.targets)}: stick at "
               f"({d.x:.3f}, {d.y:.3f}) m, turn {split.turn_deg:+.0f} deg, {kind}"
               + (f" (attempt {attempt})" if attempt > 1 else ""))
@@ -418,13 +415,13 @@ def start_turn(ctx: PlanningContext, s: TaskState, t: float, index: int, d, foun
         cycle=cycle, turned=s.turned + turned)
 
 
-def _spot_gap(ctx: PlanningContext, s_or_xy, x: float, y: float, yaw_deg: float) -> float:
+def _spot_gap(ctx: PlanningContext, spot, x: float, y: float, yaw_deg: float) -> float:
     """How far (m) a stick at (x, y, yaw; nan: any yaw) keeps beyond what the regrasp spot
     needs clear (negative: too near): TURN_CLEARANCE around a stick put down there, which
     lands within RELEASE_GATE plus the pipeline's expected error of it (the cup held it as
     far off as the camera erred where it was picked). Anything that keeps this clear is
     also seen farther from the spot than the regrasp gate, for the pipelines measured."""
-    sx, sy = s_or_xy.regrasp_xy if isinstance(s_or_xy, TaskState) else s_or_xy
+    sx, sy = spot
     room = TURN_CLEARANCE + RELEASE_GATE + ctx.cfg.position_error
     if not math.isfinite(yaw_deg):   # unknown yaw: the disc it may cover
         reach = math.hypot(lab.STICK_LENGTH, lab.STICK_WIDTH) / 2
@@ -494,7 +491,7 @@ def _clear_to_turn(ctx: PlanningContext, s: TaskState, d, may_lie, others) -> bo
     other sticks seen with a yaw, fits beside the markers and (unless it lies at the regrasp
     spot) keeps off the regrasp spot."""
     if s.regrasp_xy and math.dist((d.x, d.y), s.regrasp_xy) >= ctx.cfg.regrasp_gate() and \
-            any(_spot_gap(ctx, s, p.x, p.y, p.yaw_deg) < 0.0 for p in may_lie):
+            any(_spot_gap(ctx, s.regrasp_xy, p.x, p.y, p.yaw_deg) < 0.0 for p in may_lie):
         return False
     for o in others:
         if o is d or not math.isfinite(o.yaw_deg):
