@@ -1,5 +1,7 @@
 """One placement planner for the open loop and the closed loop."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -84,3 +86,30 @@ def test_a_split_that_cannot_be_timed_is_named_and_the_next_one_planned(default_
     assert errors == [f"split turning {splits[0].turn_deg:+.0f} deg (cup "
                       f"{splits[0].pick_yaw_deg:+.0f} -> {splits[0].place_yaw_deg:+.0f} deg): "
                       + UNTIMED]
+
+
+def test_a_split_that_runs_the_arm_into_the_towers_is_refused(default_scenario, planner):
+    """A stick at the regrasp spot beside the -y tower, placed at level 5: picked with the
+    cup at 180 deg, the wrist would sweep through the tower's level-4 stick (the seed-1
+    lab + lab build before this check: the towers came down); that split is refused with
+    the part and the stick named, and the next split, cup at 0 deg, keeps the arm
+    BUILT_CLEARANCE from every built stick."""
+    from drake_bridge.motion.placement import BUILT_CLEARANCE
+    from drake_bridge.motion.rotation import RotationSplit
+
+    design = lab_design()
+    stick = StickPose(0.19, 0.18, 0.0)
+    x, y, z, yaw = design.world_targets()[8]
+    place = (x, y, z + lab.STICK_HEIGHT / 2)
+    into, clear = RotationSplit(-90.0, 180.0, 270.0, 90.0), RotationSplit(90.0, 0.0, 90.0, 90.0)
+    found, errors = planner.plan(stick, (stick.x, stick.y), [into, clear], place, design, 8,
+                                 planner.q_home, 0.0)
+    assert found is not None and found.split == clear
+    assert len(errors) == 1 and "split turning -90 deg (cup +180 -> +270 deg)" in errors[0]
+    assert re.search(r"the arm's \w+ (runs [\d.]+ mm into|comes within [\d.]+ mm of) the "
+                     r"built stick at \(0.270, 0.206\) m, level 4, at t = [\d.]+ s \(needs 10 mm\)",
+                     errors[0]), errors[0]
+    assert planner.built_contact(found.move, found.trajectory,
+                                 design.world_targets()[:8]) == ""
+    # The same check on its own, and its clearance: 10 mm.
+    assert BUILT_CLEARANCE == pytest.approx(0.010)

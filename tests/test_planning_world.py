@@ -81,3 +81,30 @@ def test_more_built_sticks_than_slots_is_an_error(default_scenario):
     with pytest.raises(ValueError, match="3 built sticks, but the world has 2 slots"):
         world.set(lab_design().world_targets()[:3], RigidTransform())
     assert math.isfinite(world.min_distance(home_q(default_scenario)))
+
+
+def test_the_arm_is_measured_against_the_built_sticks(default_scenario):
+    """The cup at the lab's regrasp spot (0.19, 0.18) m beside the -y tower: turned to 180
+    deg, the wrist (53.5 mm off the cup's axis, toward +x) runs into the tower's level-4
+    stick; turned to 0 deg it keeps clear; with nothing built nothing is near."""
+    from drake_bridge import lab
+    from drake_bridge.motion.planning_world import PARKED, QUERY_DISTANCE
+    from drake_bridge.motion.primitives import HOVER, tip_pose
+
+    kin = robot_kinematics(default_scenario)
+    world = PlanningWorld(default_scenario, 11)
+    targets = lab_design().world_targets()
+
+    def at_spot(yaw_deg):
+        X = tip_pose(0.19, 0.18, lab.STICK_HEIGHT + HOVER, yaw_deg)
+        return kin.ik(X, home_q(default_scenario))[0]
+
+    world.set(targets[:8], PARKED)
+    arm, cup = world.arm_to_built(at_spot(180.0))
+    assert arm.distance < -0.01 and arm.part == "wrist_3_link" and arm.slot == 7
+    assert cup.distance > 0.005
+    arm, cup = world.arm_to_built(at_spot(0.0))
+    assert arm.distance > 0.04 and cup.distance > 0.04
+    world.set([], PARKED)
+    arm, cup = world.arm_to_built(at_spot(180.0))
+    assert arm.distance == cup.distance == QUERY_DISTANCE and arm.slot == cup.slot == -1

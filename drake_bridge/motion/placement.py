@@ -19,9 +19,10 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_bridge import lab
 from drake_bridge.kinematics import UR3Kinematics
-from drake_bridge.motion.arm_clearance import ArmClearance
-from drake_bridge.motion.planning_world import PlanningWorld
+from drake_bridge.motion.arm_clearance import CHECK_STEP, ArmClearance
+from drake_bridge.motion.planning_world import PARKED, PlanningWorld
 from drake_bridge.motion.primitives import (
+    CARRY_CLEARANCE,
     MotionLimits,
     PlannedMove,
     PlanningError,
@@ -46,6 +47,12 @@ from drake_bridge.scenario import Scenario, StickPose
 from drake_bridge.station import make_planning_plant
 
 CARRY_UP = 0.20          # m: the cup rises to this height before heading home
+# The arm (links, the cup's bracket; the cup's body while it holds nothing) keeps this far
+# from every built stick: the carry's clearance (primitives.CARRY_CLEARANCE), for the same
+# errors. Measured before this check (lab + lab, seed 1): picking from the regrasp spot
+# with the cup at 180 deg ran the wrist 14.6 mm into a level-4 stick of the tower beside
+# it, and a pick next to a tower took the towers down.
+BUILT_CLEARANCE = CARRY_CLEARANCE
 
 
 @dataclass(frozen=True)
@@ -135,6 +142,9 @@ class PlacementPlanner:
                     hit = self.arm_clearance.check(trajectory)
                     if hit is not None:
                         raise PlanningError(hit.describe())
+                hit = self.built_contact(move, trajectory, built)
+                if hit:
+                    raise PlanningError(hit)
                 return PlannedPlacement(move, home, trajectory, kind, split, note,
                                         descent), errors
             except (RotationError, PlanningError) as e:
@@ -143,6 +153,39 @@ class PlacementPlanner:
                 errors.append(f"split turning {split.turn_deg:+.0f} deg (cup "
                               f"{split.pick_yaw_deg:+.0f} -> {split.place_yaw_deg:+.0f} deg): {e}")
         return None, errors
+
+    def built_contact(self, move: PlannedMove, trajectory, built,
+                      step: float = CHECK_STEP) -> str:
+        """Where the arm comes closer to a built stick (`built`: (x, y, z, yaw) centres)
+        than BUILT_CLEARANCE along the trajectory (move, then home), said in one line; ""
+        where it keeps clear. The cup's body counts only while it holds nothing and is not
+        rising off the stick it let go: holding, it lies inside the held stick's
+        footprint, whose carry and descent are checked on their own; just let go, it rises
+        from the placed stick's top, beside any stick of the same level by the design's
+        own gap."""
+        if not len(built):
+            return ""
+        built = list(built)[:self.world.slots]
+        self.world.set(built, PARKED)
+        on = [t for t, is_on in move.suction if is_on]
+        off = [t for t, is_on in move.suction if not is_on]
+        t_pick = on[0] if on else np.inf
+        t_off = off[-1] if off else np.inf
+        t_risen = min((w.time for w in move.waypoints if w.time > t_off + 1e-9), default=np.inf)
+        t0, t1 = trajectory.start_time(), trajectory.end_time()
+        for t in np.linspace(t0, t1, max(2, int(np.ceil((t1 - t0) / step)) + 1)):
+            arm, cup = self.world.arm_to_built(trajectory.value(t).ravel())
+            cup_counts = t <= t_pick or t >= t_risen
+            for c in (arm, cup) if cup_counts else (arm,):
+                if c.distance < BUILT_CLEARANCE:
+                    x, y, z, _ = built[c.slot]
+                    how = (f"runs {-1000 * c.distance:.1f} mm into" if c.distance < 0 else
+                           f"comes within {1000 * c.distance:.1f} mm of")
+                    return (f"the arm's {c.part} {how}"
+                            f" the built stick at ({x:.3f}, {y:.3f}) m, level "
+                            f"{round(z / lab.STICK_HEIGHT + 0.5)}, at t = {t:.2f} s (needs "
+                            f"{1000 * BUILT_CLEARANCE:.0f} mm)")
+        return ""
 
     def way_home(self, q_from, t0: float) -> PiecewisePolynomial:
         """Up to CARRY_UP, then in joint space to home (out of the camera's view)."""

@@ -13,6 +13,8 @@ one (parsing the lab's models) cost ~0.4 s, ~4.5 s of a default build's planning
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, Role
 from pydrake.math import RigidTransform, RotationMatrix
@@ -27,6 +29,15 @@ from drake_bridge.station.world import add_lab
 PARKED = RigidTransform([0.0, 0.0, -10.0])
 # Distance queries look this far (m); pairs farther apart do not count.
 QUERY_DISTANCE = 0.05
+
+
+@dataclass(frozen=True)
+class BuiltContact:
+    """The closest a part of the arm (its body's name) comes to built slot `slot`."""
+
+    distance: float
+    part: str
+    slot: int
 
 
 def _stick_transform(x: float, y: float, z: float, yaw: float) -> RigidTransform:
@@ -45,7 +56,7 @@ class PlanningWorld:
     def __init__(self, scenario, slots: int):
         builder = DiagramBuilder()
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
-        add_lab(plant, scenario, with_sticks=False, with_servo=False)
+        models = add_lab(plant, scenario, with_sticks=False, with_servo=False)
         stick_file = model_file("stick.sdf")
         (held,) = Parser(plant, "held").AddModels(stick_file)
         plant.WeldFrames(plant.GetFrameByName("cup_tip"), plant.GetFrameByName("stick", held))
@@ -82,6 +93,18 @@ class PlanningWorld:
                 self._excluded[g] = GeometrySet(
                     [h for h in everything if h != g and frozenset((g, h)) not in candidates])
         self._filters = scene_graph.collision_filter_manager(self._sg_context)
+        # For arm_to_built: the arm's links with the cup's bracket and body (everything
+        # above the lip), and the cup's lip (the part that meets the stick it picks).
+        arm = {g for inst in (models.arm, models.cup) for b in plant.GetBodyIndices(inst)
+               for g in inspector.GetGeometries(plant.GetBodyFrameIdOrThrow(b),
+                                                Role.kProximity)}
+        self._cup = {g for g in arm if inspector.GetName(g).endswith("::cup")}
+        self._arm = arm - self._cup
+        self._names = {g: plant.GetBodyFromFrameId(inspector.GetFrameId(g)).name() +
+                       ("'s bracket" if inspector.GetName(g).endswith("::bracket") else "")
+                       for g in arm}
+        self._slot_of = {g: k for k, geometries in enumerate(self._geometries[1:])
+                         for g, _, _ in geometries}
         self._poses: list[RigidTransform | None] = [None] * (slots + 1)
         self._set_body(0, RigidTransform())
         for k in range(slots):
@@ -118,3 +141,21 @@ class PlanningWorld:
         query = self.scene_graph.get_query_output_port().Eval(self._sg_context)
         pairs = query.ComputeSignedDistancePairwiseClosestPoints(QUERY_DISTANCE)
         return min((p.distance for p in pairs), default=QUERY_DISTANCE)
+
+    def arm_to_built(self, q) -> tuple[BuiltContact, BuiltContact]:
+        """The closest the arm (its links and the cup's bracket) and the cup's body come to
+        a built stick with the arm at q, as the world is set; each at QUERY_DISTANCE (no
+        part, no slot) where none is closer."""
+        self.plant.SetPositions(self._plant_context, np.asarray(q, dtype=float))
+        query = self.scene_graph.get_query_output_port().Eval(self._sg_context)
+        arm = cup = BuiltContact(QUERY_DISTANCE, "", -1)
+        for p in query.ComputeSignedDistancePairwiseClosestPoints(QUERY_DISTANCE):
+            a, b = (p.id_A, p.id_B) if p.id_B in self._slot_of else (p.id_B, p.id_A)
+            if b not in self._slot_of:
+                continue
+            found = BuiltContact(p.distance, self._names.get(a, ""), self._slot_of[b])
+            if a in self._arm and p.distance < arm.distance:
+                arm = found
+            elif a in self._cup and p.distance < cup.distance:
+                cup = found
+        return arm, cup
