@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from pydrake.math import RigidTransform, RotationMatrix
 
 from drake_bridge import lab
 from drake_bridge.design.bridge import lab_design
@@ -165,6 +166,33 @@ def test_one_leaning_tower_stands_still(default_scenario):
     targets.append((0.05, -0.2, 0.0125, 0.0))  # the sixth stick lies on the table
     drift, _, _ = settle(scenario, targets)
     assert drift < 0.0005
+
+
+def test_a_stick_on_its_side_rests_and_stacks_like_one_upright(default_scenario):
+    """A stick dropped from the cup can roll onto a side face: it lies at its half height
+    on the table, and the leaning tower with its level-4 stick on its side stands still
+    (with contact spheres under the top and bottom faces only, it sank 1.5 mm onto the
+    box's own contact, rocked, and the tower lost its top level within 10 s)."""
+    from drake_bridge.station.placement import stick_bodies
+
+    scenario = scenario_with_sticks(default_scenario, 6)
+    diagram, station, simulator, context = make_context(scenario)
+    plant, models = station.plant, station.models
+    pc = plant.GetMyContextFromRoot(context)
+    bodies = stick_bodies(plant, models)
+    targets = lab_design().world_targets()[0:10:2]
+    on_side = RotationMatrix.MakeXRotation(math.pi / 2)
+    for k, (x, y, z, yaw) in enumerate(targets):
+        R = RotationMatrix.MakeZRotation(yaw) @ (on_side if k == 3 else RotationMatrix())
+        plant.SetFreeBodyPose(pc, bodies[k], RigidTransform(R, [x, y, z]))
+    plant.SetFreeBodyPose(pc, bodies[5], RigidTransform(on_side, [0.05, -0.2, 0.0125]))
+    simulator.AdvanceTo(0.5)
+    p0 = stick_positions(plant, pc, models)
+    simulator.AdvanceTo(10.0)
+    p1 = stick_positions(plant, pc, models)
+    assert p1[5][2] == pytest.approx(lab.STICK_HEIGHT / 2, abs=2e-4)
+    assert np.abs(p1[:5] - np.array([t[:3] for t in targets])).max() < 0.001
+    assert np.linalg.norm(p1 - p0, axis=1).max() < 0.0005
 
 
 @pytest.mark.parametrize("offset_mm, falls", [(35.0, False), (45.0, True)])

@@ -73,8 +73,9 @@ def test_sticks_are_three_coloured_cubes_of_33_grams(station):
         assert yellow[0] > 0.8 and yellow[1] > 0.7 and yellow[2] < 0.3
         assert purple[2] > purple[1] and purple[0] > purple[1]
         assert green[1] > 0.5 and green[0] < 0.3
-        # Collision: the 75 x 25 x 25 mm box and its corner spheres.
-        assert len(plant.GetCollisionGeometriesForBody(body)) == 9
+        # Collision: the 75 x 25 x 25 mm box and its contact spheres, four under each face
+        # along the axis (the top and bottom's, and the sides' for a stick on its side).
+        assert len(plant.GetCollisionGeometriesForBody(body)) == 17
 
 
 def test_table_geometry_matches_the_lab_bounds(station):

@@ -66,6 +66,14 @@ class PlanningWorld:
             plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("stick", inst))
             bodies.append(plant.GetBodyByName("stick", inst))
         plant.Finalize()
+        # A stick's clearance is its box's: the contact spheres lie inside it (flush at
+        # most), so they change no distance and only add pairs to every query.
+        model = scene_graph.model_inspector()
+        for body in bodies:
+            for g in model.GetGeometries(plant.GetBodyFrameIdOrThrow(body.index()),
+                                         Role.kProximity):
+                if not model.GetName(g).endswith("::box"):
+                    scene_graph.RemoveRole(plant.get_source_id(), g, Role.kProximity)
         self.diagram = builder.Build()
         self.plant, self.scene_graph = plant, scene_graph
         self.slots = slots
