@@ -125,24 +125,31 @@ def test_the_open_loop_builds_from_one_frame_without_measuring(default_scenario,
 def test_the_optimal_design_follows_the_pipelines_expected_error(default_scenario,
                                                                  monkeypatch):
     """robust + full keeps the +-2 mm design (its expected error, 1.2 mm, is less); the
-    lab's pipelines ask for more margin, from their own calibrations' residuals."""
+    lab's pipelines ask for more margin, from their own calibrations' residuals, where
+    each stick is placed as the camera saw it (the open loop, or no regrasp); regrasped,
+    every stick carries the same offset and the +-2 mm design is theirs too."""
     from drake_bridge.perception.calibration import expected_position_error
     from drake_bridge.sessions.calibration import calibration_for
     from drake_bridge.task import build as build_module
     from drake_bridge.task.build import BuildOptions, design_error_mm, resolve_design
+    from drake_bridge.task.state import REGRASP_PLACEMENT_ERROR
+
+    def lab_lab(**kw):
+        return BuildOptions(method="lab", calibration="lab", **kw)
 
     good = design_error_mm(default_scenario, BuildOptions())
     lab_full = design_error_mm(default_scenario, BuildOptions(method="lab"))
-    lab_lab = design_error_mm(default_scenario, BuildOptions(method="lab", calibration="lab"))
+    lab_open = design_error_mm(default_scenario, lab_lab(loop="open"))
     assert good == 2.0
     expected = 1000 * expected_position_error(calibration_for(default_scenario, "lab"), "lab")
-    assert lab_lab == pytest.approx(expected, abs=0.05) and lab_lab > lab_full > good
+    assert lab_open == pytest.approx(expected, abs=0.05) and lab_open > lab_full > good
+    assert design_error_mm(default_scenario, lab_lab(regrasp="off")) == lab_open
+    assert design_error_mm(default_scenario, lab_lab()) == 1000 * REGRASP_PLACEMENT_ERROR == 2.0
     asked = []
     monkeypatch.setattr(build_module, "get_design",
                         lambda name, error_mm=2.0: asked.append(error_mm) or lab_design())
-    design = resolve_design(default_scenario, "optimal",
-                            BuildOptions(method="lab", calibration="lab"))
-    assert asked == [lab_lab] and design.notes["design_error_mm"] == lab_lab
+    design = resolve_design(default_scenario, "optimal", lab_lab(loop="open"))
+    assert asked == [lab_open] and design.notes["design_error_mm"] == lab_open
     resolve_design(default_scenario, "optimal", BuildOptions(design_error_mm=4.0))
     assert asked[-1] == 4.0
 

@@ -558,3 +558,21 @@ def test_regrasping_the_moves_keep_clear_of_the_sticks_where_they_were_aimed(def
         s = TaskState(Phase.OBSERVE, hold_trajectory(q_home), built=(seen,))
         (centre,) = planner.context.built_centres(s)
         assert centre[1] == pytest.approx(expected, abs=1e-9)
+
+
+def test_regrasping_the_margin_asked_is_the_regrasps_not_the_cameras():
+    """The lab pipeline's 16.2 mm is how far its camera may see a stick off: placed as
+    seen, a stick lands that far off, and every remaining stage must keep it as margin.
+    Regrasped, every stick lands with the same offset, REGRASP_PLACEMENT_ERROR apart; the
+    camera's error still sets where a placed stick is looked for and the deadband."""
+    from drake_bridge.task.state import REGRASP_PLACEMENT_ERROR, PlannerConfig
+
+    as_seen = PlannerConfig(position_error=0.0162)
+    regrasped = PlannerConfig(position_error=0.0162, regrasp=True)
+    assert as_seen.required_margin_mm() == pytest.approx(16.2)
+    assert regrasped.required_margin_mm() == pytest.approx(1000 * REGRASP_PLACEMENT_ERROR)
+    assert regrasped.release_gate() == as_seen.release_gate()
+    assert regrasped.replan_deadband_mm() == pytest.approx(16.2)
+    # A pipeline already better than the regrasp keeps its own (at least 1 mm).
+    good = PlannerConfig(position_error=0.0008, regrasp=True)
+    assert good.placement_error() == pytest.approx(0.0008) and good.required_margin_mm() == 1.0

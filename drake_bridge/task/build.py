@@ -48,7 +48,7 @@ from drake_bridge.task.faults import (
 )
 from drake_bridge.task.outcome import OutcomeRecorder, measure_outcome
 from drake_bridge.task.planner import BridgePlanner
-from drake_bridge.task.state import Phase, PlannerConfig
+from drake_bridge.task.state import REGRASP_PLACEMENT_ERROR, Phase, PlannerConfig
 from drake_bridge.visualization import rgb_array
 
 PERCEPTION_RATE_HZ = 4.0  # while the planner looks; no frames otherwise
@@ -111,18 +111,31 @@ SEARCHED_DESIGNS = ("optimal", "longest")
 DESIGN_ERROR_RANGE_MM = (0.5, 30.0)
 
 
+def regrasps(options: BuildOptions, position_error: float) -> bool:
+    """Whether the build regrasps every stick (BuildOptions.regrasp) for a pipeline whose
+    expected position error is `position_error` (m): on, or auto where regrasp_needed;
+    closed loop only."""
+    return options.loop == "closed" and (
+        options.regrasp == "on" or (options.regrasp == "auto" and regrasp_needed(position_error)))
+
+
 def design_error_mm(scenario: Scenario, options: BuildOptions) -> float:
-    """The placement error (mm) the optimal design is planned for with this pipeline: the
-    pipeline's own expected error (perception.calibration.expected_position_error: 3x its
-    calibration's marker residual plus its method's stated error), at least the +-2 mm
-    default; or BuildOptions.design_error_mm. A bridge planned for the lab's calibration
-    carries more margin than one for the full calibration (robust + full 2, lab + full 5.3,
-    robust + lab 12.1, lab + lab 16.2 mm)."""
+    """The placement error (mm) the optimal design is planned for with this pipeline: what
+    it may place a stick off relative to the rest of the bridge (PlannerConfig.
+    placement_error): its own expected error (perception.calibration.
+    expected_position_error: 3x its calibration's marker residual plus its method's stated
+    error), or, regrasping, at most REGRASP_PLACEMENT_ERROR; at least the +-2 mm default;
+    or BuildOptions.design_error_mm. A bridge planned for the lab's calibration carries
+    more margin than one for the full calibration where the lab's sticks are placed as
+    the camera saw them (lab + full 5.3, and without the regrasp robust + lab 12.1, lab +
+    lab 16.2 mm; robust + full, and the lab's regrasped, 2 mm)."""
     if options.design_error_mm is not None:
         return float(options.design_error_mm)
     calibration = calibration_for(scenario, options.calibration)
-    return max(DEFAULT_DESIGN_ERROR_MM,
-               round(1000.0 * expected_position_error(calibration, options.method), 1))
+    error = expected_position_error(calibration, options.method)
+    if regrasps(options, error):
+        error = min(error, REGRASP_PLACEMENT_ERROR)
+    return max(DEFAULT_DESIGN_ERROR_MM, round(1000.0 * error, 1))
 
 
 def resolve_design(scenario: Scenario, design: BridgeDesign | str, options: BuildOptions,
@@ -209,8 +222,7 @@ def build_diagram(scenario: Scenario, design: BridgeDesign, options: BuildOption
     planner_config = dataclasses.replace(
         options.planner, position_error=error, loop=options.loop,
         yaw_trusted_deg=YAW_TRUSTED_DEG[options.method],
-        regrasp=options.loop == "closed" and (
-            options.regrasp == "on" or (options.regrasp == "auto" and regrasp_needed(error))))
+        regrasp=regrasps(options, error))
     planner = builder.AddNamedSystem("bridge_planner", BridgePlanner(
         scenario, design, centre, planner_config, progress))
     detections = perception.GetOutputPort("detections")

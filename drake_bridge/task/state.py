@@ -38,6 +38,14 @@ TURN_CLEARANCE = 0.005   # m: a turned stick's footprint keeps this far from the
 # branch flips (measured: optimal seed 24 at 2 ms, turned to 177.29 deg, plans from 177.0
 # and 178.0 deg but not from there).
 MAX_TURNS = 2
+# m: regrasping, how far a stick lands from its aim relative to the rest of the bridge.
+# Every stick carries the same offset from the cup (the camera's error at the spot) and
+# the bridge moves with it as a whole; what differs from stick to stick is measured:
+# every stick's distance from its target within 1.23 mm of its build's median, over the
+# ten lab + lab builds that stood (benchmarks/results/regrasp/, 110 sticks), and a yaw
+# read at the spot within 1 deg turns a stick's ends +-0.65 mm about the cup: 1.9 mm,
+# inside the default +-2 mm design requirement, which it is.
+REGRASP_PLACEMENT_ERROR = 0.002
 DROP_SEARCH = 0.10       # m: a stick lost in the carry is looked for this far from the cup
 # A detection not seen whole (a built stick partly hidden by the ones above it) is that
 # built stick if, carried along its camera ray to its level, it is this close to where it
@@ -184,11 +192,19 @@ class PlannerConfig:
     # (task.build.regrasp_needed); closed loop only (the stick is seen again there).
     regrasp: bool = False
 
+    def placement_error(self) -> float:
+        """How far (m) this pipeline may place a stick from its target relative to the rest
+        of the bridge: its expected position error (the cup picks where the camera saw the
+        stick), or, regrasping, at most REGRASP_PLACEMENT_ERROR (every stick the same
+        offset off)."""
+        if self.regrasp:
+            return min(self.position_error, REGRASP_PLACEMENT_ERROR)
+        return self.position_error
+
     def required_margin_mm(self) -> float:
-        """The margin every remaining stage must keep (mm): what this pipeline may place a
-        stick away from its target (its expected position error: the cup picks where the
-        camera saw the stick), and never less than REQUIRED_MARGIN_MM."""
-        return max(REQUIRED_MARGIN_MM, 1000.0 * self.position_error)
+        """The margin every remaining stage must keep (mm): the placement error, and never
+        less than REQUIRED_MARGIN_MM."""
+        return max(REQUIRED_MARGIN_MM, 1000.0 * self.placement_error())
 
     def release_gate(self) -> float:
         """How far from its release a placed stick is looked for (m)."""
