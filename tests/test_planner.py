@@ -525,6 +525,48 @@ def _place_from_spot(default_scenario, cfg, spot, detections):
                             q_home, 1.0)
 
 
+def test_a_stick_at_the_spot_past_its_turns_is_put_down_there_again(default_scenario,
+                                                                     monkeypatch):
+    """A stick at the spot turned there as often as a stick may be (MAX_TURNS) that no
+    split places from there (the lab design, seed 5: its top stick, read off the x axis
+    after its turns) is put down at the spot again along the x axis, once per placement
+    (MAX_RESTAGES), before a stick is placed as it lies (that one lands with its own
+    offset, not the bridge's: 17 mm off the rest)."""
+    from drake_bridge.perception.detection import DetectedStick
+    from drake_bridge.perception.system import Detections
+    from drake_bridge.station.arm_controller import hold_trajectory
+    from drake_bridge.task import choose
+    from drake_bridge.task.state import MAX_RESTAGES, MAX_TURNS, Event, PlannerConfig, TaskState
+
+    cfg = PlannerConfig(position_error=0.0162, regrasp=True, yaw_trusted_deg=18.0)
+    planner, q_home = home_planner(default_scenario, get_design("lab"), cfg)
+    ctx = planner.context
+    s0 = _plan_from(default_scenario, "lab", [DetectedStick(0.06, -0.18, 0.0125, 10.0, 1.0)],
+                    config=cfg)
+    spot = s0.regrasp_xy
+    at_spot = DetectedStick(spot[0] + 0.004, spot[1], 0.0125, 30.0, 1.0)
+    table = DetectedStick(0.06, -0.18, 0.0125, 10.0, 1.0)
+    frame = Detections(1.0, 1, (at_spot, table))
+    plan_cycle = choose.plan_cycle
+    monkeypatch.setattr(choose, "plan_cycle", lambda ctx, s, d, *a: (None, s) if d is at_spot
+                        else plan_cycle(ctx, s, d, *a))
+
+    def state(staged):
+        return TaskState(Phase.OBSERVE, hold_trajectory(q_home), regrasp_xy=spot,
+                         regrasp_tried=True, turned=((at_spot.x, at_spot.y),) * MAX_TURNS,
+                         events=tuple(Event(0.0, "regrasp", "", 0) for _ in range(staged)))
+
+    s = observe_and_plan(ctx, state(1), frame, q_home, 1.0)
+    assert s.cycle.kind == "regrasp" and s.cycle.stick_xy == (at_spot.x, at_spot.y)
+    place = [w for w in s.sent[-1].move.waypoints if w.label == "place"][0]
+    assert place.X_WT[:2, 3] == pytest.approx(spot, abs=1e-6)
+    assert "regrasp_skipped" not in [e.kind for e in s.events]
+    # Put down there again already: the table's stick is placed as it lies, and said.
+    s = observe_and_plan(ctx, state(1 + MAX_RESTAGES), frame, q_home, 1.0)
+    assert "regrasp_skipped" in [e.kind for e in s.events]
+    assert s.cycle.kind == "place" and s.cycle.stick_xy == (table.x, table.y)
+
+
 def test_no_clear_spot_for_the_regrasp_places_every_stick_as_it_lies(default_scenario):
     from drake_bridge.perception.detection import DetectedStick
     from drake_bridge.task.state import PlannerConfig

@@ -46,6 +46,7 @@ MAX_TURNS = 2
 # read at the spot within 1 deg turns a stick's ends +-0.65 mm about the cup: 1.9 mm,
 # inside the default +-2 mm design requirement, which it is.
 REGRASP_PLACEMENT_ERROR = 0.002
+MAX_RESTAGES = 1         # a stick at the regrasp spot put down there again, per placement
 DROP_SEARCH = 0.10       # m: a stick lost in the carry is looked for this far from the cup
 # A detection not seen whole (a built stick partly hidden by the ones above it) is that
 # built stick if, carried along its camera ray to its level, it is this close to where it
