@@ -80,6 +80,25 @@ def test_the_optimal_design_stands_with_its_span():
 
 
 @pytest.mark.slow
+def test_the_lab_pipeline_builds_the_lab_bridge_in_the_closed_loop():
+    """The lab's own pipeline (the report's yaw method and planar calibration, 5-6 mm off
+    at the table), closed loop: it regrasps, every stick lands with one common offset,
+    and the bridge stands at its design's span (issue 15: within 5 mm; measured 241.1 of
+    241.0 mm, each stick within 0.5 mm of the build's median error)."""
+    import statistics
+
+    from drake_bridge.task.build import BuildOptions
+    from drake_bridge.task.state import REGRASP_PLACEMENT_ERROR
+
+    report = build(None, "lab", options=BuildOptions(method="lab", calibration="lab"))
+    assert report.regrasp and report.stands and report.levels == 6, report.outcome_line()
+    assert abs(report.span_mm - get_design("lab").span_mm()) < 5.0, report.span_mm
+    errors = [p["error_mm"] for p in report.placements]
+    median = statistics.median(errors)
+    assert max(abs(e - median) for e in errors) <= 1000 * REGRASP_PLACEMENT_ERROR, errors
+
+
+@pytest.mark.slow
 def test_the_longest_design_is_built_within_2_mm_of_its_span():
     # Issue 16's target for the robot's build: within 2 mm of the design (the full
     # pipeline places a stick within ~0.6 mm; the span adds the two bottom sticks' errors).

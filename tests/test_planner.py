@@ -536,7 +536,13 @@ def test_a_stick_at_the_spot_past_its_turns_is_put_down_there_again(default_scen
     from drake_bridge.perception.system import Detections
     from drake_bridge.station.arm_controller import hold_trajectory
     from drake_bridge.task import choose
-    from drake_bridge.task.state import MAX_RESTAGES, MAX_TURNS, Event, PlannerConfig, TaskState
+    from drake_bridge.task.state import (
+        MAX_RESTAGES,
+        MAX_TURNS,
+        Event,
+        PlannerConfig,
+        TaskState,
+    )
 
     cfg = PlannerConfig(position_error=0.0162, regrasp=True, yaw_trusted_deg=18.0)
     planner, q_home = home_planner(default_scenario, get_design("lab"), cfg)
