@@ -144,31 +144,28 @@ def test_the_open_loop_builds_from_one_frame_without_measuring(default_scenario,
 def test_the_optimal_design_follows_the_pipelines_expected_error(default_scenario,
                                                                  monkeypatch):
     """robust + full keeps the +-2 mm design (its expected error, 1.2 mm, is less); the
-    lab's pipelines ask for more margin, from their own calibrations' residuals, where
-    each stick is placed as the camera saw it (the open loop, or no regrasp); regrasped,
-    every stick carries the same offset and the +-2 mm design is theirs too."""
+    lab's pipelines ask for more margin, from their own calibrations' residuals, in
+    either loop (regrasping, the re-plan asks a stage for the regrasp's 2 mm only)."""
     from drake_bridge.perception.calibration import expected_position_error
     from drake_bridge.sessions.calibration import calibration_for
     from drake_bridge.task import build as build_module
     from drake_bridge.task.build import BuildOptions, design_error_mm, resolve_design
-    from drake_bridge.task.state import REGRASP_PLACEMENT_ERROR
 
     def lab_lab(**kw):
         return BuildOptions(method="lab", calibration="lab", **kw)
 
     good = design_error_mm(default_scenario, BuildOptions())
     lab_full = design_error_mm(default_scenario, BuildOptions(method="lab"))
-    lab_open = design_error_mm(default_scenario, lab_lab(loop="open"))
+    lab_closed = design_error_mm(default_scenario, lab_lab())
     assert good == 2.0
     expected = 1000 * expected_position_error(calibration_for(default_scenario, "lab"), "lab")
-    assert lab_open == pytest.approx(expected, abs=0.05) and lab_open > lab_full > good
-    assert design_error_mm(default_scenario, lab_lab(regrasp="off")) == lab_open
-    assert design_error_mm(default_scenario, lab_lab()) == 1000 * REGRASP_PLACEMENT_ERROR == 2.0
+    assert lab_closed == pytest.approx(expected, abs=0.05) and lab_closed > lab_full > good
+    assert design_error_mm(default_scenario, lab_lab(loop="open")) == lab_closed
     asked = []
     monkeypatch.setattr(build_module, "get_design",
                         lambda name, error_mm=2.0: asked.append(error_mm) or lab_design())
-    design = resolve_design(default_scenario, "optimal", lab_lab(loop="open"))
-    assert asked == [lab_open] and design.notes["design_error_mm"] == lab_open
+    design = resolve_design(default_scenario, "optimal", lab_lab())
+    assert asked == [lab_closed] and design.notes["design_error_mm"] == lab_closed
     resolve_design(default_scenario, "optimal", BuildOptions(design_error_mm=4.0))
     assert asked[-1] == 4.0
 

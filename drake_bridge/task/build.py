@@ -48,7 +48,7 @@ from drake_bridge.task.faults import (
 )
 from drake_bridge.task.outcome import OutcomeRecorder, measure_outcome
 from drake_bridge.task.planner import BridgePlanner
-from drake_bridge.task.state import REGRASP_PLACEMENT_ERROR, Phase, PlannerConfig
+from drake_bridge.task.state import Phase, PlannerConfig
 from drake_bridge.visualization import rgb_array
 
 PERCEPTION_RATE_HZ = 4.0  # while the planner looks; no frames otherwise
@@ -120,22 +120,21 @@ def regrasps(options: BuildOptions, position_error: float) -> bool:
 
 
 def design_error_mm(scenario: Scenario, options: BuildOptions) -> float:
-    """The placement error (mm) the optimal design is planned for with this pipeline: what
-    it may place a stick off relative to the rest of the bridge (PlannerConfig.
-    placement_error): its own expected error (perception.calibration.
-    expected_position_error: 3x its calibration's marker residual plus its method's stated
-    error), or, regrasping, at most REGRASP_PLACEMENT_ERROR; at least the +-2 mm default;
-    or BuildOptions.design_error_mm. A bridge planned for the lab's calibration carries
-    more margin than one for the full calibration where the lab's sticks are placed as
-    the camera saw them (lab + full 5.3, and without the regrasp robust + lab 12.1, lab +
-    lab 16.2 mm; robust + full, and the lab's regrasped, 2 mm)."""
+    """The placement error (mm) the optimal design is planned for with this pipeline: the
+    pipeline's own expected error (perception.calibration.expected_position_error: 3x its
+    calibration's marker residual plus its method's stated error), at least the +-2 mm
+    default; or BuildOptions.design_error_mm. A bridge planned for the lab's calibration
+    carries more margin than one for the full calibration (robust + full 2, lab + full 5.3,
+    robust + lab 12.1, lab + lab 16.2 mm). Regrasped too: the regrasp's 2 mm scatter
+    (REGRASP_PLACEMENT_ERROR) is what the re-plan asks of a stage, but the +-2 mm design
+    built by lab + lab, regrasping, stood in 1 of 5 random layouts (its towers slide
+    inward at the top stick's release; spawned where the sticks were released, it
+    stands), where the +-16.2 mm one stood in 6 of 8."""
     if options.design_error_mm is not None:
         return float(options.design_error_mm)
     calibration = calibration_for(scenario, options.calibration)
-    error = expected_position_error(calibration, options.method)
-    if regrasps(options, error):
-        error = min(error, REGRASP_PLACEMENT_ERROR)
-    return max(DEFAULT_DESIGN_ERROR_MM, round(1000.0 * error, 1))
+    return max(DEFAULT_DESIGN_ERROR_MM,
+               round(1000.0 * expected_position_error(calibration, options.method), 1))
 
 
 def resolve_design(scenario: Scenario, design: BridgeDesign | str, options: BuildOptions,

@@ -44,7 +44,8 @@ MAX_TURNS = 2
 # every stick's distance from its target within 1.23 mm of its build's median, over the
 # ten lab + lab builds that stood (benchmarks/results/regrasp/, 110 sticks), and a yaw
 # read at the spot within 1 deg turns a stick's ends +-0.65 mm about the cup: 1.9 mm,
-# inside the default +-2 mm design requirement, which it is.
+# inside the default +-2 mm, which it is. It is the margin the re-plan asks of a stage;
+# the optimal design keeps the pipeline's own error (task.build.design_error_mm).
 REGRASP_PLACEMENT_ERROR = 0.002
 MAX_RESTAGES = 1         # a stick at the regrasp spot put down there again, per placement
 DROP_SEARCH = 0.10       # m: a stick lost in the carry is looked for this far from the cup
