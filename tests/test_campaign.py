@@ -128,3 +128,22 @@ def test_a_trial_says_which_machine_ran_it():
     from drake_bridge.task import campaign
 
     assert campaign._where() == {"host": socket.gethostname(), "ray_node": None}
+
+
+def test_a_build_that_placed_every_stick_and_fell_is_a_fall_whatever_it_said_before():
+    """The outcome counts the sticks still at their targets (6 of 11 after the towers came
+    down); the planner's stop reason says every stick was placed: a fall, not the last
+    event of the build (measured: lab + lab, optimal, seeds 1, 3, 6 were filed as
+    `aligned_stick`)."""
+    from types import SimpleNamespace
+
+    from drake_bridge.task.campaign import _failure_kind
+
+    def report(stop_reason, placed, events=("aligned_stick", "regrasp")):
+        return SimpleNamespace(stands=False, sticks_placed=placed, sticks_total=11,
+                               stop_reason=stop_reason,
+                               events=[{"kind": k} for k in events])
+
+    assert _failure_kind(report("built", 6)) == "fell"
+    assert _failure_kind(report("the towers fell", 1, ("bridge_fell",))) == "bridge_fell"
+    assert _failure_kind(report("no stick left", 4)) == "aligned_stick"

@@ -198,7 +198,10 @@ def _trial(args):
 
 
 def _failure_kind(report) -> str:
-    if not report.stands and report.sticks_placed == report.sticks_total:
+    """What a failed build's failure was: "fell" when the planner placed every stick (it
+    stopped as built) or the outcome found every one, else the last fault it reported."""
+    if not report.stands and (report.sticks_placed == report.sticks_total or
+                              report.stop_reason == "built"):
         return "fell"
     faults = [e["kind"] for e in report.events
               if e["kind"] not in ("slide_in", "replanned", "no_robust_completion",
