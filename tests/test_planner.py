@@ -519,8 +519,7 @@ def _place_from_spot(default_scenario, cfg, spot, detections):
     from drake_bridge.task.state import TaskState
 
     planner, q_home = home_planner(default_scenario, get_design("lab"), cfg)
-    state = TaskState(Phase.OBSERVE, hold_trajectory(q_home), regrasp_xy=spot,
-                      regrasp_tried=True)
+    state = TaskState(Phase.OBSERVE, hold_trajectory(q_home), regrasp_xy=spot)
     return observe_and_plan(planner.context, state, Detections(1.0, 1, tuple(detections)),
                             q_home, 1.0)
 
@@ -559,7 +558,7 @@ def test_a_stick_at_the_spot_past_its_turns_is_put_down_there_again(default_scen
 
     def state(staged):
         return TaskState(Phase.OBSERVE, hold_trajectory(q_home), regrasp_xy=spot,
-                         regrasp_tried=True, turned=((at_spot.x, at_spot.y),) * MAX_TURNS,
+                         turned=((at_spot.x, at_spot.y),) * MAX_TURNS,
                          events=tuple(Event(0.0, "regrasp", "", 0) for _ in range(staged)))
 
     s = observe_and_plan(ctx, state(1), frame, q_home, 1.0)
@@ -571,6 +570,38 @@ def test_a_stick_at_the_spot_past_its_turns_is_put_down_there_again(default_scen
     s = observe_and_plan(ctx, state(1 + MAX_RESTAGES), frame, q_home, 1.0)
     assert "regrasp_skipped" in [e.kind for e in s.events]
     assert s.cycle.kind == "place" and s.cycle.stick_xy == (table.x, table.y)
+
+
+def test_a_regrasp_spot_is_looked_for_again_until_the_picks_clear_one(default_scenario):
+    """A first frame crowded with sticks leaves no table spot clear (measured: lab + lab
+    seed 12, whose build then placed every stick as it lay and stopped at its sixth): the
+    stick is placed as it lies, said once, and the spot is looked for again at the next
+    frame, where one is clear."""
+    import dataclasses
+
+    import numpy as np
+
+    from drake_bridge.perception.detection import DetectedStick
+    from drake_bridge.perception.system import Detections
+    from drake_bridge.scenario import Random
+    from drake_bridge.station.arm_controller import hold_trajectory
+    from drake_bridge.task.state import PlannerConfig, TaskState
+
+    cfg = PlannerConfig(position_error=0.0162, regrasp=True, yaw_trusted_deg=18.0)
+    planner, q_home = home_planner(default_scenario, get_design("lab"), cfg)
+    x0, x1, y0, y1 = Random().region
+    crowd = [DetectedStick(float(x), float(y), 0.0125, 0.0, 1.0)
+             for x in np.arange(x0 + 0.04, x1, 0.08) for y in np.arange(y0 + 0.04, y1, 0.08)]
+    state = TaskState(Phase.OBSERVE, hold_trajectory(q_home))
+    s = observe_and_plan(planner.context, state, Detections(1.0, 1, tuple(crowd)), q_home, 1.0)
+    assert [e.kind for e in s.events].count("regrasp_skipped") == 1 and not s.regrasp_xy
+    assert s.cycle.kind == "place"
+    again = dataclasses.replace(s, phase=Phase.OBSERVE, cycle=None)
+    s2 = observe_and_plan(planner.context, again, Detections(2.0, 2, tuple(crowd[:1])), q_home,
+                          2.0)
+    assert "regrasp_spot" in [e.kind for e in s2.events] and s2.regrasp_xy
+    assert s2.cycle.kind == "regrasp"
+    assert [e.kind for e in s2.events].count("regrasp_skipped") == 1
 
 
 def test_no_clear_spot_for_the_regrasp_places_every_stick_as_it_lies(default_scenario):

@@ -143,7 +143,7 @@ def _plan_next(ctx: PlanningContext, s: TaskState, sticks, target: Completion, i
     Regrasping (PlannerConfig.regrasp), a stick at the regrasp spot is placed from there
     (with the cup turning REGRASP_TURN_DEG); with none there, one is put down there
     first. Without a spot, or when nothing plans that way, a stick is placed as it lies."""
-    if ctx.cfg.regrasp and ctx.cfg.loop == "closed" and not s.regrasp_tried:
+    if ctx.cfg.regrasp and ctx.cfg.loop == "closed" and not s.regrasp_xy:
         s = choose_regrasp_spot(ctx, s, sticks, t)
     if not s.regrasp_xy:
         return _plan_from(ctx, s, sticks, sticks, target, index, q, t, "direct")
@@ -441,14 +441,14 @@ def _spot_gap(ctx: PlanningContext, spot, x: float, y: float, yaw_deg: float) ->
 
 
 def choose_regrasp_spot(ctx: PlanningContext, s: TaskState, sticks, t: float) -> TaskState:
-    """The regrasp spot, chosen once (at the first frame): the table spot nearest the
-    bridge's centre on the arm's side of it (nearer the arm's base axis than any of the
-    site: the carries to and from it never pass over the towers) where a stick put down
-    along the x axis, anywhere within the regrasp gate, keeps TURN_CLEARANCE from every
-    stick seen and fits beside the markers. None clear: the build places every stick as it
-    lies (said once)."""
+    """The regrasp spot, chosen once, at the first frame where one is clear: the table spot
+    nearest the bridge's centre on the arm's side of it (nearer the arm's base axis than
+    any of the site: the carries to and from it never pass over the towers) where a stick
+    put down along the x axis, anywhere within the regrasp gate, keeps TURN_CLEARANCE from
+    every stick seen and fits beside the markers. None clear: sticks are placed as they
+    lie (said once) until the picks clear one (measured: a layout of 11 sticks left none
+    at the first frame, lab + lab seed 12, and the build stopped at its sixth)."""
     hx, hy = ctx.design.centre_xy
-    s = dataclasses.replace(s, regrasp_tried=True)
     x0, x1, y0, y1 = ctx.site
     edge = [(x, y) for x in np.linspace(x0, x1, 5) for y in np.linspace(y0, y1, 21)]
     site_radius = min(base_radius(ctx.kin, x, y) for x, y in edge)
@@ -464,9 +464,10 @@ def choose_regrasp_spot(ctx: PlanningContext, s: TaskState, sticks, t: float) ->
                              "axis first and picked from there: the camera's error is the "
                              "same for every stick there, so each carries the same offset "
                              "from the cup")
-    return ctx.event(s, t, "regrasp_skipped",
+    return _say_once(ctx, s, t, "regrasp_skipped",
                      "no table spot on the arm's side of the bridge is clear of every stick "
-                     "by the pipeline's error: every stick is placed as it lies")
+                     "by the pipeline's error: sticks are placed as they lie until one is",
+                     None)
 
 
 def plan_regrasp(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, others):

@@ -151,7 +151,6 @@ class TaskState:
     # The regrasp spot (x, y), chosen at the first frame clear of every stick; () while
     # none is chosen, or regrasping is off.
     regrasp_xy: tuple[float, ...] = ()
-    regrasp_tried: bool = False   # the spot has been looked for (once, at the first frame)
     # Counters the decisions use (never the event log):
     fell_retried: tuple[int, ...] = ()   # placements tried again after their stick fell off
     clear_tries: int = 0                 # picks of a lost stick off the towers
