@@ -127,9 +127,9 @@ def design_error_mm(scenario: Scenario, options: BuildOptions) -> float:
     carries more margin than one for the full calibration (robust + full 2, lab + full 5.3,
     robust + lab 12.1, lab + lab 16.2 mm). Regrasped too: the regrasp's 2 mm scatter
     (REGRASP_PLACEMENT_ERROR) is what the re-plan asks of a stage, but the +-2 mm design
-    built by lab + lab, regrasping, stood in 1 of 5 random layouts (its towers slide
-    inward at the top stick's release; spawned where the sticks were released, it
-    stands), where the +-16.2 mm one stood in 6 of 8."""
+    built by lab + lab, regrasping, stood in 3 of 8 random layouts (at 623f304: the
+    towers slid inward at the top stick's release; spawned where the sticks were
+    released, it stands), where the +-16.2 mm one stood in 6 of 8 (at 38138f2)."""
     if options.design_error_mm is not None:
         return float(options.design_error_mm)
     calibration = calibration_for(scenario, options.calibration)
