@@ -603,6 +603,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"drake-bridge: error: {e}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
+        # Stopping: a second Ctrl-C must not land in the interpreter's shutdown (joining a
+        # campaign's pool threads), where it printed a traceback (seen on a loaded machine).
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         print("drake-bridge: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     except BrokenPipeError:
