@@ -18,6 +18,12 @@ WORLD_CLEARANCE = 0.0005  # m between the arm and the table, base plate or marke
 CHECK_STEP = 0.05         # s between checked samples of a trajectory
 
 
+def sample_times(trajectory, step: float = CHECK_STEP) -> np.ndarray:
+    """The times a trajectory is checked at: its ends and at most `step` apart."""
+    t0, t1 = trajectory.start_time(), trajectory.end_time()
+    return np.linspace(t0, t1, max(2, int(np.ceil((t1 - t0) / step)) + 1))
+
+
 @dataclass(frozen=True)
 class ArmContact:
     """The closest pair found below its clearance."""
@@ -72,9 +78,7 @@ class ArmClearance:
 
     def check(self, trajectory, step: float = CHECK_STEP) -> ArmContact | None:
         """The first sample of a joint trajectory that comes too close, or None."""
-        t0, t1 = trajectory.start_time(), trajectory.end_time()
-        n = max(2, int(np.ceil((t1 - t0) / step)) + 1)
-        for t in np.linspace(t0, t1, n):
+        for t in sample_times(trajectory, step):
             found = self.violation(trajectory.value(t).ravel(), float(t))
             if found is not None:
                 return found

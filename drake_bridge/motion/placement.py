@@ -19,7 +19,12 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_bridge import lab
 from drake_bridge.kinematics import UR3Kinematics
-from drake_bridge.motion.arm_clearance import CHECK_STEP, ArmClearance
+from drake_bridge.motion.arm_clearance import (
+    CHECK_STEP,
+    ArmClearance,
+    ArmContact,
+    sample_times,
+)
 from drake_bridge.motion.planning_world import PARKED, PlanningWorld
 from drake_bridge.motion.primitives import (
     CARRY_CLEARANCE,
@@ -172,19 +177,16 @@ class PlacementPlanner:
         t_pick = on[0] if on else np.inf
         t_off = off[-1] if off else np.inf
         t_risen = min((w.time for w in move.waypoints if w.time > t_off + 1e-9), default=np.inf)
-        t0, t1 = trajectory.start_time(), trajectory.end_time()
-        for t in np.linspace(t0, t1, max(2, int(np.ceil((t1 - t0) / step)) + 1)):
+        for t in sample_times(trajectory, step):
             arm, cup = self.world.arm_to_built(trajectory.value(t).ravel())
             cup_counts = t <= t_pick or t >= t_risen
             for c in (arm, cup) if cup_counts else (arm,):
                 if c.distance < BUILT_CLEARANCE:
                     x, y, z, _ = built[c.slot]
-                    how = (f"runs {-1000 * c.distance:.1f} mm into" if c.distance < 0 else
-                           f"comes within {1000 * c.distance:.1f} mm of")
-                    return (f"the arm's {c.part} {how}"
-                            f" the built stick at ({x:.3f}, {y:.3f}) m, level "
-                            f"{round(z / lab.STICK_HEIGHT + 0.5)}, at t = {t:.2f} s (needs "
-                            f"{1000 * BUILT_CLEARANCE:.0f} mm)")
+                    stick = (f"the built stick at ({x:.3f}, {y:.3f}) m, level "
+                             f"{round(z / lab.STICK_HEIGHT + 0.5)},")
+                    return (ArmContact(float(t), c.distance, c.part, stick).describe() +
+                            f" (needs {1000 * BUILT_CLEARANCE:.0f} mm)")
         return ""
 
     def way_home(self, q_from, t0: float) -> PiecewisePolynomial:

@@ -68,11 +68,11 @@ class PlanningWorld:
         plant.Finalize()
         # A stick's clearance is its box's: the contact spheres lie inside it (flush at
         # most), so they change no distance and only add pairs to every query.
-        model = scene_graph.model_inspector()
+        inspector = scene_graph.model_inspector()
         for body in bodies:
-            for g in model.GetGeometries(plant.GetBodyFrameIdOrThrow(body.index()),
-                                         Role.kProximity):
-                if not model.GetName(g).endswith("::box"):
+            for g in inspector.GetGeometries(plant.GetBodyFrameIdOrThrow(body.index()),
+                                             Role.kProximity):
+                if not inspector.GetName(g).endswith("::box"):
                     scene_graph.RemoveRole(plant.get_source_id(), g, Role.kProximity)
         self.diagram = builder.Build()
         self.plant, self.scene_graph = plant, scene_graph
@@ -81,7 +81,6 @@ class PlanningWorld:
         self._plant_context = plant.GetMyMutableContextFromRoot(self.context)
         self._sg_context = scene_graph.GetMyMutableContextFromRoot(self.context)
         self._source = plant.get_source_id()
-        inspector = scene_graph.model_inspector()
         # Per body (held first, then the slots): (geometry id, shape, X_SG) of every geometry.
         self._geometries = []
         for body in bodies:
