@@ -538,7 +538,6 @@ def test_a_stick_at_the_spot_past_its_turns_is_put_down_there_again(default_scen
     from drake_bridge.task.state import (
         MAX_RESTAGES,
         MAX_TURNS,
-        Event,
         PlannerConfig,
         TaskState,
     )
@@ -556,18 +555,19 @@ def test_a_stick_at_the_spot_past_its_turns_is_put_down_there_again(default_scen
     monkeypatch.setattr(choose, "plan_cycle", lambda ctx, s, d, *a: (None, s) if d is at_spot
                         else plan_cycle(ctx, s, d, *a))
 
-    def state(staged):
+    def state(restaged):
         return TaskState(Phase.OBSERVE, hold_trajectory(q_home), regrasp_xy=spot,
                          turned=((at_spot.x, at_spot.y),) * MAX_TURNS,
-                         events=tuple(Event(0.0, "regrasp", "", 0) for _ in range(staged)))
+                         restaged=(0,) * restaged)
 
-    s = observe_and_plan(ctx, state(1), frame, q_home, 1.0)
+    s = observe_and_plan(ctx, state(0), frame, q_home, 1.0)
     assert s.cycle.kind == "regrasp" and s.cycle.stick_xy == (at_spot.x, at_spot.y)
     place = [w for w in s.sent[-1].move.waypoints if w.label == "place"][0]
     assert place.X_WT[:2, 3] == pytest.approx(spot, abs=1e-6)
     assert "regrasp_skipped" not in [e.kind for e in s.events]
     # Put down there again already: the table's stick is placed as it lies, and said.
-    s = observe_and_plan(ctx, state(1 + MAX_RESTAGES), frame, q_home, 1.0)
+    assert s.restaged == (0,)
+    s = observe_and_plan(ctx, state(MAX_RESTAGES), frame, q_home, 1.0)
     assert "regrasp_skipped" in [e.kind for e in s.events]
     assert s.cycle.kind == "place" and s.cycle.stick_xy == (table.x, table.y)
 

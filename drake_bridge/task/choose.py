@@ -160,12 +160,11 @@ def _plan_next(ctx: PlanningContext, s: TaskState, sticks, target: Completion, i
     # to a yaw the +90 deg turn cannot reach) is put down there again along the x axis,
     # up to MAX_RESTAGES times a placement, before any stick is placed as it lies (the
     # lab design, seed 5: its top stick, placed as it lay, landed 17 mm off the rest).
-    restaged = sum(e.kind == "regrasp" and e.placement == index for e in s.events)
-    for d in at_spot if restaged <= MAX_RESTAGES else ():
+    for d in at_spot if s.restaged.count(index) < MAX_RESTAGES else ():
         if math.isfinite(d.yaw_deg):
             planned, s = plan_regrasp(ctx, s, d, index, q, t, sticks)
             if planned is not None:
-                return planned, s
+                return dataclasses.replace(planned, restaged=planned.restaged + (index,)), s
     why = ("the stick at the regrasp spot cannot be placed from there" if at_spot else
            "no stick can be put down at the regrasp spot")
     s = _say_once(ctx, s, t, "regrasp_skipped",

@@ -153,6 +153,7 @@ class TaskState:
     regrasp_xy: tuple[float, ...] = ()
     # Counters the decisions use (never the event log):
     fell_retried: tuple[int, ...] = ()   # placements tried again after their stick fell off
+    restaged: tuple[int, ...] = ()       # placements whose stick was re-put at the spot
     clear_tries: int = 0                 # picks of a lost stick off the towers
     events: tuple[Event, ...] = ()
     settle_start: float = math.nan
