@@ -137,6 +137,31 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
+def _signal_masks(pid: int) -> dict:
+    """The process's signal sets (/proc/PID/status: SigBlk, SigIgn, SigCgt) as integers."""
+    lines = Path(f"/proc/{pid}/status").read_text().splitlines()
+    return {k: int(v, 16) for k, v in (line.split(":\t") for line in lines)
+            if k in ("SigBlk", "SigIgn", "SigCgt")}
+
+
+def _why_it_hangs(proc) -> str:
+    """What a campaign that did not stop was doing: its signal sets, each thread's kernel
+    wait, and (PYTHONFAULTHANDLER, SIGABRT) every Python thread's stack."""
+    facts = [f"signal sets {_signal_masks(proc.pid)}"]
+    for task in sorted(Path(f"/proc/{proc.pid}/task").iterdir()):
+        try:
+            facts.append(f"thread {task.name}: {(task / 'comm').read_text().strip()} in "
+                         f"{(task / 'wchan').read_text().strip()}")
+        except OSError:
+            pass
+    os.kill(proc.pid, signal.SIGABRT)
+    try:
+        stdout, stderr = proc.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        stdout, stderr = "", "(no stack: SIGABRT did not end it)"
+    return "\n".join(facts + ["stdout:", stdout or "", "stderr:", stderr or ""])
+
+
 @pytest.mark.parametrize("how", ["sigint_group", "sigterm_main"])
 def test_a_campaign_stops_every_worker_and_keeps_a_valid_file(tmp_path, how):
     """Ctrl-C (SIGINT to the whole process group, as a terminal sends it) and kill -TERM
@@ -147,7 +172,8 @@ def test_a_campaign_stops_every_worker_and_keeps_a_valid_file(tmp_path, how):
     proc = subprocess.Popen([sys.executable, "-m", "drake_bridge.cli", "campaign", "--trials",
                              "3", "--workers", "1000", "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=dict(os.environ), start_new_session=True)
+                            env=dict(os.environ, PYTHONFAULTHANDLER="1"),
+                            start_new_session=True)
     try:
         workers = []
         deadline = time.monotonic() + 240
@@ -159,6 +185,9 @@ def test_a_campaign_stops_every_worker_and_keeps_a_valid_file(tmp_path, how):
         assert workers, "no worker started"
         time.sleep(3)  # the workers are inside their first trial
         assert len([p for p in _children(proc.pid) if _alive(p)]) <= (os.cpu_count() or 1)
+        sigint = 1 << (signal.SIGINT - 1)
+        masks = _signal_masks(proc.pid)   # a Ctrl-C it cannot see is not its fault to stop
+        assert masks["SigCgt"] & sigint and not masks["SigBlk"] & sigint, masks
         t0 = time.monotonic()
         if how == "sigint_group":   # Ctrl-C, then Ctrl-C again while it stops
             os.killpg(proc.pid, signal.SIGINT)
@@ -166,7 +195,10 @@ def test_a_campaign_stops_every_worker_and_keeps_a_valid_file(tmp_path, how):
             os.killpg(proc.pid, signal.SIGINT)
         else:
             os.kill(proc.pid, signal.SIGTERM)
-        stdout, stderr = proc.communicate(timeout=30)
+        try:
+            stdout, stderr = proc.communicate(timeout=30)
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"the campaign did not stop in 30 s:\n{_why_it_hangs(proc)}")
         assert time.monotonic() - t0 < 15
     finally:
         if proc.poll() is None:
