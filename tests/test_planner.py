@@ -279,7 +279,7 @@ def test_a_turned_stick_that_lands_where_no_split_places_it_is_turned_again_once
     from drake_bridge.perception.detection import DetectedStick
     built = as_built(get_design("optimal"), [0.0] * 10)
     seen = [DetectedStick(0.31903, -0.15968, 0.0125, 177.29, 0.76)]
-    once = [(0.31896, -0.15941)]
+    once = [((0.31896, -0.15941),)]
     s = _plan_from(default_scenario, "optimal", seen, next_placement=10, built=built,
                    turned=once)
     assert [e.kind for e in s.events] == ["plan_failed", "turned_stick"]
@@ -339,7 +339,7 @@ def test_a_stick_the_reports_arcsin_gives_no_yaw_is_turned_when_no_other_is_left
     unyawed = DetectedStick(0.06, -0.18, 0.0125, math.nan, 0.0, (3, 4), False, ARCSIN_NO_YAW)
     s = _plan_from(default_scenario, "lab", [unyawed])
     assert s.phase is Phase.EXECUTE and s.cycle.kind == "turn"
-    assert s.cycle.stick_xy == (0.06, -0.18) and s.turned == ((0.06, -0.18),)
+    assert s.cycle.stick_xy == (0.06, -0.18) and s.turned == (((0.06, -0.18),),)
     (turn,) = [e for e in s.events if e.kind == "turned_stick"]
     assert "turned 90 deg where it lies to be seen again" in turn.detail
     yaws = [math.degrees(math.atan2(w.X_WT[1, 0], w.X_WT[0, 0])) for w in s.sent[-1].move.waypoints
@@ -354,8 +354,9 @@ def test_a_stick_the_reports_arcsin_gives_no_yaw_is_turned_when_no_other_is_left
     (turn,) = [e for e in s.events if e.kind == "turned_stick"]
     assert "lies too near others to be turned there: carried to" in turn.detail
     assert s.phase is Phase.EXECUTE and s.cycle.kind == "turn"
-    assert s.cycle.pick_xy == (0.06, -0.18) and len(s.turned) == 2
-    put = s.turned[1]
+    assert s.cycle.pick_xy == (0.06, -0.18) and len(s.turned) == 1   # one turn, two places
+    (lay, put), = s.turned
+    assert lay == (0.06, -0.18)
     reach = math.hypot(0.075, 0.025) / 2
     assert math.hypot(put[0] - 0.06, put[1] + 0.13) >= 2 * reach
     place = [w for w in s.sent[-1].move.waypoints if w.label == "place"][0]
@@ -366,6 +367,27 @@ def test_a_stick_the_reports_arcsin_gives_no_yaw_is_turned_when_no_other_is_left
     close = dataclasses.replace(neighbour, x=put[0], y=put[1] + 0.05)
     s2 = _plan_from(default_scenario, "lab", [again, close], turned=s.turned)
     assert s2.events[-1].kind == "no_stick"
+
+
+def test_a_short_carry_counts_as_one_turn(default_scenario):
+    """Lab + lab seed 9: a stick carried 11 mm and put down turned, still without a yaw,
+    was seen within SAME_STICK of both where it lay and where it was put, counted as turned
+    twice (MAX_TURNS) and never turned again: the build ran out of sticks for its top one.
+    A turn counts once; turned once, it is turned again where it lies."""
+    from types import SimpleNamespace
+
+    from drake_bridge.perception.detection import ARCSIN_NO_YAW, DetectedStick
+    from drake_bridge.task.state import SAME_STICK, times_turned
+    lay, put = (0.06, -0.18), (0.071, -0.18)
+    assert math.dist(lay, put) < SAME_STICK
+    carried = SimpleNamespace(turned=((lay, put),))
+    assert times_turned(carried, (0.07, -0.179)) == 1
+    assert times_turned(SimpleNamespace(turned=((lay, put), (put,))), put) == 2
+    assert times_turned(carried, (0.2, 0.1)) == 0
+    seen = DetectedStick(0.07, -0.179, 0.0125, math.nan, 0.0, (3, 4), False, ARCSIN_NO_YAW)
+    s = _plan_from(default_scenario, "lab", [seen], turned=carried.turned)
+    (turn,) = [e for e in s.events if e.kind == "turned_stick"]
+    assert "turned 90 deg where it lies" in turn.detail and times_turned(s, put) == 2
 
 
 def test_a_stick_on_top_seen_where_the_one_below_was_measured_is_the_new_one(
@@ -557,7 +579,7 @@ def test_a_stick_at_the_spot_past_its_turns_is_put_down_there_again(default_scen
 
     def state(restaged):
         return TaskState(Phase.OBSERVE, hold_trajectory(q_home), regrasp_xy=spot,
-                         turned=((at_spot.x, at_spot.y),) * MAX_TURNS,
+                         turned=(((at_spot.x, at_spot.y),),) * MAX_TURNS,
                          restaged=(0,) * restaged)
 
     s = observe_and_plan(ctx, state(0), frame, q_home, 1.0)

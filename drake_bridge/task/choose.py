@@ -41,6 +41,7 @@ from drake_bridge.task.state import (
     make_cycle,
     same_stick,
     seen_whole,
+    times_turned,
 )
 
 
@@ -220,7 +221,7 @@ def _plan_from(ctx: PlanningContext, s: TaskState, sticks, all_sticks, target: C
         if planned is not None:
             return planned, s
     for d in untrusted:  # read where the method's yaw is biased: turned to read true
-        if sum(same_stick((d.x, d.y), a) for a in s.turned) >= MAX_TURNS:
+        if times_turned(s, (d.x, d.y)) >= MAX_TURNS:
             continue
         planned, s = plan_align(ctx, s, d, index, q, t, others)
         if planned is not None:
@@ -232,14 +233,14 @@ def _plan_from(ctx: PlanningContext, s: TaskState, sticks, all_sticks, target: C
     candidates += untrusted
     for d in candidates if mode != "stage" else ():  # none places as it lies: turn one
         #                                              where it lies first
-        if sum(same_stick((d.x, d.y), a) for a in s.turned) >= MAX_TURNS:
+        if times_turned(s, (d.x, d.y)) >= MAX_TURNS:
             continue
         planned, s = plan_turn(ctx, s, d, target, index, q, t, others)
         if planned is not None:
             return planned, s
     for d in unyawed:  # none at all: turn one the report's arcsin could not yaw (the
         #                closed loop sees it again; the open loop could not)
-        if sum(same_stick((d.x, d.y), a) for a in s.turned) >= MAX_TURNS:
+        if times_turned(s, (d.x, d.y)) >= MAX_TURNS:
             continue
         planned, s = plan_blind_turn(ctx, s, d, index, q, t, others)
         if planned is not None:
@@ -419,7 +420,7 @@ def start_turn(ctx: PlanningContext, s: TaskState, t: float, index: int, d, foun
         yaw_after_deg=yaw_after_deg)
     s = ctx.send(s, t, kind, index, move, trajectory, home.end_time())
     turned = () if kind == "regrasp" else \
-        ((d.x, d.y),) + ((put_xy,) if put_xy != (d.x, d.y) else ())
+        (((d.x, d.y),) + ((put_xy,) if put_xy != (d.x, d.y) else ()),)
     return dataclasses.replace(
         s, phase=Phase.EXECUTE, trajectory=trajectory, suction=tuple(move.suction),
         cycle=cycle, turned=s.turned + turned)
@@ -488,7 +489,7 @@ def plan_regrasp(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float,
     near = lambda w: math.dist(w, (sx, sy)) < gate  # noqa: E731
     s = dataclasses.replace(
         s, attempts=tuple(a for a in s.attempts if not near(a[0])),
-        turned=tuple(w for w in s.turned if not near(w)),
+        turned=tuple(turn for turn in s.turned if not any(near(w) for w in turn)),
         avoid=tuple(w for w in s.avoid if not near(w)),
         reported=tuple(r for r in s.reported if not near(r[1])))
     s = ctx.event(s, t, "regrasp",
@@ -577,7 +578,7 @@ def plan_blind_turn(ctx: PlanningContext, s: TaskState, d, index: int, q, t: flo
         may_lie = [StickPose(d.x, d.y, a) for a in np.linspace(45.0, 225.0, 9)]  # before, after
         if clear_of_unyawed(d.x, d.y) and _clear_to_turn(ctx, s, d, may_lie, others):
             yield d.x, d.y
-        if any(same_stick((d.x, d.y), a) for a in s.turned):
+        if times_turned(s, (d.x, d.y)):
             return   # carried or turned once already
         free = (p for p in _table_spots(ctx, d.x, d.y, s) if clear_of_unyawed(*p) and
                 _clear_to_turn(ctx, s, d, [StickPose(*p, a) for a in np.linspace(135.0, 225.0, 5)],

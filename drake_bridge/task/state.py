@@ -144,7 +144,8 @@ class TaskState:
     records: tuple[PlacementRecord, ...] = ()
     attempts: tuple[tuple[tuple[float, float], int], ...] = ()
     avoid: tuple[tuple[float, float], ...] = ()   # sticks never to pick again
-    turned: tuple[tuple[float, float], ...] = ()  # sticks turned where they lay, once a turn
+    # One entry per turn: where the stick lay and, carried, where it was put (times_turned)
+    turned: tuple[tuple[tuple[float, float], ...], ...] = ()
     dropped_at: tuple[tuple[float, float], ...] = ()  # where the cup was when a stick was lost
     seen_before: tuple[tuple[float, float], ...] = ()  # every stick of the last frame (x, y)
     reported: tuple[tuple[str, tuple[float, float]], ...] = ()  # (kind, where): said once
@@ -245,6 +246,14 @@ def same_stick(a, b) -> bool:
     one definition the planner's per-stick memory (attempts, turns, sticks to avoid, faults
     said once) uses."""
     return math.hypot(a[0] - b[0], a[1] - b[1]) < SAME_STICK
+
+
+def times_turned(s: TaskState, xy) -> int:
+    """How many turns the stick at xy has had: a turn counts once, whether the stick is seen
+    where it lay or where it was put (a short carry leaves both within SAME_STICK: lab +
+    lab seed 9's stick, carried 11 mm and still without a yaw, counted two turns and was
+    never turned again)."""
+    return sum(any(same_stick(xy, w) for w in turn) for turn in s.turned)
 
 
 def uncovered(m: MeasuredStick, built) -> bool:
