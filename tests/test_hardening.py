@@ -169,8 +169,13 @@ def test_a_campaign_stops_every_worker_and_keeps_a_valid_file(tmp_path, how):
     traceback, and leave a campaign.json a strict parser reads. --workers 1000 for 3
     trials starts no more workers than cores, and says so."""
     out = tmp_path / "c"
-    proc = subprocess.Popen([sys.executable, "-m", "drake_bridge.cli", "campaign", "--trials",
-                             "3", "--workers", "1000", "--out", str(out)],
+    # Started as from a terminal: a suite run in the background (`make test &`) ignores
+    # SIGINT, and an ignored signal stays ignored across exec, so the campaign would never
+    # see the Ctrl-C (measured: SigIgn had SIGINT, the test timed out with nothing printed).
+    as_from_a_terminal = ("import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_DFL);"
+                          " os.execv(sys.executable, [sys.executable] + sys.argv[1:])")
+    proc = subprocess.Popen([sys.executable, "-c", as_from_a_terminal, "-m", "drake_bridge.cli",
+                             "campaign", "--trials", "3", "--workers", "1000", "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env=dict(os.environ, PYTHONFAULTHANDLER="1"),
                             start_new_session=True)
