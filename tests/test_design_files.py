@@ -66,10 +66,15 @@ def test_unreadable_design_files(tmp_path):
     bad.write_text("{placements: [")
     with pytest.raises(DesignError, match=r"bad.json: not valid JSON"):
         load_design_file(bad)
-    bomb = tmp_path / "bomb.yaml"
-    bomb.write_text("a: &a [1, 2]\nplacements: *a\n")
-    with pytest.raises(DesignError, match="YAML aliases"):
-        load_design_file(bomb)
+    # In a deep folder too: the message is not cut short (it once was, at 100 characters
+    # of a re-wrapped message, when the path was long).
+    for folder in (tmp_path, tmp_path / ("deep" * 20)):
+        folder.mkdir(exist_ok=True)
+        bomb = folder / "bomb.yaml"
+        bomb.write_text("a: &a [1, 2]\nplacements: *a\n")
+        with pytest.raises(DesignError, match=r"bomb.yaml: YAML aliases \(\*name\) are not "
+                                              r"allowed in a design file$"):
+            load_design_file(bomb)
 
 
 def test_the_cli_designs_and_refuses_files(tmp_path):

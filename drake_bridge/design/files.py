@@ -128,6 +128,8 @@ def load_design_file(path) -> BridgeDesign:
             raise DesignError(f"design file {path}: YAML aliases (*name) are not allowed in "
                               "a design file")
         data = json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
+    except DesignError:   # a ValueError too: already says what is wrong, keep it whole
+        raise
     except (ValueError, yaml.YAMLError) as e:
         first = str(e).splitlines()[0][:100]
         raise DesignError(f"design file {path}: not valid "
