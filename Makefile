@@ -23,12 +23,13 @@ $(INSTALLED): pyproject.toml
 demo: $(INSTALLED)
 	$(VENV)/bin/drake-bridge build --design lab --out $(OUT)/demo --html
 
+# -n auto: one pytest worker per core (pytest-xdist); every test is independent of the others.
 test: $(INSTALLED)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto
 
 # Long end-to-end runs (@pytest.mark.slow); exit 5 ("no tests collected") is not a failure.
 test-slow: $(INSTALLED)
-	$(PY) -m pytest -q -m slow || test $$? -eq 5
+	$(PY) -m pytest -q -n auto -m slow || test $$? -eq 5
 
 # JupyterLab (the `notebooks` extra) in the same environment, opened on notebooks/
 # (JUPYTER_ARGS=--no-browser on a machine without a browser: it prints the URL).
