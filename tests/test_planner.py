@@ -373,7 +373,9 @@ def test_a_short_carry_counts_as_one_turn(default_scenario):
     """Lab + lab seed 9: a stick carried 11 mm and put down turned, still without a yaw,
     was seen within SAME_STICK of both where it lay and where it was put, counted as turned
     twice (MAX_TURNS) and never turned again: the build ran out of sticks for its top one.
-    A turn counts once; turned once, it is turned again where it lies."""
+    A turn counts once; turned once, it is turned again where it lies: by 45 deg (a stick
+    a 90 deg turn left unread lies on the arcsin's 45 deg edge: seed 9's at 44.4 deg, then,
+    turned 90 deg again, at 134.4), then by 90 deg, then no more."""
     from types import SimpleNamespace
 
     from drake_bridge.perception.detection import ARCSIN_NO_YAW, DetectedStick
@@ -387,7 +389,24 @@ def test_a_short_carry_counts_as_one_turn(default_scenario):
     seen = DetectedStick(0.07, -0.179, 0.0125, math.nan, 0.0, (3, 4), False, ARCSIN_NO_YAW)
     s = _plan_from(default_scenario, "lab", [seen], turned=carried.turned)
     (turn,) = [e for e in s.events if e.kind == "turned_stick"]
-    assert "turned 90 deg where it lies" in turn.detail and times_turned(s, put) == 2
+    assert "turned 45 deg where it lies" in turn.detail and times_turned(s, put) == 2
+    assert _turn_about_z_deg(s) == pytest.approx(45.0, abs=1.0)
+    s = _plan_from(default_scenario, "lab", [seen], turned=s.turned)
+    (turn,) = [e for e in s.events if e.kind == "turned_stick"]
+    assert "turned 90 deg where it lies" in turn.detail and times_turned(s, put) == 3
+    assert _turn_about_z_deg(s) == pytest.approx(90.0, abs=1.0)
+    s = _plan_from(default_scenario, "lab", [seen], turned=s.turned)
+    assert not [e for e in s.events if e.kind == "turned_stick"]
+    assert s.events[-1].kind == "no_stick"
+
+
+def _turn_about_z_deg(s) -> float:
+    """How far the cup turns about the vertical between the pick and the put-down of the
+    last move sent (deg, 0-180)."""
+    wp = {w.label: w.X_WT for w in s.sent[-1].move.waypoints}
+    pick, put = wp["pick"], wp["place"]
+    R = pick[:3, :3].T @ put[:3, :3]
+    return abs(math.degrees(math.atan2(R[1, 0], R[0, 0])))
 
 
 def test_a_stick_on_top_seen_where_the_one_below_was_measured_is_the_new_one(

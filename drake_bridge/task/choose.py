@@ -26,6 +26,7 @@ from drake_bridge.task.receding import (
     target_pose,
 )
 from drake_bridge.task.state import (
+    BLIND_TURNS_DEG,
     CLEAR_GRID,
     FALL_ZONE,
     MAX_RESTAGES,
@@ -240,7 +241,7 @@ def _plan_from(ctx: PlanningContext, s: TaskState, sticks, all_sticks, target: C
             return planned, s
     for d in unyawed:  # none at all: turn one the report's arcsin could not yaw (the
         #                closed loop sees it again; the open loop could not)
-        if times_turned(s, (d.x, d.y)) >= MAX_TURNS:
+        if times_turned(s, (d.x, d.y)) >= len(BLIND_TURNS_DEG):
             continue
         planned, s = plan_blind_turn(ctx, s, d, index, q, t, others)
         if planned is not None:
@@ -559,13 +560,15 @@ def turn_splits(ctx: PlanningContext, here, yaw_from_deg: float, yaw_to_deg: flo
 
 
 def plan_blind_turn(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, others):
-    """Turn by 90 deg a stick the report's arcsin gave no yaw (its axis is within 45 deg of
-    the world y axis, so turned it is within 45 deg of x, where the arcsin works): picked
-    at its centre and put down where it lies, if every yaw it may have keeps the turned
-    footprint clear of the other sticks (a stick of unknown yaw: the disc it may cover).
-    Otherwise, once, carried to the nearest free spot on the table and put down turned
-    there: lifted straight up it sweeps nothing, and the spot is clear of every footprint
-    it may have after the turn. (the new state in 'execute', s) or (None, s)."""
+    """Turn a stick the report's arcsin gave no yaw (its axis is within 45 deg of the world
+    y axis, so turned by 90 deg it is within 45 deg of x, where the arcsin works; its n-th
+    turn is BLIND_TURNS_DEG[n]): picked at its centre and put down where it lies, if every
+    yaw it may have keeps the turned footprint clear of the other sticks (a stick of
+    unknown yaw: the disc it may cover). Otherwise, once, carried to the nearest free spot
+    on the table and put down turned there: lifted straight up it sweeps nothing, and the
+    spot is clear of every footprint it may have after the turn. (the new state in
+    'execute', s) or (None, s)."""
+    turn_deg = BLIND_TURNS_DEG[times_turned(s, (d.x, d.y))]
     here = (d.x, d.y, lab.STICK_HEIGHT)
     reach = math.hypot(lab.STICK_LENGTH, lab.STICK_WIDTH) / 2
 
@@ -588,14 +591,14 @@ def plan_blind_turn(ctx: PlanningContext, s: TaskState, d, index: int, q, t: flo
     for sx, sy in put_downs():
         there = (sx, sy, lab.STICK_HEIGHT)
         found, _ = ctx.placements.plan(StickPose(d.x, d.y, 90.0), (d.x, d.y),
-                                       turn_splits(ctx, here, 90.0, 180.0, there), there,
-                                       ctx.design, 0, q, t, slide_in=False,
+                                       turn_splits(ctx, here, 90.0, 90.0 + turn_deg, there),
+                                       there, ctx.design, 0, q, t, slide_in=False,
                                        built=ctx.built_centres(s))
         if found is None:
             continue
-        how = ("is turned 90 deg where it lies" if (sx, sy) == (d.x, d.y) else
+        how = (f"is turned {turn_deg:.0f} deg where it lies" if (sx, sy) == (d.x, d.y) else
                f"lies too near others to be turned there: carried to ({sx:.3f}, {sy:.3f}) m "
-               "and put down turned 90 deg,")
+               f"and put down turned {turn_deg:.0f} deg,")
         s = ctx.event(s, t, "turned_stick",
                       f"placement {index + 1}: no stick with a yaw is left; the stick at "
                       f"({d.x:.3f}, {d.y:.3f}) m, which the report's arcsin gives no yaw, "

@@ -38,6 +38,12 @@ TURN_CLEARANCE = 0.005   # m: a turned stick's footprint keeps this far from the
 # branch flips (measured: optimal seed 24 at 2 ms, turned to 177.29 deg, plans from 177.0
 # and 178.0 deg but not from there).
 MAX_TURNS = 2
+# A stick the report's arcsin gives no yaw lies more than 45 deg from the x axis; turned
+# 90 deg it is within 45 deg of it. One a 90 deg turn leaves unread lay on the edge, ~45 or
+# ~135 deg (measured: lab + lab seed 9, a stick at 44.4 deg after its first turn, 134.4 after
+# a second 90 deg one, and never read): a 45 deg turn puts one of the two on the x axis,
+# and a third turn of 90 deg the other.
+BLIND_TURNS_DEG = (90.0, 45.0, 90.0)
 # m: regrasping, how far a stick lands from its aim relative to the rest of the bridge.
 # Every stick carries the same offset from the cup (the camera's error at the spot) and
 # the bridge moves with it as a whole; what differs from stick to stick is measured:
