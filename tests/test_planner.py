@@ -519,6 +519,34 @@ def test_towers_that_lost_a_stick_since_the_last_frame_stop_the_build(default_sc
         assert s.phase is Phase.EXECUTE
 
 
+def test_a_fallen_top_level_is_not_taken_for_the_stick_it_uncovered(default_scenario):
+    """Lab + lab seed 12: the +y tower's top levels fell onto the table; the level below,
+    uncovered, was seen 6 mm from where the fallen top was measured, within the check's
+    tolerance, and passed for it. A detection is the built stick it is nearest to."""
+    from drake_bridge.perception.detection import DetectedStick
+    from drake_bridge.task.receding import MeasuredStick
+
+    built = (MeasuredStick(0, 1, 0.27, 0.343, 90.0), MeasuredStick(1, 1, 0.27, 0.177, 90.0),
+             MeasuredStick(2, 2, 0.27, 0.338, 90.0), MeasuredStick(3, 2, 0.27, 0.182, 90.0),
+             MeasuredStick(4, 3, 0.27, 0.328, 90.0))
+    level2 = DetectedStick(0.27, 0.338, 0.0125, 90.0, 1.0, (0, 1, 2))   # seen whole now
+    minus = DetectedStick(0.27, 0.182, 0.0125, 90.0, 1.0, (3, 4, 5))
+    fallen = DetectedStick(0.215, 0.30, 0.0125, 88.0, 1.0, (6, 7, 8))
+    before = [(0.27, 0.328), (0.27, 0.182)]
+    s = _plan_from(default_scenario, "lab", [level2, minus, fallen], next_placement=5,
+                   built=built, seen_before=before)
+    (fell,) = [e for e in s.events if e.kind == "bridge_fell"]
+    assert "built stick 5 (level 3) is not seen where it was measured" in fell.detail
+    assert s.stop_reason == "the towers fell"
+    # Level 3 still there, seen 0.5 mm off (within BUILT_SEEN) though a level below is
+    # nearer to where it is seen (a level's offset equal to the camera's parallax): no fall.
+    top = DetectedStick(0.27, 0.3285, 0.0125, 90.0, 1.0, (9, 10, 11))
+    s = _plan_from(default_scenario, "lab", [top, minus, fallen], next_placement=5,
+                   built=built + (MeasuredStick(9, 2, 0.27, 0.3287, 90.0),),
+                   seen_before=before)
+    assert "bridge_fell" not in [e.kind for e in s.events]
+
+
 def test_a_regrasping_build_puts_each_stick_down_at_one_spot_first_and_places_it_from_there(
         default_scenario):
     from drake_bridge.perception.detection import DetectedStick

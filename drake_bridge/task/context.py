@@ -183,7 +183,12 @@ class PlanningContext:
         measured (BUILT_MATCH plus the pipeline's expected error), and a stick seen within
         FALL_ZONE of the bridge's site, as far from every built stick, where none was in
         the last frame (SAME_STICK) and not near where one was lost in the carry (those
-        are picked up or cleared)."""
+        are picked up or cleared). A detection is the uncovered stick seen only if it is
+        within BUILT_SEEN of it or nearer to it than to every other built stick: the stick
+        below, uncovered by the fall, is within the tolerance of the one that fell in a
+        tower planned nearly vertical (lab + lab seed 12: the +y tower's levels 4 and 5 fell
+        onto the table, its level 3, seen 6 mm from where level 5 was measured, passed for
+        it, and the build went on placing beside the fallen sticks until the rest fell)."""
         if not s.built or not s.seen_before:
             return None
         tol = BUILT_MATCH + self.cfg.position_error
@@ -196,11 +201,15 @@ class PlanningContext:
                              for p in s.dropped_at)]
         if not stray:
             return None
+        def off(d, m):   # carried along its ray to m's top
+            return math.dist(self.at_height(d, m.level * lab.STICK_HEIGHT), (m.x, m.y))
+
+        nearest = {id(d): min(s.built, key=lambda b: off(d, b)) for d in detections.sticks}
         for m in s.built:
             if not uncovered(m, s.built):
                 continue   # seen off or not at all
-            seen = min((math.dist(self.at_height(d, m.level * lab.STICK_HEIGHT), (m.x, m.y))
-                        for d in detections.sticks), default=math.inf)
+            seen = min((off(d, m) for d in detections.sticks
+                        if off(d, m) < BUILT_SEEN or nearest[id(d)] is m), default=math.inf)
             if seen > tol:
                 return m, stray[0]
         return None
