@@ -222,7 +222,7 @@ sticks: !Explicit
 
 
 def _plan_from(default_scenario, design_name, detections, next_placement=0, built=(),
-               turned=(), dropped_at=(), config=None, seen_before=()):
+               turned=(), dropped_at=(), config=None, seen_before=(), rebuilds=0):
     """The planner's decision (no simulation) at home with one frame of detections."""
     from drake_bridge.perception.system import Detections
     from drake_bridge.station.arm_controller import hold_trajectory
@@ -231,7 +231,7 @@ def _plan_from(default_scenario, design_name, detections, next_placement=0, buil
     planner, q_home = home_planner(default_scenario, get_design(design_name), config)
     state = TaskState(Phase.OBSERVE, hold_trajectory(q_home), next_placement=next_placement,
                       built=tuple(built), turned=tuple(turned), dropped_at=tuple(dropped_at),
-                      seen_before=tuple(seen_before))
+                      seen_before=tuple(seen_before), rebuilds=rebuilds)
     return observe_and_plan(planner.context, state, Detections(1.0, 1, tuple(detections)), q_home,
                                      1.0)
 
@@ -490,10 +490,12 @@ def test_the_replans_word_on_a_placement_is_said_once_across_retries(default_sce
     assert [e.kind for e in again.events].count("replanned") == kinds.count("replanned")
 
 
-def test_towers_that_lost_a_stick_since_the_last_frame_stop_the_build(default_scenario):
+def test_towers_that_lost_a_stick_since_the_last_frame_are_rebuilt_once(default_scenario):
     # The lab design's two bottom sticks are built; in this frame the +y one is gone and a
     # stick lies on the table 40 mm across the axis from it, where none lay in the last
-    # frame: the towers fell, and the build stops instead of placing on them.
+    # frame: the towers fell. The first time, the build goes on from the fallen stick's
+    # placement around the one still standing; a second time, it stops instead of placing
+    # on them.
     from drake_bridge.perception.detection import DetectedStick
     from drake_bridge.task.receding import MeasuredStick
 
@@ -507,6 +509,13 @@ def test_towers_that_lost_a_stick_since_the_last_frame_stop_the_build(default_sc
     (fell,) = [e for e in s.events if e.kind == "bridge_fell"]
     assert "built stick 1 (level 1) is not seen where it was measured" in fell.detail
     assert "(0.230, 0.350) m" in fell.detail
+    assert "built sticks 1 are gone" in fell.detail and "from placement 1" in fell.detail
+    assert s.rebuilds == 1 and [m.placement for m in s.built] == [1]
+    assert s.phase is Phase.EXECUTE and s.records[-1].placement == 0
+    s = _plan_from(default_scenario, "lab", [other, fallen, table], next_placement=2,
+                   built=built, seen_before=before, rebuilds=1)
+    (fell,) = [e for e in s.events if e.kind == "bridge_fell"]
+    assert fell.detail.endswith("the towers fell; the build stops")
     assert s.stop_reason == "the towers fell"
     # The same stick lying there in the last frame too (it was never on the towers), or
     # the built stick still seen: not a fall; the build goes on.
@@ -537,7 +546,23 @@ def test_a_fallen_top_level_is_not_taken_for_the_stick_it_uncovered(default_scen
                    built=built, seen_before=before)
     (fell,) = [e for e in s.events if e.kind == "bridge_fell"]
     assert "built stick 5 (level 3) is not seen where it was measured" in fell.detail
-    assert s.stop_reason == "the towers fell"
+    # Only level 3 fell (level 2 is seen): placement 5 is made again, on level 2.
+    assert "built sticks 5 are gone" in fell.detail
+    assert [m.placement for m in s.built] == [0, 1, 2, 3] and s.records[-1].placement == 4
+    # Seed 12 itself: the +y tower's levels 4 and 5 (placements 7 and 9) fell, the -y
+    # tower's level 4 (placement 8) stands: both fallen ones are forgotten, placement 7 is
+    # made next, around placement 8.
+    from planner_helpers import as_built
+    design = get_design("lab")
+    nine = tuple(as_built(design, [0.0] * 9))
+    level3, minus4 = (DetectedStick(m.x, m.y, 0.0125, 90.0, 1.0, (k, k + 1, k + 2))
+                      for k, m in ((0, nine[4]), (3, nine[7])))
+    s = _plan_from(default_scenario, "lab", [level3, minus4, fallen], next_placement=9,
+                   built=nine, seen_before=[(m.x, m.y) for m in (nine[7], nine[8])])
+    (fell,) = [e for e in s.events if e.kind == "bridge_fell"]
+    assert "built sticks 9, 7 are gone" in fell.detail and "from placement 7" in fell.detail
+    assert [m.placement for m in s.built] == [0, 1, 2, 3, 4, 5, 7]
+    assert s.records[-1].placement == 6
     # Level 3 still there, seen 0.5 mm off (within BUILT_SEEN) though a level below is
     # nearer to where it is seen (a level's offset equal to the camera's parallax): no fall.
     top = DetectedStick(0.27, 0.3285, 0.0125, 90.0, 1.0, (9, 10, 11))

@@ -139,3 +139,24 @@ def test_a_stick_seen_within_the_cameras_error_of_its_aim_is_taken_where_it_was_
     far = aimed([0.0, 0.0, 20.0, 0.0])
     assert measured_placements(design, far, deadband_mm=16.2)[2].y_mm == \
         approx(design.placements[2].y_mm + 20.0)
+
+
+def test_after_a_fall_the_rest_is_planned_around_the_sticks_that_stand():
+    """The +y tower's levels 4 and 5 fell (placements 7 and 9); the -y tower's level 4
+    (placement 8) stands. The completion is placements 7, 9, 10, 11 (indices 6, 8, 9, 10),
+    each at its level, every stage of it judged with placement 8 in place, and after 7 is
+    built again the next one is 9."""
+    from drake_bridge.design.stability import build_margin
+    from drake_bridge.task.receding import remaining_indices, reoptimize
+
+    design = get_design("lab")
+    standing = [m for m in as_built(design, [0.0] * 9) if m.placement not in (6, 8)]
+    c = reoptimize(design, standing, 6)
+    assert c.indices == (6, 8, 9, 10)
+    assert [p.level for p in c.placements] == [design.placements[j].level for j in c.indices]
+    assert c.robust and c.margin_mm >= c.required_margin_mm
+    prefix = measured_placements(design, standing)
+    stages = [prefix + list(c.placements[:k + 1]) for k in range(len(c.placements))]
+    assert build_margin(stages) == approx(c.margin_mm, abs=1e-6)
+    again = standing + as_built(design, [0.0] * 7)[6:7]
+    assert remaining_indices(design, again, 0)[0] == 8

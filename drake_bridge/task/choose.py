@@ -29,6 +29,7 @@ from drake_bridge.task.state import (
     BLIND_TURNS_DEG,
     CLEAR_GRID,
     FALL_ZONE,
+    MAX_REBUILDS,
     MAX_RESTAGES,
     MAX_TURNS,
     REGRASP_TURN_DEG,
@@ -81,13 +82,14 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
         s = dataclasses.replace(s, seen_before=tuple((d.x, d.y) for d in detections.sticks))
     if fallen is not None:
         m, d = fallen
-        s = ctx.event(s, t, "bridge_fell",
-                      f"placement {index + 1}: built stick {m.placement + 1} (level "
-                      f"{m.level}) is not seen where it was measured, and a stick lies "
-                      f"beside the bridge's site, ({d.x:.3f}, {d.y:.3f}) m, "
-                      f"{1000 * ctx.built_seen(d, s):.0f} mm from every built stick: the "
-                      "towers fell; the build stops", index)
-        return ctx.stop(s, t, "the towers fell")
+        what = (f"placement {index + 1}: built stick {m.placement + 1} (level {m.level}) is "
+                f"not seen where it was measured, and a stick lies beside the bridge's site, "
+                f"({d.x:.3f}, {d.y:.3f}) m, {1000 * ctx.built_seen(d, s):.0f} mm from every "
+                "built stick: the towers fell")
+        if s.rebuilds >= MAX_REBUILDS:
+            s = ctx.event(s, t, "bridge_fell", what + "; the build stops", index)
+            return ctx.stop(s, t, "the towers fell")
+        s, index = rebuild(ctx, s, detections, t, what)
     foreign = ctx.dropped_on_towers(detections, s)
     if foreign:
         d = foreign[0]
@@ -122,8 +124,8 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
                       f"found keeps {target.margin_mm:.2f} mm (the design's offsets "
                       f"{target.design_margin_mm:.2f} mm); placing into it", index)
     shift = target.shift_mm(ctx.design)
-    moved = [round(p.y_mm - q.y_mm, 1) for p, q in
-             zip(target.placements[1:], ctx.design.placements[index + 1:])]
+    moved = [round(p.y_mm - ctx.design.placements[j].y_mm, 1) for p, j in
+             zip(target.placements[1:], target.indices[1:])]
     if abs(shift) > 1e-9 or any(moved):
         s = _say_once(ctx, s, t, "replanned",
                       f"placement {index + 1}: {shift:+.1f} mm from its design offset, "
@@ -137,6 +139,28 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
                     f"placement {index + 1}: no detected stick can be picked and placed there",
                     index)
     return ctx.stop(s, t, f"no stick left for placement {index + 1}")
+
+
+def rebuild(ctx: PlanningContext, s: TaskState, detections, t: float, what: str):
+    """After a fall: every built stick the fall took (ctx.fallen_sticks) is forgotten, and
+    the build goes on from the first of them; the sticks still standing keep their places
+    and are skipped (the re-plan takes them as they stand), and the fallen ones, where they
+    lie now, are looked after like sticks lost in the carry (picked up from the site,
+    cleared off the towers). (the new state, the placement to make next)"""
+    lost = ctx.fallen_sticks(detections, s)
+    first = min(m.placement for m in lost)
+    s = dataclasses.replace(s, built=tuple(m for m in s.built if m not in lost),
+                            next_placement=first, rebuilds=s.rebuilds + 1)
+    # A fallen stick lying on the site, where the bridge goes, is picked up from there.
+    x0, x1, y0, y1 = ctx.site
+    on_site = tuple((d.x, d.y) for d in detections.sticks
+                    if x0 <= d.x <= x1 and y0 <= d.y <= y1 and not ctx.is_built(d, s))
+    s = dataclasses.replace(s, dropped_at=s.dropped_at + on_site)
+    s = ctx.event(s, t, "bridge_fell",
+                  what + f"; built sticks {', '.join(str(m.placement + 1) for m in lost)} "
+                  f"are gone, the rest stand: the build goes on from placement {first + 1}, "
+                  "around the sticks that still stand", first)
+    return s, first
 
 
 def _plan_next(ctx: PlanningContext, s: TaskState, sticks, target: Completion, index: int,

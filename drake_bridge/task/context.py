@@ -201,18 +201,34 @@ class PlanningContext:
                              for p in s.dropped_at)]
         if not stray:
             return None
+        lost = self._not_seen(detections, s.built)
+        return (lost[0], stray[0]) if lost else None
+
+    def fallen_sticks(self, detections: Detections, s: TaskState) -> list:
+        """Every built stick a fall took (after fallen_from_towers found one): an uncovered
+        stick not seen, then, with those gone, every stick they uncovered not seen, and so
+        on down."""
+        lost: list = []
+        while True:
+            more = self._not_seen(detections, [m for m in s.built if m not in lost])
+            if not more:
+                return lost
+            lost += more
+
+    def _not_seen(self, detections: Detections, built) -> list:
+        """The sticks of `built` with nothing of `built` on them that no detection is (see
+        fallen_from_towers)."""
+        if not built:
+            return []
+        tol = BUILT_MATCH + self.cfg.position_error
+
         def off(d, m):   # carried along its ray to m's top
             return math.dist(self.at_height(d, m.level * lab.STICK_HEIGHT), (m.x, m.y))
 
-        nearest = {id(d): min(s.built, key=lambda b: off(d, b)) for d in detections.sticks}
-        for m in s.built:
-            if not uncovered(m, s.built):
-                continue   # seen off or not at all
-            seen = min((off(d, m) for d in detections.sticks
-                        if off(d, m) < BUILT_SEEN or nearest[id(d)] is m), default=math.inf)
-            if seen > tol:
-                return m, stray[0]
-        return None
+        nearest = {id(d): min(built, key=lambda b: off(d, b)) for d in detections.sticks}
+        return [m for m in built if uncovered(m, built) and min(
+            (off(d, m) for d in detections.sticks
+             if off(d, m) < BUILT_SEEN or nearest[id(d)] is m), default=math.inf) > tol]
 
     def lost_on_site(self, d, s: TaskState) -> bool:
         """Whether a detection on the bridge's site is a stick lost from the cup there, not a

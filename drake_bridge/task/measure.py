@@ -11,7 +11,7 @@ import numpy as np
 from drake_bridge import lab
 from drake_bridge.perception.system import Detections
 from drake_bridge.task.context import PlanningContext
-from drake_bridge.task.receding import MeasuredStick
+from drake_bridge.task.receding import MeasuredStick, remaining_indices
 from drake_bridge.task.state import (
     BUILT_SEEN,
     RELEASE_GATE,
@@ -89,8 +89,12 @@ def measure_last(ctx: PlanningContext, s: TaskState, detections: Detections,
     records = s.records[:-1] + (dataclasses.replace(record, measured=m),)
     ctx.say(f"t = {t:6.1f} s  placed {c.placement + 1} of {len(ctx.targets)}: seen "
               f"{1000 * (my - y):+.1f} mm along the axis, {1000 * (mx - x):+.1f} mm across")
-    return dataclasses.replace(s, built=s.built + (m,), records=records,
-                               next_placement=c.placement + 1, cycle=None)
+    built = s.built + (m,)
+    # The next placement is the next not built (after towers that fell were rebuilt, one
+    # that still stands is skipped).
+    missing = remaining_indices(ctx.design, list(built), c.placement + 1)
+    return dataclasses.replace(s, built=built, records=records, cycle=None,
+                               next_placement=missing[0] if missing else len(ctx.targets))
 
 
 def _regrasp_offset(s: TaskState) -> tuple[float, float]:

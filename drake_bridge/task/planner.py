@@ -7,7 +7,9 @@
            pick-rotate-place (top-down, or the diagonal slide-in where a straight descent
            would pass too close to what is built) followed by the way back home; every
            motion is checked against the arm running into itself (arm_clearance.py).
-           When no stick places as it lies, one is first turned where it lies.
+           When no stick places as it lies, one is first turned where it lies. Towers
+           seen to have lost sticks since the last frame are rebuilt once: the fallen
+           ones are placed again around the sticks still standing; a second fall stops.
   execute  follow that trajectory; switch the suction on its schedule; check the grip
            after the pick (nothing held: an empty pick, retried once, then the stick is
            skipped; sealed off centre: let go, the same) and during the carry (lost: a

@@ -95,6 +95,14 @@ def _remaining_margin(prefix, candidate, rest, friction) -> float:
         return -math.inf
 
 
+def remaining_indices(design: BridgeDesign, built: list[MeasuredStick], index: int) -> list[int]:
+    """The placements from `index` on that are not built, in the design's order: all of
+    them, but after towers that fell are rebuilt (the sticks still standing keep their
+    places, and the fallen ones are placed again around them)."""
+    done = {b.placement for b in built}
+    return [j for j in range(index, len(design.placements)) if j not in done]
+
+
 def next_target(design: BridgeDesign, built: list[MeasuredStick], index: int,
                 friction: float = 0.0,
                 required_margin_mm: float = REQUIRED_MARGIN_MM,
@@ -103,7 +111,7 @@ def next_target(design: BridgeDesign, built: list[MeasuredStick], index: int,
     `deadband_mm`: measured_placements)."""
     prefix = measured_placements(design, built, deadband_mm)
     planned = design.placements[index]
-    rest = design.placements[index + 1:]
+    rest = [design.placements[j] for j in remaining_indices(design, built, index)[1:]]
     best = None
     design_margin = math.nan
     for shift in SHIFTS_MM:
@@ -130,6 +138,7 @@ class Completion:
     prefix_y_mm: tuple[float, ...]   # the measured build it was solved on
     design_margin_mm: float   # the remaining stages' margin at the design's own offsets
     evaluations: int          # stability analyses the search ran
+    indices: tuple[int, ...] = ()   # the design's placements `placements` are, in order
 
     @property
     def robust(self) -> bool:
@@ -172,7 +181,8 @@ def reoptimize(design: BridgeDesign, built: list[MeasuredStick], index: int,
     offsets (the open loop: nothing measured, nothing to answer); its margins are reported.
     `deadband_mm`: measured_placements."""
     prefix = measured_placements(design, built, deadband_mm)
-    rest = list(design.placements[index:])
+    indices = remaining_indices(design, built, index)
+    rest = [design.placements[j] for j in indices]
     one_step = next_target(design, built, index, friction, required_margin_mm, deadband_mm)
     x = [one_step.placement.y_mm if search else rest[0].y_mm] + [p.y_mm for p in rest[1:]]
     goal_span = design.span_mm()
@@ -209,7 +219,7 @@ def reoptimize(design: BridgeDesign, built: list[MeasuredStick], index: int,
     placed = sticks(x)[len(prefix):]
     return Completion(index, tuple(placed), margin, _span_mm(prefix + placed),
                       required_margin_mm, tuple(p.y_mm for p in prefix),
-                      one_step.design_margin_mm, evaluations)
+                      one_step.design_margin_mm, evaluations, tuple(indices))
 
 
 def target_pose(design: BridgeDesign, placement: Placement) -> tuple[float, float, float, float]:

@@ -54,6 +54,9 @@ BLIND_TURNS_DEG = (90.0, 45.0, 90.0)
 # the optimal design keeps the pipeline's own error (task.build.design_error_mm).
 REGRASP_PLACEMENT_ERROR = 0.002
 MAX_RESTAGES = 1         # a stick at the regrasp spot put down there again, per placement
+# Towers that fell are rebuilt around what still stands this many times; a second fall
+# stops the build (a tower that creeps at the simulation's 3 ms step keeps creeping).
+MAX_REBUILDS = 1
 DROP_SEARCH = 0.10       # m: a stick lost in the carry is looked for this far from the cup
 # A detection not seen whole (a built stick partly hidden by the ones above it) is that
 # built stick if, carried along its camera ray to its level, it is this close to where it
@@ -162,6 +165,7 @@ class TaskState:
     fell_retried: tuple[int, ...] = ()   # placements tried again after their stick fell off
     restaged: tuple[int, ...] = ()       # placements whose stick was re-put at the spot
     clear_tries: int = 0                 # picks of a lost stick off the towers
+    rebuilds: int = 0                    # falls the build went on from (MAX_REBUILDS)
     events: tuple[Event, ...] = ()
     settle_start: float = math.nan
     done_time: float = math.nan
