@@ -563,6 +563,14 @@ def test_a_fallen_top_level_is_not_taken_for_the_stick_it_uncovered(default_scen
     assert "built sticks 9, 7 are gone" in fell.detail and "from placement 7" in fell.detail
     assert [m.placement for m in s.built] == [0, 1, 2, 3, 4, 5, 7]
     assert s.records[-1].placement == 6
+    # The level 3 left standing seen 9 mm off where it was measured (it crept, or it is
+    # the one below): what stands is not known, and the build stops.
+    crept = dataclasses.replace(level3, x=level3.x - 0.009)
+    s = _plan_from(default_scenario, "lab", [crept, minus4, fallen], next_placement=9,
+                   built=nine, seen_before=[(m.x, m.y) for m in (nine[7], nine[8])])
+    (fell,) = [e for e in s.events if e.kind == "bridge_fell"]
+    assert "so what still stands is not known; the build stops" in fell.detail
+    assert s.stop_reason == "the towers fell"
     # Level 3 still there, seen 0.5 mm off (within BUILT_SEEN) though a level below is
     # nearer to where it is seen (a level's offset equal to the camera's parallax): no fall.
     top = DetectedStick(0.27, 0.3285, 0.0125, 90.0, 1.0, (9, 10, 11))

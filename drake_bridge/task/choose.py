@@ -27,6 +27,7 @@ from drake_bridge.task.receding import (
 )
 from drake_bridge.task.state import (
     BLIND_TURNS_DEG,
+    BUILT_SEEN,
     CLEAR_GRID,
     FALL_ZONE,
     MAX_REBUILDS,
@@ -86,10 +87,15 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
                 f"not seen where it was measured, and a stick lies beside the bridge's site, "
                 f"({d.x:.3f}, {d.y:.3f}) m, {1000 * ctx.built_seen(d, s):.0f} mm from every "
                 "built stick: the towers fell")
-        if s.rebuilds >= MAX_REBUILDS:
-            s = ctx.event(s, t, "bridge_fell", what + "; the build stops", index)
+        lost = ctx.fallen_sticks(detections, s)
+        unsure = ctx.unverified(detections, [b for b in s.built if b not in lost])
+        if s.rebuilds >= MAX_REBUILDS or unsure:
+            why = (f"; built stick {unsure[0].placement + 1} is not seen within "
+                   f"{1000 * BUILT_SEEN:.0f} mm of where it was measured, so what still "
+                   "stands is not known" if unsure and s.rebuilds < MAX_REBUILDS else "")
+            s = ctx.event(s, t, "bridge_fell", what + why + "; the build stops", index)
             return ctx.stop(s, t, "the towers fell")
-        s, index = rebuild(ctx, s, detections, t, what)
+        s, index = rebuild(ctx, s, detections, lost, t, what)
     foreign = ctx.dropped_on_towers(detections, s)
     if foreign:
         d = foreign[0]
@@ -141,13 +147,12 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
     return ctx.stop(s, t, f"no stick left for placement {index + 1}")
 
 
-def rebuild(ctx: PlanningContext, s: TaskState, detections, t: float, what: str):
-    """After a fall: every built stick the fall took (ctx.fallen_sticks) is forgotten, and
-    the build goes on from the first of them; the sticks still standing keep their places
-    and are skipped (the re-plan takes them as they stand), and the fallen ones, where they
-    lie now, are looked after like sticks lost in the carry (picked up from the site,
-    cleared off the towers). (the new state, the placement to make next)"""
-    lost = ctx.fallen_sticks(detections, s)
+def rebuild(ctx: PlanningContext, s: TaskState, detections, lost, t: float, what: str):
+    """After a fall, what still stands verified (ctx.unverified): every built stick the
+    fall took (`lost`, ctx.fallen_sticks) is forgotten, and the build goes on from the
+    first of them; the sticks still standing keep their places and are skipped (the
+    re-plan takes them as they stand), and a fallen one lying on the site is picked up
+    like one lost in the carry. (the new state, the placement to make next)"""
     first = min(m.placement for m in lost)
     s = dataclasses.replace(s, built=tuple(m for m in s.built if m not in lost),
                             next_placement=first, rebuilds=s.rebuilds + 1)

@@ -215,6 +215,17 @@ class PlanningContext:
                 return lost
             lost += more
 
+    def unverified(self, detections: Detections, built) -> list:
+        """The sticks of `built` with nothing of `built` on them that no detection sees
+        within BUILT_SEEN of where they were measured (one seen whole is seen within
+        ~0.6 mm of it): after a fall, the tolerance that keeps a fall from being claimed
+        falsely cannot also tell a stick still standing from the one below it, or from
+        itself moved (lab + lab seed 12: the level 3 left standing, crept 10 mm, passed
+        for the fallen level 4)."""
+        return [m for m in built if uncovered(m, built) and min(
+            (math.dist(self.at_height(d, m.level * lab.STICK_HEIGHT), (m.x, m.y))
+             for d in detections.sticks), default=math.inf) > BUILT_SEEN]
+
     def _not_seen(self, detections: Detections, built) -> list:
         """The sticks of `built` with nothing of `built` on them that no detection is (see
         fallen_from_towers)."""
