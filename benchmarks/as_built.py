@@ -21,12 +21,9 @@ import time
 
 import numpy as np
 
-from drake_bridge.design.bridge import STICK_MM
-from drake_bridge.lab import STICK_HEIGHT
-from drake_bridge.scenario import Explicit, StickPose, load_scenario
-from drake_bridge.sessions.physical_check import SETTLE_S, STANDS_MM
-from drake_bridge.station import resting_station
-from drake_bridge.station.placement import place_stick, stick_positions
+from drake_bridge.scenario import load_scenario
+from drake_bridge.sessions.physical_check import STANDS_MM, spawn_sticks
+from drake_bridge.station.placement import stick_positions
 
 SETTLING_WINDOW_S = 3.0   # the build's outcome window (PlannerConfig.settle_window)
 
@@ -43,20 +40,10 @@ def spawn_and_watch(targets, levels, time_step: float, seconds: float) -> list[f
     """The largest move (mm) of any stick after each whole second."""
     scenario = copy.deepcopy(load_scenario())
     scenario.physics.plant.time_step = time_step
-    scenario.sticks = Explicit(poses=[StickPose(0.03 + 0.03 * (i % 6), -0.22 + 0.08 * (i // 6),
-                                                0.0) for i in range(len(targets))])
-    _, station, simulator = resting_station(scenario)
-    context = simulator.get_mutable_context()
+    station, simulator = spawn_sticks(scenario, targets, levels)
     plant, models = station.plant, station.models
+    context = simulator.get_mutable_context()
     plant_context = plant.GetMyContextFromRoot(context)
-    for k, (x, y, z, yaw) in enumerate(targets):
-        under = [i for i in range(k) if levels[i] == levels[k] - 1
-                 and 1000 * abs(targets[i][1] - y) < STICK_MM]
-        if under:   # onto where its supports have settled
-            z = max(stick_positions(plant, plant_context, models)[i][2] for i in under) \
-                + STICK_HEIGHT
-        place_stick(plant, plant_context, models, k, (x, y, z, yaw))
-        simulator.AdvanceTo(context.get_time() + SETTLE_S)
     start = stick_positions(plant, plant_context, models)[:len(targets)].copy()
     t0, moves = context.get_time(), []
     for second in range(1, int(seconds) + 1):

@@ -49,11 +49,11 @@ def targets_of(design: BridgeDesign, placements: list[Placement] | None = None):
     return BridgeDesign(design.name, placements, design.centre_xy).world_targets()
 
 
-def _supports(placements: list[Placement], k: int) -> list[int]:
-    """The sticks placed before stick k on the level under it that it overlaps."""
-    p = placements[k]
-    return [i for i, q in enumerate(placements[:k])
-            if q.level == p.level - 1 and abs(q.y_mm - p.y_mm) < STICK_MM]
+def _supports(targets, levels: list[int], k: int) -> list[int]:
+    """The sticks placed before stick k on the level under it that it overlaps along the
+    bridge (world y)."""
+    return [i for i in range(k) if levels[i] == levels[k] - 1
+            and 1000 * abs(targets[i][1] - targets[k][1]) < STICK_MM]
 
 
 def simulate_placed(design: BridgeDesign, placements: list[Placement] | None = None,
@@ -65,7 +65,23 @@ def simulate_placed(design: BridgeDesign, placements: list[Placement] | None = N
         raise ValueError(f"spawn order {order!r}; allowed: {', '.join(ORDERS)}")
     placements = list(design.placements if placements is None else placements)
     targets = targets_of(design, placements)
-    scenario = copy.deepcopy(scenario or load_scenario())
+    spawned = np.array([t[:3] for t in targets])
+    station, simulator = spawn_sticks(scenario or load_scenario(), targets,
+                                      [p.level for p in placements], order)
+    plant, models = station.plant, station.models
+    context = simulator.get_mutable_context()
+    plant_context = plant.GetMyContextFromRoot(context)
+    simulator.AdvanceTo(context.get_time() + seconds)
+    motion = np.linalg.norm(stick_positions(plant, plant_context, models) - spawned, axis=1)
+    return PhysicalCheck(bool(motion.max() * 1000 < STANDS_MM), float(motion.max() * 1000),
+                         seconds)
+
+
+def spawn_sticks(scenario: Scenario, targets, levels: list[int], order: str = "built"):
+    """A resting station (arm home, suction off) of the scenario with one stick at each
+    world target (x, y, z, yaw rad) of the given levels, spawned in `order` (see the
+    module): (station, simulator), the simulator's clock after the spawn."""
+    scenario = copy.deepcopy(scenario)
     # The station needs one stick per target; their table poses are overwritten at once.
     scenario.sticks = Explicit(poses=[StickPose(0.03 + 0.03 * (i % 6), -0.22 + 0.08 * (i // 6),
                                                 0.0) for i in range(len(targets))])
@@ -73,18 +89,14 @@ def simulate_placed(design: BridgeDesign, placements: list[Placement] | None = N
     context = simulator.get_mutable_context()
     plant, models = station.plant, station.models
     plant_context = plant.GetMyContextFromRoot(context)
-    spawned = np.array([t[:3] for t in targets])
     if order == "together":
         place_sticks(plant, plant_context, models, targets)
-    else:
-        for k, (x, y, z, yaw) in enumerate(targets):
-            under = _supports(placements, k)
-            if under:   # onto where its supports have settled, not dropped from nominal
-                now = stick_positions(plant, plant_context, models)
-                z = max(now[i][2] for i in under) + STICK_HEIGHT
-            place_stick(plant, plant_context, models, k, (x, y, z, yaw))
-            simulator.AdvanceTo(context.get_time() + SETTLE_S)
-    simulator.AdvanceTo(context.get_time() + seconds)
-    motion = np.linalg.norm(stick_positions(plant, plant_context, models) - spawned, axis=1)
-    return PhysicalCheck(bool(motion.max() * 1000 < STANDS_MM), float(motion.max() * 1000),
-                         seconds)
+        return station, simulator
+    for k, (x, y, z, yaw) in enumerate(targets):
+        under = _supports(targets, levels, k)
+        if under:   # onto where its supports have settled, not dropped from nominal
+            now = stick_positions(plant, plant_context, models)
+            z = max(now[i][2] for i in under) + STICK_HEIGHT
+        place_stick(plant, plant_context, models, k, (x, y, z, yaw))
+        simulator.AdvanceTo(context.get_time() + SETTLE_S)
+    return station, simulator
