@@ -18,14 +18,14 @@ import copy
 import json
 import math
 import time
+from pathlib import Path
 
 import numpy as np
 
 from drake_bridge.scenario import load_scenario
 from drake_bridge.sessions.physical_check import STANDS_MM, spawn_sticks
 from drake_bridge.station.placement import stick_positions
-
-SETTLING_WINDOW_S = 3.0   # the build's outcome window (PlannerConfig.settle_window)
+from drake_bridge.task.state import PlannerConfig
 
 
 def as_built(report: dict) -> tuple[list, list[int]]:
@@ -59,7 +59,7 @@ def main() -> None:
     parser.add_argument("--steps", default="0.003,0.002,0.001")
     parser.add_argument("--seconds", type=float, default=5.0)
     args = parser.parse_args()
-    report = json.loads(open(args.report, encoding="utf-8").read())
+    report = json.loads(Path(args.report).read_text(encoding="utf-8"))
     targets, levels = as_built(report)
     print(f"{args.report}: {len(targets)} sticks of the {report['design']} design "
           f"(seed {report['seed']}, {report['perception']} perception), as built")
@@ -69,7 +69,7 @@ def main() -> None:
     for step in (float(s) for s in args.steps.split(",")):
         wall = time.perf_counter()
         moves = spawn_and_watch(targets, levels, step, args.seconds)
-        window = moves[:int(SETTLING_WINDOW_S)]
+        window = moves[:int(PlannerConfig().settle_window)]   # the build's outcome window
         stands = "yes" if max(window) <= STANDS_MM else "no"
         print(f"| {1000 * step:g} ms | " + " / ".join(f"{m:.2f}" for m in moves)
               + f" | {stands} | {time.perf_counter() - wall:.0f} s |")

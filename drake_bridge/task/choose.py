@@ -87,13 +87,16 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
                 f"not seen where it was measured, and a stick lies beside the bridge's site, "
                 f"({d.x:.3f}, {d.y:.3f}) m, {1000 * ctx.built_seen(d, s):.0f} mm from every "
                 "built stick: the towers fell")
+        if s.rebuilds >= MAX_REBUILDS:
+            s = ctx.event(s, t, "bridge_fell", what + "; the build stops", index)
+            return ctx.stop(s, t, "the towers fell")
         lost = ctx.fallen_sticks(detections, s)
         unsure = ctx.unverified(detections, [b for b in s.built if b not in lost])
-        if s.rebuilds >= MAX_REBUILDS or unsure:
-            why = (f"; built stick {unsure[0].placement + 1} is not seen within "
-                   f"{1000 * BUILT_SEEN:.0f} mm of where it was measured, so what still "
-                   "stands is not known" if unsure and s.rebuilds < MAX_REBUILDS else "")
-            s = ctx.event(s, t, "bridge_fell", what + why + "; the build stops", index)
+        if unsure:
+            s = ctx.event(s, t, "bridge_fell",
+                          what + f"; built stick {unsure[0].placement + 1} is not seen within "
+                          f"{1000 * BUILT_SEEN:.0f} mm of where it was measured, so what "
+                          "still stands is not known; the build stops", index)
             return ctx.stop(s, t, "the towers fell")
         s, index = rebuild(ctx, s, detections, lost, t, what)
     foreign = ctx.dropped_on_towers(detections, s)

@@ -111,11 +111,14 @@ class PlanningContext:
         k = (top_z - c[2]) / (lab.STICK_HEIGHT - c[2])
         return c[0] + k * (d.x - c[0]), c[1] + k * (d.y - c[1])
 
+    def seen_off(self, d, m) -> float:
+        """How far (m) a detection is from built stick m, carried along its camera ray to
+        m's top."""
+        return math.dist(self.at_height(d, m.level * lab.STICK_HEIGHT), (m.x, m.y))
+
     def built_seen(self, d, s: TaskState) -> float:
-        """How far (m) a detection is from the nearest built stick, carried along its camera
-        ray to that stick's top."""
-        return min((math.dist(self.at_height(d, m.level * lab.STICK_HEIGHT), (m.x, m.y))
-                    for m in s.built), default=math.inf)
+        """How far (m) a detection is from the nearest built stick (seen_off)."""
+        return min((self.seen_off(d, m) for m in s.built), default=math.inf)
 
     def on_bridge(self, d, s: TaskState) -> bool:
         """Whether a detection is part of what is built: inside the bridge's footprint, or,
@@ -133,7 +136,7 @@ class PlanningContext:
         by those above it) near one. A stick lying on top of a built one, seen whole a few
         mm off it, is not."""
         for m in s.built:
-            dist = math.dist(self.at_height(d, m.level * lab.STICK_HEIGHT), (m.x, m.y))
+            dist = self.seen_off(d, m)
             if not seen_whole(d):
                 if dist < BUILT_MATCH:
                     return True
@@ -160,9 +163,7 @@ class PlanningContext:
     def resting_level(self, d, s: TaskState) -> int:
         """The level a stick lying on the towers rests at: one above the highest built
         stick it is seen over (carried along its ray to that stick's top)."""
-        under = [m.level for m in s.built
-                 if math.dist(self.at_height(d, m.level * lab.STICK_HEIGHT), (m.x, m.y))
-                 < lab.STICK_LENGTH / 2]
+        under = [m.level for m in s.built if self.seen_off(d, m) < lab.STICK_LENGTH / 2]
         return max(under, default=0) + 1
 
     def dropped_on_towers(self, detections: Detections, s: TaskState) -> list:
@@ -223,8 +224,7 @@ class PlanningContext:
         itself moved (lab + lab seed 12: the level 3 left standing, crept 10 mm, passed
         for the fallen level 4)."""
         return [m for m in built if uncovered(m, built) and min(
-            (math.dist(self.at_height(d, m.level * lab.STICK_HEIGHT), (m.x, m.y))
-             for d in detections.sticks), default=math.inf) > BUILT_SEEN]
+            (self.seen_off(d, m) for d in detections.sticks), default=math.inf) > BUILT_SEEN]
 
     def _not_seen(self, detections: Detections, built) -> list:
         """The sticks of `built` with nothing of `built` on them that no detection is (see
@@ -232,10 +232,7 @@ class PlanningContext:
         if not built:
             return []
         tol = BUILT_MATCH + self.cfg.position_error
-
-        def off(d, m):   # carried along its ray to m's top
-            return math.dist(self.at_height(d, m.level * lab.STICK_HEIGHT), (m.x, m.y))
-
+        off = self.seen_off
         nearest = {id(d): min(built, key=lambda b: off(d, b)) for d in detections.sticks}
         return [m for m in built if uncovered(m, built) and min(
             (off(d, m) for d in detections.sticks

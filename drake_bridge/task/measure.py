@@ -116,7 +116,6 @@ def _seen_again(ctx: PlanningContext, d, s: TaskState) -> bool:
     whose sticks land 5-15 mm from their release (the lab's) puts a new stick a couple of
     millimetres from where the one below was seen, in towers planned nearly vertical."""
     for m in s.built:
-        if uncovered(m, s.built) and math.dist(ctx.at_height(d, m.level * lab.STICK_HEIGHT),
-                                     (m.x, m.y)) < SEEN_AGAIN:
+        if uncovered(m, s.built) and ctx.seen_off(d, m) < SEEN_AGAIN:
             return True
     return False
