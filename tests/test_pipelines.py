@@ -8,7 +8,11 @@ from drake_bridge.design.bridge import BridgeDesign, Placement
 from drake_bridge.perception.calibration import expected_position_error
 from drake_bridge.task.build import BuildOptions, build
 
-THREE = BridgeDesign("three", [Placement(1, 40.0), Placement(1, -40.0), Placement(2, 0.0)])
+# The bottom sticks at +-45 mm: 15 mm apart, and the top stick's margin (half its overlap on
+# each) 15 mm, the two equal against the lab calibration's ~16 mm expected error. At +-40
+# mm they were 5 mm apart: the open loop's two bottom sticks, each off by the pipeline's
+# error, landed one on the other's end (its relative error 4.5 mm), or not, by chance.
+THREE = BridgeDesign("three", [Placement(1, 45.0), Placement(1, -45.0), Placement(2, 0.0)])
 # The arm's own placement error on top of the pipeline's (robust + full: p95 0.6 mm).
 ARM_MM = 1.0
 

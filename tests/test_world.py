@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from pydrake.geometry import Box, Role
+from pydrake.geometry import Box, Role, Sphere
 
 from drake_bridge import lab
 from drake_bridge.kinematics import JOINT_NAMES
@@ -73,9 +73,18 @@ def test_sticks_are_three_coloured_cubes_of_33_grams(station):
         assert yellow[0] > 0.8 and yellow[1] > 0.7 and yellow[2] < 0.3
         assert purple[2] > purple[1] and purple[0] > purple[1]
         assert green[1] > 0.5 and green[0] < 0.3
-        # Collision: the 75 x 25 x 25 mm box and its contact spheres, four under each face
-        # along the axis (the top and bottom's, and the sides' for a stick on its side).
-        assert len(plant.GetCollisionGeometriesForBody(body)) == 17
+        # Collision: the 75 x 25 x 25 mm box and its contact spheres, flush with a face:
+        # four in the bottom and each side (a stick on its side), at the corners; eight in
+        # the top, the corners and where the blocks meet (they carry the stick above).
+        shapes = [(inspector.GetShape(g), inspector.GetPoseInFrame(g).translation())
+                  for g in plant.GetCollisionGeometriesForBody(body)]
+        assert sum(isinstance(s, Box) for s, _ in shapes) == 1
+        flush = lab.BLOCK / 2 - 0.0005
+        faces = [(axis, sign) for axis in (1, 2) for sign in (-1, 1)]
+        count = {f: sum(isinstance(s, Sphere) and p[f[0]] == pytest.approx(f[1] * flush)
+                        for s, p in shapes) for f in faces}
+        assert count == {(1, -1): 4, (1, 1): 4, (2, -1): 4, (2, 1): 8}
+        assert len(shapes) == 21
 
 
 def test_table_geometry_matches_the_lab_bounds(station):
