@@ -53,6 +53,15 @@ def test_a_campaign_keeps_every_finished_trial_and_resumes(tmp_path, monkeypatch
     assert data["complete"] and [t.get("run") for t in data["trials"]] == [None, None, "second"]
     on_disk = json.loads((tmp_path / "campaign.json").read_text())
     assert on_disk["complete"] and on_disk["trials_done"] == 3
+    # Each run says which code ran it: this checkout's commit ("+modified" if edited).
+    import subprocess
+    from pathlib import Path
+    head = subprocess.run(["git", "-C", str(Path(campaign.__file__).resolve().parents[2]),
+                           "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
+    commits = [r["commit"] for r in on_disk["runs"]]
+    assert len(commits) == 2 and all(
+        (c is None) if head.returncode else c.split("+")[0] == head.stdout.strip()
+        for c in commits), commits
 
 
 def matrix_run(args):

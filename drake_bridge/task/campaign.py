@@ -345,6 +345,25 @@ def _previous(out_dir: Path, resume: bool, force: bool, wanted, identity) -> tup
     return old, runs
 
 
+def source_commit() -> str | None:
+    """The commit of the drake_bridge checkout this run imports ("+modified" if its
+    working tree differs from it), None outside a git checkout: a campaign resumed after a
+    change says which trials ran on which code."""
+    import subprocess
+    root = Path(__file__).resolve().parents[2]
+    try:
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
+                              capture_output=True, text=True, timeout=10)
+        if head.returncode != 0:
+            return None
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain",
+                                "--untracked-files=no", "--", "drake_bridge", "models"],
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head.stdout.strip() + ("+modified" if dirty else "")
+
+
 def _crashed(job, why: str) -> dict:
     """The result of a trial that never finished: it raised, or its worker kept dying."""
     label, design, seed, _, method, calibration, loop, disturbances = job
@@ -424,7 +443,8 @@ def run_campaign(trials: int, designs: list[str], workers: int | None = None,
     for d in designs:
         get_design(d)
     t0 = time.perf_counter()
-    runs = runs + [{"workers": workers, "wall_time_s": 0.0, "trials_run": 0}]
+    runs = runs + [{"workers": workers, "wall_time_s": 0.0, "trials_run": 0,
+                    "commit": source_commit()}]
 
     def write() -> dict:
         runs[-1].update(wall_time_s=time.perf_counter() - t0,
