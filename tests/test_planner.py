@@ -222,8 +222,10 @@ sticks: !Explicit
 
 
 def _plan_from(default_scenario, design_name, detections, next_placement=0, built=(),
-               turned=(), dropped_at=(), config=None, seen_before=(), rebuilds=0):
-    """The planner's decision (no simulation) at home with one frame of detections."""
+               turned=(), dropped_at=(), config=None, seen_before=(), rebuilds=0,
+               cycle=None):
+    """The planner's decision (no simulation) at home with one frame of detections (after
+    `cycle`, if given)."""
     from drake_bridge.perception.system import Detections
     from drake_bridge.station.arm_controller import hold_trajectory
     from drake_bridge.task.state import TaskState
@@ -231,7 +233,7 @@ def _plan_from(default_scenario, design_name, detections, next_placement=0, buil
     planner, q_home = home_planner(default_scenario, get_design(design_name), config)
     state = TaskState(Phase.OBSERVE, hold_trajectory(q_home), next_placement=next_placement,
                       built=tuple(built), turned=tuple(turned), dropped_at=tuple(dropped_at),
-                      seen_before=tuple(seen_before), rebuilds=rebuilds)
+                      seen_before=tuple(seen_before), rebuilds=rebuilds, cycle=cycle)
     return observe_and_plan(planner.context, state, Detections(1.0, 1, tuple(detections)), q_home,
                                      1.0)
 
@@ -367,6 +369,44 @@ def test_a_stick_the_reports_arcsin_gives_no_yaw_is_turned_when_no_other_is_left
     close = dataclasses.replace(neighbour, x=put[0], y=put[1] + 0.05)
     s2 = _plan_from(default_scenario, "lab", [again, close], turned=s.turned)
     assert s2.events[-1].kind == "no_stick"
+
+
+def test_a_stick_turned_from_a_yaw_it_was_read_at_is_taken_at_the_yaw_it_was_turned_to(
+        default_scenario):
+    """Lab + lab seed 0: a stick read at -1 deg, turned +90 deg where it lay (no split
+    placed it), had no yaw from the report's arcsin at 89 and went through its blind turns
+    to 134, 224 and 314 deg (the arcsin's edge every time)."""
+    from drake_bridge.perception.detection import (
+        ARCSIN_NO_YAW,
+        YAW_TRUSTED_DEG,
+        DetectedStick,
+    )
+    from drake_bridge.task.state import Cycle, PlannerConfig
+
+    lab_method = PlannerConfig(yaw_trusted_deg=YAW_TRUSTED_DEG["lab"])
+    xy = (0.06, -0.18)
+    turn = Cycle(0, xy, xy, 0.5, 0.6, 0.9, kind="turn", yaw_after_deg=89.0, yaw_known=True)
+    unyawed = DetectedStick(*xy, 0.0125, math.nan, 0.0, (3, 4), False, ARCSIN_NO_YAW)
+    s = _plan_from(default_scenario, "lab", [unyawed], config=lab_method, cycle=turn,
+                   turned=((xy,),))
+    (carried,) = [e for e in s.events if e.kind == "carried_yaw"]
+    assert "has no yaw" in carried.detail and "taken at the 89 deg it was turned to" in \
+        carried.detail
+    assert s.phase is Phase.EXECUTE and s.cycle.kind == "place"   # placed from 89 deg
+    # So is one read where the method is biased (it would be turned to the x axis).
+    biased = DetectedStick(*xy, 0.0125, 66.0, 1.0)
+    s = _plan_from(default_scenario, "lab", [biased], config=lab_method, cycle=turn,
+                   turned=((xy,),))
+    assert "reads 66 deg" in [e for e in s.events if e.kind == "carried_yaw"][0].detail
+    assert s.cycle.kind == "place" and not [e for e in s.events if e.kind == "aligned_stick"]
+    # A turn from a yaw not known (a blind turn, an aligning turn) carries nothing: the
+    # stick is turned blind again; and a stick elsewhere is not the turned one.
+    for c, d in ((dataclasses.replace(turn, yaw_known=False), unyawed),
+                 (turn, dataclasses.replace(unyawed, x=0.20))):
+        s = _plan_from(default_scenario, "lab", [d], config=lab_method, cycle=c,
+                       turned=((xy,),))
+        assert not [e for e in s.events if e.kind == "carried_yaw"]
+        assert s.cycle.kind == "turn"
 
 
 def test_a_short_carry_counts_as_one_turn(default_scenario):

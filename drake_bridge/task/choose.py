@@ -28,6 +28,7 @@ from drake_bridge.task.receding import (
 from drake_bridge.task.state import (
     BLIND_TURNS_DEG,
     BUILT_SEEN,
+    CARRIED_YAW,
     CLEAR_GRID,
     FALL_ZONE,
     MAX_REBUILDS,
@@ -75,6 +76,8 @@ def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections,
         s = measure_last(ctx, s, detections, t)
         if s.phase is not Phase.OBSERVE:
             return s
+    else:
+        s, detections = carry_turned_yaw(ctx, s, detections, t)
     s = dataclasses.replace(s, cycle=None)
     index = s.next_placement
     fallen = None
@@ -207,6 +210,37 @@ def _plan_next(ctx: PlanningContext, s: TaskState, sticks, target: Completion, i
                       target, index, q, t, "direct")
 
 
+def _yaw_trusted(ctx: PlanningContext, d) -> bool:
+    """Whether detection d's yaw is one to place from: read where the method is trusted
+    (within yaw_trusted_deg of the x axis), or carried from a turn (CARRIED_YAW)."""
+    return d.reason == CARRIED_YAW or \
+        abs(axis_from_x_deg(d.yaw_deg)) <= ctx.cfg.yaw_trusted_deg + 1e-9
+
+
+def carry_turned_yaw(ctx: PlanningContext, s: TaskState, detections: Detections,
+                     t: float) -> tuple[TaskState, Detections]:
+    """After a turn of a stick whose yaw was known (Cycle.yaw_known), the stick seen again
+    where it was turned, without a yaw the method trusts, at the yaw it was turned to."""
+    c = s.cycle
+    if c is None or c.aborted or c.kind != "turn" or not c.yaw_known:
+        return s, detections
+    sticks = list(detections.sticks)
+    for k, d in enumerate(sticks):
+        if not same_stick((d.x, d.y), c.stick_xy) or (d.resolved and _yaw_trusted(ctx, d)):
+            continue
+        if not d.resolved and d.reason != ARCSIN_NO_YAW:
+            continue   # not seen whole: not read, and not to be picked as if it were
+        read = f"reads {d.yaw_deg:.0f} deg" if d.resolved else "has no yaw"
+        s = ctx.event(s, t, "carried_yaw",
+                      f"placement {c.placement + 1}: the stick turned at ({d.x:.3f}, "
+                      f"{d.y:.3f}) m {read} by the perception; it is taken at the "
+                      f"{c.yaw_after_deg:.0f} deg it was turned to", c.placement)
+        sticks[k] = dataclasses.replace(d, yaw_deg=c.yaw_after_deg, resolved=True,
+                                        reason=CARRIED_YAW)
+        return s, dataclasses.replace(detections, sticks=tuple(sticks))
+    return s, detections
+
+
 def _plan_from(ctx: PlanningContext, s: TaskState, sticks, all_sticks, target: Completion,
                index: int, q, t: float, mode: str):
     """The first of `sticks` that plans, nearest first (nearest the target; "stage": nearest
@@ -232,8 +266,7 @@ def _plan_from(ctx: PlanningContext, s: TaskState, sticks, all_sticks, target: C
                                   f"stick at ({d.x:.3f}, {d.y:.3f}) m not resolved by "
                                   f"perception ({d.reason}); not picked")
             continue
-        if ctx.cfg.loop == "closed" and \
-                abs(axis_from_x_deg(d.yaw_deg)) > ctx.cfg.yaw_trusted_deg + 1e-9:
+        if ctx.cfg.loop == "closed" and not _yaw_trusted(ctx, d):
             untrusted.append(d)
             continue
         candidates.append(d)
@@ -431,7 +464,8 @@ def plan_turn(ctx: PlanningContext, s: TaskState, d, target: Completion, index: 
                         f"placement {index + 1}: no split places the stick at ({d.x:.3f}, "
                         f"{d.y:.3f}) m from its yaw {d.yaw_deg:.0f} deg; it is turned "
                         f"{delta:+.0f} deg where it lies first", index)
-        turning = start_turn(ctx, s, t, index, d, found, turned.yaw_deg)
+        turning = start_turn(ctx, s, t, index, d, found, turned.yaw_deg,
+                             yaw_known=_yaw_trusted(ctx, d))
         # A failed plan from the new yaw is news: report it again.
         here = (d.x, d.y)
         return dataclasses.replace(turning, reported=tuple(
@@ -441,16 +475,18 @@ def plan_turn(ctx: PlanningContext, s: TaskState, d, target: Completion, index: 
 
 
 def start_turn(ctx: PlanningContext, s: TaskState, t: float, index: int, d, found,
-               yaw_after_deg: float = math.nan, put_xy=None, kind: str = "turn") -> TaskState:
+               yaw_after_deg: float = math.nan, put_xy=None, kind: str = "turn",
+               yaw_known: bool = False) -> TaskState:
     """The state that executes a planned turn of stick `d` where it lies (its pick and its
     put-down both at d; or put down at put_xy), the stick remembered as turned once more
     (where it lay and where it is put). kind "regrasp": put down at the regrasp spot, a
-    new stick there (nothing is remembered)."""
+    new stick there (nothing is remembered). `yaw_known`: d's yaw was read where the
+    method is trusted, so the stick lies at yaw_after_deg (CARRIED_YAW)."""
     put_xy = (d.x, d.y) if put_xy is None else tuple(put_xy)
     move, home, trajectory = found.move, found.home, found.trajectory
     cycle = dataclasses.replace(
         make_cycle(index, (d.x, d.y), (d.x, d.y), move, home, kind=kind),
-        yaw_after_deg=yaw_after_deg)
+        yaw_after_deg=yaw_after_deg, yaw_known=yaw_known)
     s = ctx.send(s, t, kind, index, move, trajectory, home.end_time())
     turned = () if kind == "regrasp" else \
         (((d.x, d.y),) + ((put_xy,) if put_xy != (d.x, d.y) else ()),)

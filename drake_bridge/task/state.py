@@ -44,6 +44,14 @@ MAX_TURNS = 2
 # a second 90 deg one, and never read): a 45 deg turn puts one of the two on the x axis,
 # and a third turn of 90 deg the other.
 BLIND_TURNS_DEG = (90.0, 45.0, 90.0)
+# A stick turned where it lies from a yaw read where the method is trusted, by a turn the
+# arm makes (TURN_STEPS_DEG), is at the yaw it was turned to; seen again without a yaw the
+# method trusts (the report's arcsin reads none within 45 deg of the y axis), it is taken
+# there (the detection's reason says so). Measured: lab + lab seed 0 (lab design), its
+# fifth stick, at -1 deg on the regrasp spot, turned +90 deg there for want of a split,
+# had no yaw, took its three blind turns to 134, 224 and 314 deg, every one on the
+# arcsin's 45 deg edge, and was left on the spot.
+CARRIED_YAW = "its yaw is the one it was turned to (the method reads none it trusts)"
 # m: regrasping, how far a stick lands from its aim relative to the rest of the bridge.
 # Every stick carries the same offset from the cup (the camera's error at the spot) and
 # the bridge moves with it as a whole; what differs from stick to stick is measured:
@@ -127,6 +135,7 @@ class Cycle:
     kind: str = "place"        # or "turn" (put down turned, where it lay or at a free
     #                            spot), "regrasp" (put down at the regrasp spot) or "clear"
     yaw_after_deg: float = math.nan  # a turn's: the yaw the stick is put down at
+    yaw_known: bool = False    # ... turned from a yaw read where the method is trusted
 
 
 @dataclass(frozen=True)
