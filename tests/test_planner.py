@@ -485,6 +485,32 @@ def test_a_stick_read_where_the_lab_yaw_is_biased_is_turned_to_read_true_first(
     assert s.cycle.kind == "place"
 
 
+def test_a_biased_stick_too_near_another_to_turn_is_turned_at_a_free_spot(default_scenario):
+    from drake_bridge.perception.detection import YAW_TRUSTED_DEG, DetectedStick
+    from drake_bridge.task.state import PlannerConfig
+
+    # Lab + lab seed 12: the stick read -64 deg at (0.121, 0.348) m lies 46 mm from one
+    # read -36 deg: turned to the x axis where it lies, it would hit it. Placed as read it
+    # landed 26 deg off on level 2; it is carried to a free spot and turned there instead.
+    lab_method = PlannerConfig(yaw_trusted_deg=YAW_TRUSTED_DEG["lab"])
+    crowded = DetectedStick(0.121, 0.348, 0.0125, -64.3, 1.0)
+    beside = DetectedStick(0.079, 0.329, 0.0125, -35.9, 1.0)
+    s = _plan_from(default_scenario, "lab", [crowded, beside], config=lab_method)
+    assert s.cycle.kind == "turn" and abs(s.cycle.yaw_after_deg) < 1e-9
+    (event,) = [e for e in s.events if e.kind == "aligned_stick"]
+    assert "reads -64 deg" in event.detail and "put down at" in event.detail
+    (lay, put), = s.turned
+    assert lay == (0.121, 0.348) and put != lay
+    assert f"put down at ({put[0]:.3f}, {put[1]:.3f}) m" in event.detail
+    # Where it is put, every yaw it may have after the turn keeps clear of the other.
+    from drake_bridge.scenario import StickPose, footprint_gap
+    from drake_bridge.task.state import TURN_CLEARANCE
+    assert min(footprint_gap(StickPose(*put, a), StickPose(0.079, 0.329, -35.9))
+               for a in (-20.0, -10.0, 0.0, 10.0, 20.0)) >= TURN_CLEARANCE
+    assert min(footprint_gap(StickPose(*lay, a), StickPose(0.079, 0.329, -35.9))
+               for a in (-20.0, -10.0, 0.0, 10.0, 20.0)) < TURN_CLEARANCE
+
+
 def test_a_split_that_could_not_be_timed_is_a_retry_event(default_scenario, monkeypatch):
     """TOPPRA's failure on the first split is not an ERROR on the terminal but an event
     naming the split, and the next split is planned."""

@@ -292,13 +292,8 @@ def _plan_from(ctx: PlanningContext, s: TaskState, sticks, all_sticks, target: C
         planned, s = plan_align(ctx, s, d, index, q, t, others)
         if planned is not None:
             return planned, s
-    for d in untrusted:  # none turns: used as read, the lab's way
-        planned, s = place(d)
-        if planned is not None:
-            return planned, s
-    candidates += untrusted
-    for d in candidates if mode != "stage" else ():  # none places as it lies: turn one
-        #                                              where it lies first
+    for d in (candidates + untrusted) if mode != "stage" else ():  # none places as it
+        #                                              lies: turn one where it lies first
         if times_turned(s, (d.x, d.y)) >= MAX_TURNS:
             continue
         planned, s = plan_turn(ctx, s, d, target, index, q, t, others)
@@ -309,6 +304,10 @@ def _plan_from(ctx: PlanningContext, s: TaskState, sticks, all_sticks, target: C
         if times_turned(s, (d.x, d.y)) >= len(BLIND_TURNS_DEG):
             continue
         planned, s = plan_blind_turn(ctx, s, d, index, q, t, others)
+        if planned is not None:
+            return planned, s
+    for d in untrusted:  # nothing else: used as read, the lab's way (up to 20 deg off)
+        planned, s = place(d)
         if planned is not None:
             return planned, s
     return None, s
@@ -584,31 +583,49 @@ def _clear_to_turn(ctx: PlanningContext, s: TaskState, d, may_lie, others) -> bo
 
 
 def plan_align(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, others):
-    """Turn, where it lies, a stick whose yaw the perception method reads where it is
-    biased (farther than `yaw_trusted_deg` from the x axis; the report's arcsin reads 57
-    deg for a stick at 40) by minus its reading's angle from the x axis, to be seen
-    again where the reading is true (a stick at 40 deg, read 57, is turned to -17 and
-    read -18). Its turned footprint, over every yaw between its reading and the truth
-    the reading allows, keeps clear of the others. (the new state in 'execute', s) or
-    (None, s)."""
+    """Turn a stick whose yaw the perception method reads where it is biased (farther
+    than `yaw_trusted_deg` from the x axis; the report's arcsin reads 57 deg for a stick at
+    40) by minus its reading's angle from the x axis, to be seen again where the reading is
+    true (a stick at 40 deg, read 57, is turned to -17 and read -18): where it lies if its
+    turned footprint, over every yaw between its reading and the truth the reading allows,
+    keeps clear of the others; else, once, carried to the nearest free spot on the table
+    and put down turned there (placed as read instead, it would land up to 20 deg off: lab
+    + lab seed 12's level-2 stick, 26 deg off, tipped the tower three placements later).
+    (the new state in 'execute', s) or (None, s)."""
     here = (d.x, d.y, lab.STICK_HEIGHT)
     delta = -axis_from_x_deg(d.yaw_deg)
     after = d.yaw_deg + delta
-    may_lie = [StickPose(d.x, d.y, a) for a in np.linspace(after - 20.0, after + 20.0, 5)]
-    if not _clear_to_turn(ctx, s, d, may_lie, others):
-        return None, s
-    found, _ = ctx.placements.plan(StickPose(d.x, d.y, d.yaw_deg), (d.x, d.y),
-                                   turn_splits(ctx, here, d.yaw_deg, after), here,
-                                   ctx.design, 0, q, t, slide_in=False,
-                                   built=ctx.built_centres(s))
-    if found is None:
-        return None, s
-    s = ctx.event(s, t, "aligned_stick",
-                  f"placement {index + 1}: the stick at ({d.x:.3f}, {d.y:.3f}) m reads "
-                  f"{d.yaw_deg:.0f} deg, {abs(delta):.0f} deg from the x axis, where the "
-                  f"perception's yaw is biased (trusted within {ctx.cfg.yaw_trusted_deg:.0f}"
-                  f" deg); it is turned {delta:+.0f} deg where it lies to be seen again", index)
-    return start_turn(ctx, s, t, index, d, found, after), s
+
+    def may_lie(x, y):
+        return [StickPose(x, y, a) for a in np.linspace(after - 20.0, after + 20.0, 5)]
+
+    def put_downs():   # where it lies, else (not turned before) the nearest free spots
+        if _clear_to_turn(ctx, s, d, may_lie(d.x, d.y), others):
+            yield d.x, d.y
+        if times_turned(s, (d.x, d.y)):
+            return
+        free = (p for p in _table_spots(ctx, d.x, d.y, s)
+                if _clear_to_turn(ctx, s, d, may_lie(*p), others))
+        yield from itertools.islice(free, 8)
+
+    for sx, sy in put_downs():
+        there = (sx, sy, lab.STICK_HEIGHT)
+        found, _ = ctx.placements.plan(StickPose(d.x, d.y, d.yaw_deg), (d.x, d.y),
+                                       turn_splits(ctx, here, d.yaw_deg, after, there), there,
+                                       ctx.design, 0, q, t, slide_in=False,
+                                       built=ctx.built_centres(s))
+        if found is None:
+            continue
+        where = ("where it lies" if (sx, sy) == (d.x, d.y) else
+                 f"and put down at ({sx:.3f}, {sy:.3f}) m, too near others where it lies,")
+        s = ctx.event(s, t, "aligned_stick",
+                      f"placement {index + 1}: the stick at ({d.x:.3f}, {d.y:.3f}) m reads "
+                      f"{d.yaw_deg:.0f} deg, {abs(delta):.0f} deg from the x axis, where the "
+                      f"perception's yaw is biased (trusted within "
+                      f"{ctx.cfg.yaw_trusted_deg:.0f} deg); it is turned {delta:+.0f} deg "
+                      f"{where} to be seen again", index)
+        return start_turn(ctx, s, t, index, d, found, after, put_xy=(sx, sy)), s
+    return None, s
 
 
 def turn_splits(ctx: PlanningContext, here, yaw_from_deg: float, yaw_to_deg: float,
