@@ -511,6 +511,36 @@ def test_a_biased_stick_too_near_another_to_turn_is_turned_at_a_free_spot(defaul
                for a in (-20.0, -10.0, 0.0, 10.0, 20.0)) < TURN_CLEARANCE
 
 
+def test_a_stick_no_turn_plans_for_is_reported_with_why(default_scenario, monkeypatch):
+    """Optimal lab + lab seed 15 ended `no_stick` at its top stick with no word of why: its
+    last stick, without a yaw, could be turned at none of 9 spots. Now a turn_failed event
+    gives the spots tried and one split per kind of failure."""
+    import drake_bridge.motion.placement as placement
+    from drake_bridge.motion.primitives import PlanningError
+    from drake_bridge.perception.detection import (
+        ARCSIN_NO_YAW,
+        YAW_TRUSTED_DEG,
+        DetectedStick,
+    )
+    from drake_bridge.task.state import PlannerConfig
+
+    def blocked(*args, **kwargs):
+        raise PlanningError("the arm's wrist_3_link comes within 1.0 mm of the test's wall")
+
+    monkeypatch.setattr(placement, "rotate_and_move", blocked)
+    unyawed = DetectedStick(0.221, -0.051, 0.0125, math.nan, 0.0, resolved=False,
+                            reason=ARCSIN_NO_YAW)
+    s = _plan_from(default_scenario, "lab", [unyawed],
+                   config=PlannerConfig(yaw_trusted_deg=YAW_TRUSTED_DEG["lab"]))
+    assert [e.kind for e in s.events] == ["unresolved_stick", "turn_failed", "no_stick"]
+    detail = s.events[1].detail
+    assert re.match(r"placement 1: no turn of the stick at \(0\.221, -0\.051\) m plans at "
+                    r"(\d) put-down spot\(s\); where it lies, (\d+) splits: split turning ",
+                    detail)
+    # the splits all fail alike: one is quoted
+    assert detail.count("the test's wall") == 1
+
+
 def test_a_split_that_could_not_be_timed_is_a_retry_event(default_scenario, monkeypatch):
     """TOPPRA's failure on the first split is not an ERROR on the terminal but an event
     naming the split, and the next split is planned."""

@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+import re
 
 import numpy as np
 
@@ -608,13 +609,15 @@ def plan_align(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, o
                 if _clear_to_turn(ctx, s, d, may_lie(*p), others))
         yield from itertools.islice(free, 8)
 
+    tried = []
     for sx, sy in put_downs():
         there = (sx, sy, lab.STICK_HEIGHT)
-        found, _ = ctx.placements.plan(StickPose(d.x, d.y, d.yaw_deg), (d.x, d.y),
-                                       turn_splits(ctx, here, d.yaw_deg, after, there), there,
-                                       ctx.design, 0, q, t, slide_in=False,
-                                       built=ctx.built_centres(s))
+        found, errors = ctx.placements.plan(StickPose(d.x, d.y, d.yaw_deg), (d.x, d.y),
+                                            turn_splits(ctx, here, d.yaw_deg, after, there),
+                                            there, ctx.design, 0, q, t, slide_in=False,
+                                            built=ctx.built_centres(s))
         if found is None:
+            tried.append(((sx, sy), errors))
             continue
         where = ("where it lies" if (sx, sy) == (d.x, d.y) else
                  f"and put down at ({sx:.3f}, {sy:.3f}) m, too near others where it lies,")
@@ -625,7 +628,7 @@ def plan_align(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, o
                       f"{ctx.cfg.yaw_trusted_deg:.0f} deg); it is turned {delta:+.0f} deg "
                       f"{where} to be seen again", index)
         return start_turn(ctx, s, t, index, d, found, after, put_xy=(sx, sy)), s
-    return None, s
+    return None, _turn_failed(ctx, s, t, index, d, tried)
 
 
 def turn_splits(ctx: PlanningContext, here, yaw_from_deg: float, yaw_to_deg: float,
@@ -673,13 +676,15 @@ def plan_blind_turn(ctx: PlanningContext, s: TaskState, d, index: int, q, t: flo
                                others))
         yield from itertools.islice(free, 8)
 
+    tried = []
     for sx, sy in put_downs():
         there = (sx, sy, lab.STICK_HEIGHT)
-        found, _ = ctx.placements.plan(StickPose(d.x, d.y, 90.0), (d.x, d.y),
-                                       turn_splits(ctx, here, 90.0, 90.0 + turn_deg, there),
-                                       there, ctx.design, 0, q, t, slide_in=False,
-                                       built=ctx.built_centres(s))
+        found, errors = ctx.placements.plan(StickPose(d.x, d.y, 90.0), (d.x, d.y),
+                                            turn_splits(ctx, here, 90.0, 90.0 + turn_deg, there),
+                                            there, ctx.design, 0, q, t, slide_in=False,
+                                            built=ctx.built_centres(s))
         if found is None:
+            tried.append(((sx, sy), errors))
             continue
         how = (f"is turned {turn_deg:.0f} deg where it lies" if (sx, sy) == (d.x, d.y) else
                f"lies too near others to be turned there: carried to ({sx:.3f}, {sy:.3f}) m "
@@ -689,4 +694,21 @@ def plan_blind_turn(ctx: PlanningContext, s: TaskState, d, index: int, q, t: flo
                       f"({d.x:.3f}, {d.y:.3f}) m, which the report's arcsin gives no yaw, "
                       f"{how} to be seen again", index)
         return start_turn(ctx, s, t, index, d, found, put_xy=(sx, sy)), s
-    return None, s
+    return None, _turn_failed(ctx, s, t, index, d, tried)
+
+
+def _turn_failed(ctx: PlanningContext, s: TaskState, t: float, index: int, d, tried):
+    """The event (once per stick) that says why no turn of stick d plans: the first
+    put-down's first errors and how many put-downs were tried."""
+    if not tried:
+        return s
+    (x, y), errors = tried[0]
+    where = "where it lies" if (x, y) == (d.x, d.y) else f"at ({x:.3f}, {y:.3f}) m"
+    kinds = {}   # one split per kind of failure (the text after the split, digits aside)
+    for e in errors:
+        kinds.setdefault(re.sub(r"[-+]?\d[\d.]*", "#", e.partition("): ")[2]), e)
+    return ctx.report_once(s, t, "turn_failed", (d.x, d.y),
+                           f"placement {index + 1}: no turn of the stick at ({d.x:.3f}, "
+                           f"{d.y:.3f}) m plans at {len(tried)} put-down spot(s); {where}, "
+                           f"{len(errors)} splits: {'; '.join(list(kinds.values())[:3]) or 'none'}",
+                           index)
