@@ -541,6 +541,25 @@ def test_a_stick_no_turn_plans_for_is_reported_with_why(default_scenario, monkey
     assert detail.count("the test's wall") == 1
 
 
+def test_the_top_stick_from_beyond_the_bridge_is_reached_over_it(default_scenario):
+    """Optimal seed 10 (robust + full, either loop) stopped `no_stick` at its top stick: the
+    joint-space transit from home to the stick at (0.142, -0.116) m took the empty cup
+    within 6.7 mm of the -y tower's level-5 stick (needs 10 mm). The transit now goes over
+    it at the carry height, then down to the pick."""
+    from planner_helpers import as_built
+
+    from drake_bridge.design import get_design
+    from drake_bridge.perception.detection import DetectedStick
+
+    design = get_design("optimal")
+    s = _plan_from(default_scenario, "optimal",
+                   [DetectedStick(0.142, -0.116, 0.0125, -15.47, 1.0)], next_placement=10,
+                   built=as_built(design, [0.0] * 10))
+    assert s.cycle.kind == "place" and not [e for e in s.events if e.kind == "plan_failed"]
+    labels = [w.label for w in s.sent[-1].move.waypoints]
+    assert labels[:3] == ["start", "over_built", "above_pick"]
+
+
 def test_a_split_that_could_not_be_timed_is_a_retry_event(default_scenario, monkeypatch):
     """TOPPRA's failure on the first split is not an ERROR on the terminal but an event
     naming the split, and the next split is planned."""

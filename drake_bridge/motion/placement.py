@@ -125,39 +125,56 @@ class PlacementPlanner:
             built = built_design.world_targets()[:index]
         cfg = self.slide_in
         for split in splits:
-            try:
-                move, kind, note, descent = None, "top_down", "", None
-                if index > 0 and slide_in:
-                    clearance = top_down_clearance(self.world, self.kin, stick, split,
-                                                   built_design, index, cfg)
-                    if clearance < cfg.clearance:
-                        move, note = slide_in_move(
-                            self.world, self.kin, self.arm_plant, q,
-                            StickPose(pick_xy[0], pick_xy[1], stick.yaw_deg), split,
-                            built_design, index, t, self.limits, cfg)
-                        descent = clearance
-                        kind = "slide_in" if move is not None else "top_down"
-                if move is None:
-                    move = rotate_and_move(self.kin, self.arm_plant, q, pick_xy, pick_top_z,
-                                           place_xyz[:2], place_xyz[2], split, t, self.limits,
-                                           name=name or f"placement_{index}", built=built)
-                home = self.way_home(move.waypoints[-1].q, move.end_time)
-                trajectory = concatenate([move.trajectory, home])
-                if self.arm_clearance is not None:
-                    hit = self.arm_clearance.check(trajectory)
-                    if hit is not None:
-                        raise PlanningError(hit.describe())
-                hit = self.built_contact(move, trajectory, built)
-                if hit:
-                    raise PlanningError(hit)
-                return PlannedPlacement(move, home, trajectory, kind, split, note,
-                                        descent), errors
-            except (RotationError, PlanningError) as e:
-                # Named by its split, so that a caller reporting the retry (a split TOPPRA
-                # could not time, or that runs the arm into itself) says which one failed.
-                errors.append(f"split turning {split.turn_deg:+.0f} deg (cup "
-                              f"{split.pick_yaw_deg:+.0f} -> {split.place_yaw_deg:+.0f} deg): {e}")
+            args = (stick, pick_xy, split, place_xyz, built_design, index, q, t, slide_in,
+                    built, pick_top_z, name, cfg)
+            found, error, clearance_hit = self._plan_split(*args, over_built=False)
+            if found is None and clearance_hit:   # then with the transit over what is built
+                found, _, _ = self._plan_split(*args, over_built=True)
+            if found is not None:
+                return found, errors
+            errors.append(error)
         return None, errors
+
+    def _plan_split(self, stick, pick_xy, split, place_xyz, built_design, index, q, t,
+                    slide_in, built, pick_top_z, name, cfg, over_built):
+        """(PlannedPlacement, "", False) or (None, the error naming the split, whether the
+        arm's clearance checks were what failed)."""
+        clearance_hit = False
+        try:
+            move, kind, note, descent = None, "top_down", "", None
+            if index > 0 and slide_in:
+                clearance = top_down_clearance(self.world, self.kin, stick, split,
+                                               built_design, index, cfg)
+                if clearance < cfg.clearance:
+                    move, note = slide_in_move(
+                        self.world, self.kin, self.arm_plant, q,
+                        StickPose(pick_xy[0], pick_xy[1], stick.yaw_deg), split,
+                        built_design, index, t, self.limits, cfg)
+                    descent = clearance
+                    kind = "slide_in" if move is not None else "top_down"
+            if move is None:
+                move = rotate_and_move(self.kin, self.arm_plant, q, pick_xy, pick_top_z,
+                                       place_xyz[:2], place_xyz[2], split, t, self.limits,
+                                       name=name or f"placement_{index}", built=built,
+                                       over_built=over_built)
+            home = self.way_home(move.waypoints[-1].q, move.end_time)
+            trajectory = concatenate([move.trajectory, home])
+            clearance_hit = kind == "top_down"
+            if self.arm_clearance is not None:
+                hit = self.arm_clearance.check(trajectory)
+                if hit is not None:
+                    raise PlanningError(hit.describe())
+            hit = self.built_contact(move, trajectory, built)
+            if hit:
+                raise PlanningError(hit)
+            return PlannedPlacement(move, home, trajectory, kind, split, note,
+                                    descent), "", False
+        except (RotationError, PlanningError) as e:
+            # Named by its split, so that a caller reporting the retry (a split TOPPRA
+            # could not time, or that runs the arm into itself) says which one failed.
+            return None, (f"split turning {split.turn_deg:+.0f} deg (cup "
+                          f"{split.pick_yaw_deg:+.0f} -> {split.place_yaw_deg:+.0f} deg): "
+                          f"{e}"), clearance_hit
 
     def built_contact(self, move: PlannedMove, trajectory, built,
                       step: float = CHECK_STEP) -> str:

@@ -342,7 +342,8 @@ def _climb_points(pick_xy, approach_xy, base_xy):
 
 
 def pick_and_carry(builder: MoveBuilder, pick_xy, pick_top_z: float, split: RotationSplit,
-                   X_approach: np.ndarray, approach_label: str, built=()) -> None:
+                   X_approach: np.ndarray, approach_label: str, built=(),
+                   over_built: bool = False) -> None:
     """From rest: over the stick, down, suction on, up, across and down to X_approach.
 
     The carry runs at the height of the higher of the two approach waypoints (5 cm above the
@@ -357,12 +358,16 @@ def pick_and_carry(builder: MoveBuilder, pick_xy, pick_top_z: float, split: Rota
     solutions = kin.ik(X_above_pick, builder.q)
     if not solutions:
         raise PlanningError(f"the pick at ({pick_xy[0]:.3f}, {pick_xy[1]:.3f}) m is out of reach")
-    # Transit from wherever the arm rests: in joint space, high above the table.
-    builder.path(np.linspace(builder.q, solutions[0], 20), "above_pick", X_above_pick)
-    builder.line(tip_pose(*pick_xy, pick_top_z + HOVER, split.pick_yaw_deg), "pick")
-    builder.switch_suction(True)
     carry_z = max(X_above_pick[2, 3], X_approach[2, 3] + APPROACH_HEIGHT)
     approach_xy = X_approach[:2, 3]
+    # Transit from wherever the arm rests: in joint space, high above the table (or, asked
+    # to, over what is built at the carry height first).
+    if over_built:
+        _transit_over_built(builder, pick_xy, carry_z, split, X_above_pick, approach_xy)
+    else:
+        builder.path(np.linspace(builder.q, solutions[0], 20), "above_pick", X_above_pick)
+    builder.line(tip_pose(*pick_xy, pick_top_z + HOVER, split.pick_yaw_deg), "pick")
+    builder.switch_suction(True)
     X_lifted = tip_pose(*pick_xy, carry_z, split.pick_yaw_deg)
     X_above_place = tip_pose(*approach_xy, carry_z, split.place_yaw_deg)
     try:
@@ -376,6 +381,35 @@ def pick_and_carry(builder: MoveBuilder, pick_xy, pick_top_z: float, split: Rota
         _check_carry(kin, carry, built, "across")
         builder.path(carry, "above_place", X_above_place)
     builder.line(X_approach, approach_label)
+
+
+def _transit_over_built(builder: MoveBuilder, pick_xy, carry_z: float, split: RotationSplit,
+                        X_above_pick, approach_xy) -> None:
+    """The transit to X_above_pick for where the joint-space one passes too low over what
+    is built (optimal seed 10's top stick: the empty cup within 7 mm of a level-5 stick on
+    its way from home to a pick beyond the bridge): in joint space to the carry height,
+    over the pick or (a far pick) at the nearest point in reach toward the placement or the
+    base, then straight down to X_above_pick."""
+    kin = builder.kin
+    failures = []
+    for u in [np.zeros(2)] + _climb_points(pick_xy, approach_xy, kin.X_WB[:2, 3]):
+        for run in (np.arange(0.01, 0.30 + 1e-9, 0.01) if u.any() else (0.0,)):
+            X_top = tip_pose(*(np.asarray(pick_xy) + run * u), carry_z, split.pick_yaw_deg)
+            solutions = kin.ik(X_top, builder.q)
+            if solutions:
+                break
+        else:
+            continue
+        try:
+            down = cartesian_segment(kin, X_top, X_above_pick, solutions[0])
+        except PlanningError as e:
+            failures.append(str(e))
+            continue
+        builder.path(np.linspace(builder.q, solutions[0], 20), "over_built", X_top)
+        builder.path(down, "above_pick", X_above_pick)
+        return
+    raise PlanningError("no transit over the built sticks reaches the pick" +
+                        (f" ({failures[0]})" if failures else ""))
 
 
 def _climb(builder: MoveBuilder, pick_xy, carry_z: float, split: RotationSplit,
@@ -410,14 +444,15 @@ def _climb(builder: MoveBuilder, pick_xy, carry_z: float, split: RotationSplit,
 def rotate_and_move(kin: UR3Kinematics, plant: MultibodyPlant, q_start, pick_xy,
                     pick_top_z: float, place_xy, place_top_z: float, split: RotationSplit,
                     t0: float = 0.0, limits: MotionLimits = MotionLimits(),
-                    name: str = "move", built=()) -> PlannedMove:
+                    name: str = "move", built=(), over_built: bool = False) -> PlannedMove:
     """The report's rotate-and-move, from q_start (the arm at rest) back to rest above the
     placed stick. Suction switches on at the pick and off at the place. `built`: the
-    (x, y, z, yaw rad) centres of the sticks already built, which the carry clears."""
+    (x, y, z, yaw rad) centres of the sticks already built, which the carry clears;
+    `over_built`: the transit to the pick goes over them at the carry height."""
     builder = MoveBuilder(kin, plant, limits, q_start, t0)
     pick_and_carry(builder, pick_xy, pick_top_z, split,
                    tip_pose(*place_xy, place_top_z + HOVER, split.place_yaw_deg), "place",
-                   built)
+                   built, over_built)
     builder.switch_suction(False)
     builder.line(tip_pose(*place_xy, place_top_z + HOVER + APPROACH_HEIGHT, split.place_yaw_deg),
                  "above_placed")
