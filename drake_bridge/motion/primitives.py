@@ -383,6 +383,20 @@ def pick_and_carry(builder: MoveBuilder, pick_xy, pick_top_z: float, split: Rota
     builder.line(X_approach, approach_label)
 
 
+def _in_reach_at(kin: UR3Kinematics, pick_xy, u, z: float, yaw_deg: float, q,
+                 step: float = 0.01, max_run: float = 0.30):
+    """(X, IK solutions) of the tip at height z, nearest pick_xy along the unit xy
+    direction u (steps of `step` up to max_run; u zero: over pick_xy only) where it is in
+    reach; None if nowhere."""
+    runs = np.arange(step, max_run + 1e-9, step) if np.any(u) else (0.0,)
+    for run in runs:
+        X = tip_pose(*(np.asarray(pick_xy) + run * np.asarray(u)), z, yaw_deg)
+        solutions = kin.ik(X, q)
+        if solutions:
+            return X, solutions
+    return None
+
+
 def _transit_over_built(builder: MoveBuilder, pick_xy, carry_z: float, split: RotationSplit,
                         X_above_pick, approach_xy) -> None:
     """The transit to X_above_pick for where the joint-space one passes too low over what
@@ -393,13 +407,10 @@ def _transit_over_built(builder: MoveBuilder, pick_xy, carry_z: float, split: Ro
     kin = builder.kin
     failures = []
     for u in [np.zeros(2)] + _climb_points(pick_xy, approach_xy, kin.X_WB[:2, 3]):
-        for run in (np.arange(0.01, 0.30 + 1e-9, 0.01) if u.any() else (0.0,)):
-            X_top = tip_pose(*(np.asarray(pick_xy) + run * u), carry_z, split.pick_yaw_deg)
-            solutions = kin.ik(X_top, builder.q)
-            if solutions:
-                break
-        else:
+        top = _in_reach_at(kin, pick_xy, u, carry_z, split.pick_yaw_deg, builder.q)
+        if top is None:
             continue
+        X_top, solutions = top
         try:
             down = cartesian_segment(kin, X_top, X_above_pick, solutions[0])
         except PlanningError as e:
@@ -420,12 +431,11 @@ def _climb(builder: MoveBuilder, pick_xy, carry_z: float, split: RotationSplit,
     X_from = kin.fk(builder.q)
     failures = []
     for u in _climb_points(pick_xy, X_above_place[:2, 3], kin.X_WB[:2, 3]):
-        for run in np.arange(step, max_run + 1e-9, step):
-            X_top = tip_pose(*(np.asarray(pick_xy) + run * u), carry_z, split.pick_yaw_deg)
-            if kin.ik(X_top, builder.q):
-                break
-        else:
+        top = _in_reach_at(kin, pick_xy, u, carry_z, split.pick_yaw_deg, builder.q, step,
+                           max_run)
+        if top is None:
             continue
+        X_top = top[0]
         try:
             climb = cartesian_segment(kin, X_from, X_top, builder.q)
             _check_carry(kin, climb, built, "climb")
