@@ -85,6 +85,12 @@ def test_sticks_are_three_coloured_cubes_of_33_grams(station):
                         for s, p in shapes) for f in faces}
         assert count == {(1, -1): 4, (1, 1): 4, (2, -1): 4, (2, 1): 8}
         assert len(shapes) == 21
+        # The box is inside the spheres' envelope on every face, so that at rest a stick
+        # touches what it lies on through its spheres only, never box to box.
+        box = next(s for s, _ in shapes if isinstance(s, Box))
+        for half, outer in ((box.width() / 2, lab.STICK_LENGTH / 2),
+                            (box.depth() / 2, lab.BLOCK / 2), (box.height() / 2, lab.BLOCK / 2)):
+            assert outer - 0.0001 < half < outer - 0.00001   # inside, by under 0.1 mm
 
 
 def test_table_geometry_matches_the_lab_bounds(station):
