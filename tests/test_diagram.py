@@ -232,7 +232,7 @@ def test_a_disturbed_station_has_its_camera_bumped_and_its_sticks_weighed(defaul
     for inst, f in zip(station.models.sticks, factors):
         body = station.plant.GetBodyByName("stick", inst)
         assert body.get_mass(plant_context) == pytest.approx(body.default_mass() * f)
-    # Each stick as long as the scenario cut it: its collision box, and its mass with it.
+    # Each stick as long as the scenario cut it: its collision box and its mass with it.
     lengths = stick_lengths(scenario, len(station.models.sticks))
     assert lengths.std() > 0
     inspector = station.scene_graph.model_inspector()
@@ -240,7 +240,8 @@ def test_a_disturbed_station_has_its_camera_bumped_and_its_sticks_weighed(defaul
         body = station.plant.GetBodyByName("stick", inst)
         (box,) = [inspector.GetShape(g) for g in station.plant.GetCollisionGeometriesForBody(body)
                   if isinstance(inspector.GetShape(g), Box)]
-        assert box.width() == pytest.approx(length, abs=1e-9)
+        # (the box is as far inside the stick's ends as in the nominal model, 0.05 mm)
+        assert box.width() == pytest.approx(length - 0.0001, abs=1e-9)
         assert body.default_mass() == pytest.approx(0.033 * length / 0.075, rel=1e-6)
     # The camera that renders is the bumped one (2 mm), not the calibrated mount.
     X = station.camera.default_X_PB()

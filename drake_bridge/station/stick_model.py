@@ -2,8 +2,9 @@
 
 The model files (models/stick.sdf, models/stick_hydroelastic.sdf) describe the nominal
 stick; a stick of another length keeps their structure and has every length along its
-axis scaled: the three blocks' visuals, the collision box, the corner spheres (still flush
-with the ends), the mass (the same wood) and the inertia of a solid box.
+axis scaled: the three blocks' visuals, the collision box (as far inside the ends), the
+corner spheres (still flush with the ends) and those where the blocks meet, the mass (the
+same wood) and the inertia of a solid box.
 """
 
 from __future__ import annotations
@@ -31,18 +32,23 @@ def stick_model_text(text: str, length: float) -> str:
                  f"<ixx>{_fmt(mass * 2 * h * h / 12)}</ixx>"
                  f"<iyy>{_fmt(mass * (length ** 2 + h * h) / 12)}</iyy>"
                  f"<izz>{_fmt(mass * (length ** 2 + h * h) / 12)}</izz>", out, count=1)
-    # Along the axis: the collision box, each block's visual (a third of the stick).
-    out = out.replace(f"<size>{lab.STICK_LENGTH:.3f} 0.025 0.025</size>",
-                      f"<size>{_fmt(length)} 0.025 0.025</size>")
+    # Along the axis: the collision box (as far inside the ends as the file has it), each
+    # block's visual (a third of the stick).
+    box = re.search(r'(<collision name="box">\s*<geometry><box><size>)([^ <]+)( [^<]+</size>)',
+                    out)
+    if box is None:
+        raise ValueError("the stick model has no collision box named 'box' for this "
+                         "scaling to stretch")
+    box_length = float(box.group(2)) + length - lab.STICK_LENGTH
+    out = out[:box.start(2)] + _fmt(box_length) + out[box.end(2):]
     out = out.replace("<size>0.025 0.025 0.025</size>",
                       f"<size>{_fmt(length / 3)} 0.025 0.025</size>")
     out = re.sub(r"<pose>(-?)0\.0250 0 0 0 0 0</pose>",
                  lambda m: f"<pose>{m.group(1)}{_fmt(length / 3)} 0 0 0 0 0</pose>", out)
-    # The corner spheres stay flush with the ends.
+    # The corner spheres stay flush with the ends, those where the blocks meet stay there.
     end = lab.STICK_LENGTH / 2 - _SPHERE_R
     out = re.sub(rf"<pose>(-?){end:.5f} ",
                  lambda m: f"<pose>{m.group(1)}{_fmt(length / 2 - _SPHERE_R)} ", out)
-    if f"<size>{_fmt(length)} 0.025 0.025</size>" not in out:
-        raise ValueError("the stick model's collision box is not the nominal "
-                         f"{lab.STICK_LENGTH * 1000:g} mm one this scaling expects")
-    return out
+    joint = lab.BLOCK / 2
+    return re.sub(rf"<pose>(-?){joint:.5f} ",
+                  lambda m: f"<pose>{m.group(1)}{_fmt(length / 6)} ", out)
