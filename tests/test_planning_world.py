@@ -2,6 +2,7 @@
 context gives the distances a world built with them welded in place gives."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -20,14 +21,19 @@ from drake_bridge.station.world import add_lab
 
 def welded_world(scenario, built, X_TS):
     """The reference: a plant parsed with the held stick welded at X_TS and the built
-    sticks welded where they are (what the planner rebuilt per candidate before)."""
+    sticks welded where they are (what the planner rebuilt per candidate before), each
+    stick's collision box the size of its blocks, as the planner clears it."""
+    text = open(model_file("stick.sdf")).read()
+    box = re.search(r'<collision name="box">\s*<geometry><box><size>[^<]+</size>', text)
+    text = (text[:box.start()] + '<collision name="box"><geometry><box><size>0.075 0.025 '
+            '0.025</size>' + text[box.end():])
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
     add_lab(plant, scenario, with_sticks=False, with_servo=False)
-    (held,) = Parser(plant, "held").AddModels(model_file("stick.sdf"))
+    (held,) = Parser(plant, "held").AddModelsFromString(text, "sdf")
     plant.WeldFrames(plant.GetFrameByName("cup_tip"), plant.GetFrameByName("stick", held), X_TS)
     for k, (x, y, z, yaw) in enumerate(built):
-        (inst,) = Parser(plant, f"built_{k}").AddModels(model_file("stick.sdf"))
+        (inst,) = Parser(plant, f"built_{k}").AddModelsFromString(text, "sdf")
         plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("stick", inst),
                          RigidTransform(RotationMatrix.MakeZRotation(yaw), [x, y, z]))
     plant.Finalize()

@@ -16,12 +16,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, Role
+from pydrake.geometry import Box, CollisionFilterDeclaration, GeometrySet, Role
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
+from drake_bridge import lab
 from drake_bridge.paths import model_file
 from drake_bridge.station.world import add_lab
 
@@ -29,6 +30,8 @@ from drake_bridge.station.world import add_lab
 PARKED = RigidTransform([0.0, 0.0, -10.0])
 # Distance queries look this far (m); pairs farther apart do not count.
 QUERY_DISTANCE = 0.05
+# A stick as the planner clears it: its three blocks.
+BLOCKS = Box(lab.STICK_LENGTH, lab.BLOCK, lab.BLOCK)
 
 
 @dataclass(frozen=True)
@@ -66,8 +69,9 @@ class PlanningWorld:
             plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("stick", inst))
             bodies.append(plant.GetBodyByName("stick", inst))
         plant.Finalize()
-        # A stick's clearance is its box's: the contact spheres lie inside it (flush at
-        # most), so they change no distance and only add pairs to every query.
+        # A stick's clearance is its blocks' (75 x 25 x 25 mm): its box, set to that size
+        # below (the model's collision box is 0.05 mm inside the contact spheres, which
+        # then lie inside this one, flush at most: they would only add pairs to a query).
         inspector = scene_graph.model_inspector()
         for body in bodies:
             for g in inspector.GetGeometries(plant.GetBodyFrameIdOrThrow(body.index()),
@@ -86,7 +90,8 @@ class PlanningWorld:
         for body in bodies:
             frame = plant.GetBodyFrameIdOrThrow(body.index())
             self._geometries.append([
-                (g, inspector.GetShape(g), inspector.GetPoseInFrame(g))
+                (g, BLOCKS if isinstance(inspector.GetShape(g), Box) else inspector.GetShape(g),
+                 inspector.GetPoseInFrame(g))
                 for g in inspector.GetGeometries(frame, Role.kProximity)])
         # ChangeShape forgets a geometry's collision filters (measured: 599 candidate pairs
         # in the model, 662 after moving the held stick, the cup then "colliding" with the
