@@ -77,6 +77,27 @@ def local_ray():
     ray.shutdown()
 
 
+def test_a_pool_manager_that_outlives_the_stop_is_not_woken_at_exit(monkeypatch):
+    """Ctrl-C beside a campaign (a loaded machine): the pool's manager thread was still
+    alive after the 5 s join, Python woke it at exit through the pipe it was closing and
+    printed an 'Exception ignored ... Bad file descriptor' traceback. Such a thread is
+    taken off the list Python wakes at exit."""
+    import concurrent.futures.process as cfp
+    import threading
+    import types
+
+    release = threading.Event()
+    manager = threading.Thread(target=release.wait, daemon=True)
+    manager.start()
+    monkeypatch.setitem(cfp._threads_wakeups, manager, cfp._ThreadWakeup())
+    monkeypatch.setattr(manager, "join", lambda timeout=None: None)   # outlives the join
+    pool = types.SimpleNamespace(_processes={}, _executor_manager_thread=manager,
+                                 shutdown=lambda **kwargs: None)
+    backends._stop_workers(pool)
+    assert manager not in cfp._threads_wakeups
+    release.set()
+
+
 def test_a_local_ray_cluster_runs_a_trial_again_when_its_worker_dies(tmp_path, local_ray):
     results = list(backends.run_ray(dies_once, _jobs(tmp_path), 2, crashed))
     _check_once(results, tmp_path)

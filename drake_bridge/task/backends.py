@@ -10,6 +10,7 @@ progress. Drake's and OpenMP's threads are pinned to one per worker (THREAD_ENV)
 
 from __future__ import annotations
 
+import concurrent.futures.process
 import logging
 import os
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -49,9 +50,14 @@ def _stop_workers(pool) -> None:
     # Python wakes it through that pipe, and if the two race it prints an "Exception
     # ignored ... Bad file descriptor" traceback after Ctrl-C (seen in CI, 1 in many). Let
     # it finish first.
+    # On a loaded machine the join can time out and the race still prints (a Ctrl-C test
+    # beside a campaign): then Python is not to wake that thread at exit at all.
     manager = getattr(pool, "_executor_manager_thread", None)
     if manager is not None:
         manager.join(timeout=5)
+        wakeups = getattr(concurrent.futures.process, "_threads_wakeups", None)
+        if manager.is_alive() and wakeups is not None:
+            wakeups.pop(manager, None)
 
 
 def run_pool(fn, jobs, workers: int, on_crash):
