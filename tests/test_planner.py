@@ -534,10 +534,11 @@ def test_a_stick_no_turn_plans_for_is_reported_with_why(default_scenario, monkey
                    config=PlannerConfig(yaw_trusted_deg=YAW_TRUSTED_DEG["lab"]))
     assert [e.kind for e in s.events] == ["unresolved_stick", "turn_failed", "no_stick"]
     detail = s.events[1].detail
-    assert re.match(r"placement 1: no turn of the stick at \(0\.221, -0\.051\) m plans at "
-                    r"(\d) put-down spot\(s\); where it lies, (\d+) splits: split turning ",
-                    detail)
-    # the splits all fail alike: one is quoted
+    m = re.match(r"placement 1: no turn of the stick at \(0\.221, -0\.051\) m plans at "
+                 r"(\d) put-down spot\(s\), (\d+) splits; 1 kind\(s\) of failure: where it "
+                 r"lies: split turning ", detail)
+    assert m and int(m.group(1)) > 1 and int(m.group(2)) >= int(m.group(1))
+    # the splits all fail alike, at every spot: one is quoted
     assert detail.count("the test's wall") == 1
 
 

@@ -593,42 +593,27 @@ def plan_align(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, o
     and put down turned there (placed as read instead, it would land up to 20 deg off: lab
     + lab seed 12's level-2 stick, 26 deg off, tipped the tower three placements later).
     (the new state in 'execute', s) or (None, s)."""
-    here = (d.x, d.y, lab.STICK_HEIGHT)
     delta = -axis_from_x_deg(d.yaw_deg)
     after = d.yaw_deg + delta
 
     def may_lie(x, y):
         return [StickPose(x, y, a) for a in np.linspace(after - 20.0, after + 20.0, 5)]
 
-    def put_downs():   # where it lies, else (not turned before) the nearest free spots
-        if _clear_to_turn(ctx, s, d, may_lie(d.x, d.y), others):
-            yield d.x, d.y
-        if times_turned(s, (d.x, d.y)):
-            return
-        free = (p for p in _table_spots(ctx, d.x, d.y, s)
-                if _clear_to_turn(ctx, s, d, may_lie(*p), others))
-        yield from itertools.islice(free, 8)
-
-    tried = []
-    for sx, sy in put_downs():
-        there = (sx, sy, lab.STICK_HEIGHT)
-        found, errors = ctx.placements.plan(StickPose(d.x, d.y, d.yaw_deg), (d.x, d.y),
-                                            turn_splits(ctx, here, d.yaw_deg, after, there),
-                                            there, ctx.design, 0, q, t, slide_in=False,
-                                            built=ctx.built_centres(s))
-        if found is None:
-            tried.append(((sx, sy), errors))
-            continue
-        where = ("where it lies" if (sx, sy) == (d.x, d.y) else
-                 f"and put down at ({sx:.3f}, {sy:.3f}) m, too near others where it lies,")
-        s = ctx.event(s, t, "aligned_stick",
-                      f"placement {index + 1}: the stick at ({d.x:.3f}, {d.y:.3f}) m reads "
-                      f"{d.yaw_deg:.0f} deg, {abs(delta):.0f} deg from the x axis, where the "
-                      f"perception's yaw is biased (trusted within "
-                      f"{ctx.cfg.yaw_trusted_deg:.0f} deg); it is turned {delta:+.0f} deg "
-                      f"{where} to be seen again", index)
-        return start_turn(ctx, s, t, index, d, found, after, put_xy=(sx, sy)), s
-    return None, _turn_failed(ctx, s, t, index, d, tried)
+    spots = _put_down_spots(
+        ctx, s, d, _clear_to_turn(ctx, s, d, may_lie(d.x, d.y), others),
+        lambda x, y: _clear_to_turn(ctx, s, d, may_lie(x, y), others))
+    found, (sx, sy), tried = _plan_turn(ctx, s, d, q, t, spots, d.yaw_deg, after)
+    if found is None:
+        return None, _turn_failed(ctx, s, t, index, d, tried)
+    where = ("where it lies" if (sx, sy) == (d.x, d.y) else
+             f"and put down at ({sx:.3f}, {sy:.3f}) m, too near others where it lies,")
+    s = ctx.event(s, t, "aligned_stick",
+                  f"placement {index + 1}: the stick at ({d.x:.3f}, {d.y:.3f}) m reads "
+                  f"{d.yaw_deg:.0f} deg, {abs(delta):.0f} deg from the x axis, where the "
+                  f"perception's yaw is biased (trusted within "
+                  f"{ctx.cfg.yaw_trusted_deg:.0f} deg); it is turned {delta:+.0f} deg "
+                  f"{where} to be seen again", index)
+    return start_turn(ctx, s, t, index, d, found, after, put_xy=(sx, sy)), s
 
 
 def turn_splits(ctx: PlanningContext, here, yaw_from_deg: float, yaw_to_deg: float,
@@ -657,7 +642,6 @@ def plan_blind_turn(ctx: PlanningContext, s: TaskState, d, index: int, q, t: flo
     spot is clear of every footprint it may have after the turn. (the new state in
     'execute', s) or (None, s)."""
     turn_deg = BLIND_TURNS_DEG[times_turned(s, (d.x, d.y))]
-    here = (d.x, d.y, lab.STICK_HEIGHT)
     reach = math.hypot(lab.STICK_LENGTH, lab.STICK_WIDTH) / 2
 
     def clear_of_unyawed(x, y):   # another of unknown yaw: the disc it may cover
@@ -665,50 +649,70 @@ def plan_blind_turn(ctx: PlanningContext, s: TaskState, d, index: int, q, t: flo
                        math.hypot(o.x - x, o.y - y) < 2 * reach + TURN_CLEARANCE
                        for o in others)
 
-    def put_downs():   # where it may be put down turned: where it lies, else a free spot
-        may_lie = [StickPose(d.x, d.y, a) for a in np.linspace(45.0, 225.0, 9)]  # before, after
-        if clear_of_unyawed(d.x, d.y) and _clear_to_turn(ctx, s, d, may_lie, others):
-            yield d.x, d.y
-        if times_turned(s, (d.x, d.y)):
-            return   # carried or turned once already
-        free = (p for p in _table_spots(ctx, d.x, d.y, s) if clear_of_unyawed(*p) and
-                _clear_to_turn(ctx, s, d, [StickPose(*p, a) for a in np.linspace(135.0, 225.0, 5)],
-                               others))
-        yield from itertools.islice(free, 8)
+    may_lie = [StickPose(d.x, d.y, a) for a in np.linspace(45.0, 225.0, 9)]  # before, after
+    spots = _put_down_spots(
+        ctx, s, d, clear_of_unyawed(d.x, d.y) and _clear_to_turn(ctx, s, d, may_lie, others),
+        lambda x, y: clear_of_unyawed(x, y) and _clear_to_turn(
+            ctx, s, d, [StickPose(x, y, a) for a in np.linspace(135.0, 225.0, 5)], others))
+    found, (sx, sy), tried = _plan_turn(ctx, s, d, q, t, spots, 90.0, 90.0 + turn_deg)
+    if found is None:
+        return None, _turn_failed(ctx, s, t, index, d, tried)
+    how = (f"is turned {turn_deg:.0f} deg where it lies" if (sx, sy) == (d.x, d.y) else
+           f"lies too near others to be turned there: carried to ({sx:.3f}, {sy:.3f}) m "
+           f"and put down turned {turn_deg:.0f} deg,")
+    s = ctx.event(s, t, "turned_stick",
+                  f"placement {index + 1}: no stick with a yaw is left; the stick at "
+                  f"({d.x:.3f}, {d.y:.3f}) m, which the report's arcsin gives no yaw, "
+                  f"{how} to be seen again", index)
+    return start_turn(ctx, s, t, index, d, found, put_xy=(sx, sy)), s
 
+
+def _put_down_spots(ctx: PlanningContext, s: TaskState, d, clear_where_it_lies: bool,
+                    clear_at):
+    """Where stick d may be put down turned: where it lies (if its turn there is clear),
+    else, if it was not turned before, up to 8 free table spots, nearest first, where
+    clear_at(x, y)."""
+    if clear_where_it_lies:
+        yield d.x, d.y
+    if times_turned(s, (d.x, d.y)):
+        return   # carried or turned once already
+    yield from itertools.islice((p for p in _table_spots(ctx, d.x, d.y, s) if clear_at(*p)), 8)
+
+
+def _plan_turn(ctx: PlanningContext, s: TaskState, d, q, t: float, spots,
+               yaw_from_deg: float, yaw_to_deg: float):
+    """Stick d picked at yaw_from_deg and put down at yaw_to_deg at the first of `spots`
+    where that plans: (the plan, its spot, [(spot, errors)] of those tried before), the
+    plan and spot None when none does."""
+    here = (d.x, d.y, lab.STICK_HEIGHT)
     tried = []
-    for sx, sy in put_downs():
+    for sx, sy in spots:
         there = (sx, sy, lab.STICK_HEIGHT)
-        found, errors = ctx.placements.plan(StickPose(d.x, d.y, 90.0), (d.x, d.y),
-                                            turn_splits(ctx, here, 90.0, 90.0 + turn_deg, there),
+        found, errors = ctx.placements.plan(StickPose(d.x, d.y, yaw_from_deg), (d.x, d.y),
+                                            turn_splits(ctx, here, yaw_from_deg, yaw_to_deg,
+                                                        there),
                                             there, ctx.design, 0, q, t, slide_in=False,
                                             built=ctx.built_centres(s))
-        if found is None:
-            tried.append(((sx, sy), errors))
-            continue
-        how = (f"is turned {turn_deg:.0f} deg where it lies" if (sx, sy) == (d.x, d.y) else
-               f"lies too near others to be turned there: carried to ({sx:.3f}, {sy:.3f}) m "
-               f"and put down turned {turn_deg:.0f} deg,")
-        s = ctx.event(s, t, "turned_stick",
-                      f"placement {index + 1}: no stick with a yaw is left; the stick at "
-                      f"({d.x:.3f}, {d.y:.3f}) m, which the report's arcsin gives no yaw, "
-                      f"{how} to be seen again", index)
-        return start_turn(ctx, s, t, index, d, found, put_xy=(sx, sy)), s
-    return None, _turn_failed(ctx, s, t, index, d, tried)
+        if found is not None:
+            return found, (sx, sy), tried
+        tried.append(((sx, sy), errors))
+    return None, (None, None), tried
 
 
 def _turn_failed(ctx: PlanningContext, s: TaskState, t: float, index: int, d, tried):
-    """The event (once per stick) that says why no turn of stick d plans: the first
-    put-down's first errors and how many put-downs were tried."""
+    """The event (once per stick) that says why no turn of stick d plans: how many
+    put-downs and splits were tried, and one split of each kind of failure over them all."""
     if not tried:
         return s
-    (x, y), errors = tried[0]
-    where = "where it lies" if (x, y) == (d.x, d.y) else f"at ({x:.3f}, {y:.3f}) m"
     kinds = {}   # one split per kind of failure (the text after the split, digits aside)
-    for e in errors:
-        kinds.setdefault(re.sub(r"[-+]?\d[\d.]*", "#", e.partition("): ")[2]), e)
+    for (x, y), errors in tried:
+        where = "where it lies" if (x, y) == (d.x, d.y) else f"at ({x:.3f}, {y:.3f}) m"
+        for e in errors:
+            kinds.setdefault(re.sub(r"[-+]?\d[\d.]*", "#", e.partition("): ")[2]),
+                             f"{where}: {e}")
+    splits = sum(len(errors) for _, errors in tried)
     return ctx.report_once(s, t, "turn_failed", (d.x, d.y),
                            f"placement {index + 1}: no turn of the stick at ({d.x:.3f}, "
-                           f"{d.y:.3f}) m plans at {len(tried)} put-down spot(s); {where}, "
-                           f"{len(errors)} splits: {'; '.join(list(kinds.values())[:3]) or 'none'}",
-                           index)
+                           f"{d.y:.3f}) m plans at {len(tried)} put-down spot(s), "
+                           f"{splits} splits; {len(kinds)} kind(s) of failure: "
+                           f"{'; '.join(list(kinds.values())[:3]) or 'none'}", index)
