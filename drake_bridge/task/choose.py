@@ -545,13 +545,9 @@ def plan_regrasp(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float,
     (None, s). Whatever the planner remembered at the spot (attempts, turns) was of the
     sticks before it."""
     sx, sy = s.regrasp_xy
-    here, there = (d.x, d.y, lab.STICK_HEIGHT), (sx, sy, lab.STICK_HEIGHT)
     yaw_to = REGRASP_YAW_DEG if math.cos(math.radians(d.yaw_deg - REGRASP_YAW_DEG)) >= 0 \
         else REGRASP_YAW_DEG + 180.0
-    found, _ = ctx.placements.plan(StickPose(d.x, d.y, d.yaw_deg), (d.x, d.y),
-                                   turn_splits(ctx, here, d.yaw_deg, yaw_to, there), there,
-                                   ctx.design, 0, q, t, slide_in=False,
-                                   built=ctx.built_centres(s))
+    found, _, _ = _plan_turn(ctx, s, d, q, t, [(sx, sy)], d.yaw_deg, yaw_to)
     if found is None:
         return None, s
     gate = ctx.cfg.regrasp_gate()
@@ -685,6 +681,7 @@ def _plan_turn(ctx: PlanningContext, s: TaskState, d, q, t: float, spots,
     where that plans: (the plan, its spot, [(spot, errors)] of those tried before), the
     plan and spot None when none does."""
     here = (d.x, d.y, lab.STICK_HEIGHT)
+    built = ctx.built_centres(s)   # the same for every spot
     tried = []
     for sx, sy in spots:
         there = (sx, sy, lab.STICK_HEIGHT)
@@ -692,7 +689,7 @@ def _plan_turn(ctx: PlanningContext, s: TaskState, d, q, t: float, spots,
                                             turn_splits(ctx, here, yaw_from_deg, yaw_to_deg,
                                                         there),
                                             there, ctx.design, 0, q, t, slide_in=False,
-                                            built=ctx.built_centres(s))
+                                            built=built)
         if found is not None:
             return found, (sx, sy), tried
         tried.append(((sx, sy), errors))
