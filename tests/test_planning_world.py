@@ -2,7 +2,6 @@
 context gives the distances a world built with them welded in place gives."""
 
 import math
-import re
 
 import numpy as np
 import pytest
@@ -16,6 +15,7 @@ from drake_bridge.kinematics import top_down_pose
 from drake_bridge.motion.planning_world import PlanningWorld
 from drake_bridge.paths import model_file
 from drake_bridge.robot import home_q, robot_kinematics
+from drake_bridge.station.stick_model import with_box_size
 from drake_bridge.station.world import add_lab
 
 
@@ -24,9 +24,7 @@ def welded_world(scenario, built, X_TS):
     sticks welded where they are (what the planner rebuilt per candidate before), each
     stick's collision box the size of its blocks, as the planner clears it."""
     text = open(model_file("stick.sdf")).read()
-    box = re.search(r'<collision name="box">\s*<geometry><box><size>[^<]+</size>', text)
-    text = (text[:box.start()] + '<collision name="box"><geometry><box><size>0.075 0.025 '
-            '0.025</size>' + text[box.end():])
+    text = with_box_size(text, (0.075, 0.025, 0.025))
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
     add_lab(plant, scenario, with_sticks=False, with_servo=False)

@@ -20,6 +20,27 @@ def _fmt(v: float) -> str:
     return f"{v:.9g}"
 
 
+_BOX = re.compile(r'(<collision name="box">\s*<geometry><box><size>)([^<]+)(</size>)')
+
+
+def _box(text: str) -> re.Match:
+    box = _BOX.search(text)
+    if box is None:
+        raise ValueError("the stick model has no collision box named 'box'")
+    return box
+
+
+def box_size(text: str) -> tuple[float, float, float]:
+    """The size (m) of a stick model's collision box named 'box'."""
+    return tuple(float(v) for v in _box(text).group(2).split())
+
+
+def with_box_size(text: str, size) -> str:
+    """The stick model's text with its collision box named 'box' at `size` (m)."""
+    box = _box(text)
+    return text[:box.start(2)] + " ".join(_fmt(v) for v in size) + text[box.end(2):]
+
+
 def stick_model_text(text: str, length: float) -> str:
     """The SDF text of a stick model (the file's text) at `length` m along its axis."""
     if abs(length - lab.STICK_LENGTH) < 1e-12:
@@ -34,13 +55,8 @@ def stick_model_text(text: str, length: float) -> str:
                  f"<izz>{_fmt(mass * (length ** 2 + h * h) / 12)}</izz>", out, count=1)
     # Along the axis: the collision box (as far inside the ends as the file has it), each
     # block's visual (a third of the stick).
-    box = re.search(r'(<collision name="box">\s*<geometry><box><size>)([^ <]+)( [^<]+</size>)',
-                    out)
-    if box is None:
-        raise ValueError("the stick model has no collision box named 'box' for this "
-                         "scaling to stretch")
-    box_length = float(box.group(2)) + length - lab.STICK_LENGTH
-    out = out[:box.start(2)] + _fmt(box_length) + out[box.end(2):]
+    size = box_size(out)
+    out = with_box_size(out, (size[0] + length - lab.STICK_LENGTH, size[1], size[2]))
     out = out.replace("<size>0.025 0.025 0.025</size>",
                       f"<size>{_fmt(length / 3)} 0.025 0.025</size>")
     out = re.sub(r"<pose>(-?)0\.0250 0 0 0 0 0</pose>",
