@@ -9,6 +9,7 @@ import sys
 
 import pytest
 
+from drake_bridge.design.layer_program import TowerProfile, longest_offsets
 from drake_bridge.design.longest import (
     Profile,
     _from_json,
@@ -30,7 +31,7 @@ def test_profiles_use_every_stick():
     names = [p.name for p in profiles(11)]
     assert names == ["spine-touching", "spine-separated", "top-counterweights",
                      "counterweight-level-2", "counterweight-level-3", "counterweight-level-4",
-                     "stacked-counterweights"]
+                     "stacked-counterweights", "bridged-counterweight"]
 
 
 def test_top_counterweights_stand_stage_by_stage_with_the_margin_they_were_built_for():
@@ -96,11 +97,16 @@ def test_placed_exactly_the_spine_reaches_the_loaded_harmonic_stack():
     assert expected == pytest.approx(343.1, abs=0.05)
 
 
-def test_placed_exactly_the_top_counterweights_are_longest_only_when_finished():
+def test_placed_exactly_the_top_counterweights_beat_the_spine_and_more_when_finished():
+    # Placed exactly, the tip meets the top stick at a point and its counterweight's centre
+    # is over the tip's outer end: longer than the spine, and the layer program (which
+    # solves all offsets at once) finds no longer one. Finished only, longer still.
     p = Profile("top-counterweights", 4, top_counterweights=True)
     built, finished = span_limit(p), span_limit(p, stages=False)
     spine = span_limit(Profile("spine-separated", 5))
-    assert built < spine < finished
+    assert spine + 5.0 < built < finished
+    program = longest_offsets(TowerProfile((1, 2, 3, 4, 5), 5), 1e-3)
+    assert built == pytest.approx(2 * program[0] + 75.0, abs=0.02)
     assert span_limit(Profile("counterweight-level-3", 4, side_level=3), stages=False) is None
 
 
@@ -141,9 +147,12 @@ def test_design_longest_prints_the_profiles_and_the_longer_unbuildable_one(tmp_p
     assert out.returncode == 0, out.stderr
     text = out.stdout
     assert "profile spine-separated" in text and "top-counterweights" in text
-    assert "longer  top-counterweights (finished only)" in text
-    assert "cannot stand when it is placed" in text
-    exact = span_limit(Profile("top-counterweights", 4, top_counterweights=True), stages=False)
+    # The brick bond is longer than 350 mm when finished, and no build order stands it.
+    longer = next(line for line in text.splitlines() if line.startswith("longer  "))
+    assert longer.startswith("longer  bridged-counterweight (finished only): ")
+    assert float(longer.split(": ")[1].split(" mm")[0]) >= 350.0
+    assert "cannot stand when it is placed" in longer
+    exact = span_limit(Profile("bridged-counterweight", 4, bridged=True), stages=False)
     assert "limit   placed exactly (no placement error), none of these profiles is longer " \
-        f"than {exact:.1f} mm (top-counterweights, finished)" in text
+        f"than {exact:.1f} mm (bridged-counterweight, finished)" in text
     assert (tmp_path / "longest.png").stat().st_size > 10_000

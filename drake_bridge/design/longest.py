@@ -12,6 +12,11 @@ further):
   outer end of each (several counterweights); two tower levels fewer.
 - `counterweight-level-k`: one stick per tower level and, at level k, a second stick
   beside the tower's on its outer side, resting on the level below; one tower level fewer.
+- `bridged-counterweight`: brick bond under the top layer: the highest tower stick (the
+  tip the top stick rests on) has a counterweight beside it on its outer side, both on
+  the stick below, and a stick of the top stick's level rests on the two of them, beside
+  the top stick; one tower level fewer. Its sticks' places depend on each other at once,
+  so layer_program.py solves its offsets and forces together.
 
 Each profile is built top-down by the stability analysis, as optimizer.py builds the
 spine: every level pushed outward (bisection) as far as the structure above it, on a
@@ -27,11 +32,13 @@ margin with the same random errors for every candidate).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 from dataclasses import dataclass, field
 
 from drake_bridge.design.bridge import STICK_MM, BridgeDesign, Placement, _check_sticks
+from drake_bridge.design.layer_program import TowerProfile, longest_offsets
 from drake_bridge.design.optimizer import (
     _check,
     _smallest_robust,
@@ -67,10 +74,18 @@ class Profile:
     top_counterweights: bool = False
     separated: bool = True
     stacked: bool = False
+    bridged: bool = False
 
     def sticks(self) -> int:
         return (2 * self.levels + 1 + 2 * (self.side_level > 0)
-                + 2 * self.top_counterweights + 2 * self.stacked)
+                + 2 * self.top_counterweights + 2 * self.stacked + 2 * self.bridged)
+
+    def tower(self) -> TowerProfile:
+        """The bridged counterweight's tower for layer_program.py: levels 1 .. levels-1,
+        a second stick (the counterweight) at levels-1, one at `levels` on both, the top
+        stick at `levels`."""
+        k = self.levels
+        return TowerProfile(tuple(range(1, k)) + (k - 1, k), k)
 
 
 def profiles(n_sticks: int) -> list[Profile]:
@@ -85,6 +100,8 @@ def profiles(n_sticks: int) -> list[Profile]:
     if n >= 3:
         out.append(Profile("stacked-counterweights", n - 2, top_counterweights=True,
                            stacked=True))
+    if n >= 4:   # below that the counterweight's level is the table
+        out.append(Profile("bridged-counterweight", n - 1, bridged=True))
     return out
 
 
@@ -175,17 +192,50 @@ def build_profile(p: Profile, deltas_top_down, friction: float = 0.0, stages: bo
 
 def _best_top(p: Profile, deltas, friction, stages) -> BridgeDesign | None:
     """The top counterweights' profile at the best of a grid of highest-stick offsets (the
-    top stick's supports from touching to as far apart as it spans)."""
+    top stick's supports from touching to as far apart as it spans: its overlap with each
+    of them kept wider than twice the margin, which it loses at both ends)."""
     best = None
+    hi = STICK_MM - 2 * deltas[0] - _TOL
     for i in range(_TOP_GRID):
-        c_top = _HALF + deltas[0] + (STICK_MM - 2 * deltas[0] - _HALF) * i / (_TOP_GRID - 1)
+        c_top = _HALF + deltas[0] + (hi - _HALF - deltas[0]) * i / (_TOP_GRID - 1)
         d = build_profile(p, deltas, friction, stages, c_top)
         if d is not None and (best is None or d.span_mm() > best.span_mm()):
             best = d
     return best
 
 
+@functools.lru_cache(maxsize=16)
+def _exact_offsets(tower: TowerProfile, friction: float, stages: bool):
+    """The zero-margin offsets (every margin search warm-starts from them), once per search."""
+    return longest_offsets(tower, 0.0, friction, stages)
+
+
+def _bridged(p: Profile, deltas, friction, stages) -> BridgeDesign | None:
+    """The bridged counterweight's longest design with margin deltas[i] at the i-th layer
+    from the top, its offsets from layer_program.py (warm-started from the zero-margin
+    solution), kept only if the stability analysis agrees that it stands."""
+    tower = p.tower()
+    # Per level, bottom first; at least the push's resolution, as the push stays that far
+    # inside the edge where a contact shrinks to a point (which the analysis does not count).
+    margins = [max(float(d), _TOL) for d in reversed(list(deltas))]
+    exact = _exact_offsets(tower, friction, stages)
+    if exact is None:
+        return None
+    offsets = longest_offsets(tower, margins, friction, stages, guess_mm=exact)
+    if offsets is None:
+        return None
+    design = tower.design(offsets, p.name)
+    built = design.stages() if stages else [design.placements]
+    if not _feasible(built, [find_contacts(s) for s in built], 0.0, friction):
+        return None
+    design.notes.update(profile=p.name, tower_levels=list(tower.levels),
+                        tower_offsets_mm=[float(v) for v in offsets], friction=friction)
+    return design
+
+
 def _design(p, deltas, friction, stages):
+    if p.bridged:
+        return _bridged(p, deltas, friction, stages)
     if p.top_counterweights:
         return _best_top(p, deltas, friction, stages)
     return build_profile(p, deltas, friction, stages)
@@ -194,7 +244,7 @@ def _design(p, deltas, friction, stages):
 def span_limit(p: Profile, friction: float = 0.0, stages: bool = True) -> float | None:
     """The profile's span with no margin at all (placed exactly: no placement error), every
     stage standing or (stages=False) only the finished structure; None if none stands.
-    The same push as the robust designs' with every margin 0, so none of them is longer:
+    The same search as the robust designs' with every margin 0, so none of them is longer:
     what is left of the profile when no error has to be survived."""
     d = _design(p, [0.0] * p.levels, friction, stages)
     return None if d is None else d.span_mm()
@@ -257,13 +307,12 @@ def _profile_results(p, spine, friction, error_mm, probability, samples, seed, t
                      delta_tol, limits: dict) -> list[ProfileResult]:
     """The profile's best design (or why it has none) and the longer one that stands only
     when finished if there is one, each with the profile's span limits."""
-    if not p.top_counterweights and not p.side_level:
+    if not p.top_counterweights and not p.side_level and not p.bridged:
         c = spine.candidates.get("separated" if p.separated else "touching")
         return [ProfileResult(p.name, *(c[:3] if c else (None,) * 3), c is not None,
                               "" if c else "no design meets the requirement",
                               spine.design if c and c[0] == spine.span_mm else None, **limits)]
-    units = unit_errors(BridgeDesign("", _placements(p, [0.0] * p.levels, None if not
-                                     p.top_counterweights else 0.0)), samples, seed)
+    units = unit_errors(BridgeDesign("", [Placement(1, 0.0)] * p.sticks()), samples, seed)
     found = _robust(p, friction, error_mm, probability, units, tapers, True, delta_tol)
     if found is not None:
         d, ps = found
@@ -374,4 +423,4 @@ def longest_design_cached(n_sticks: int = 11, friction: float = 0.0, error_mm: f
         "longest", params,
         lambda: longest_design(n_sticks, friction, error_mm, probability, samples, seed),
         lambda path: _from_json(path.read_text(), n_sticks, friction), _to_json, use_cache,
-        extra=("longest.py",))
+        extra=("longest.py", "layer_program.py"))
