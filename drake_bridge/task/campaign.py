@@ -257,12 +257,22 @@ def plot_campaign(path: Path, summary: dict) -> Path:
     hist.set_ylabel("builds")
     hist.legend()
     names = list(summary)
-    bars.bar(names, [100 * summary[n]["success_rate"] for n in names], color="tab:green")
-    for i, n in enumerate(names):
-        bars.text(i, 100 * summary[n]["success_rate"] + 1,
-                  f"{summary[n]['stood']}/{summary[n]['trials']}", ha="center")
-    bars.set_ylim(0, 110)
-    bars.set_ylabel("built and standing (%)")
+    rates = [100 * summary[n]["success_rate"] for n in names]
+    counts = [f"{summary[n]['stood']}/{summary[n]['trials']}" for n in names]
+    if len(names) <= 3:
+        bars.bar(names, rates, color="tab:green")
+        for i, (rate, count) in enumerate(zip(rates, counts)):
+            bars.text(i, rate + 1, count, ha="center")
+        bars.set_ylim(0, 110)
+        bars.set_ylabel("built and standing (%)")
+    else:   # a matrix's cell names side by side would overlap: one row per cell
+        fig.set_size_inches(12, max(4.0, 0.4 * len(names) + 1.0))
+        bars.barh(names, rates, color="tab:green")
+        for i, (rate, count) in enumerate(zip(rates, counts)):
+            bars.text(rate + 1, i, count, va="center")
+        bars.set_xlim(0, 115)
+        bars.invert_yaxis()
+        bars.set_xlabel("built and standing (%)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     return path
