@@ -225,8 +225,7 @@ def _bridged(p: Profile, deltas, friction, stages) -> BridgeDesign | None:
     if offsets is None:
         return None
     design = tower.design(offsets, p.name)
-    built = design.stages() if stages else [design.placements]
-    if not _feasible(built, [find_contacts(s) for s in built], 0.0, friction):
+    if not _stands(design.placements, 0.0, friction, stages):
         return None
     design.notes.update(profile=p.name, tower_levels=list(tower.levels),
                         tower_offsets_mm=[float(v) for v in offsets], friction=friction)
