@@ -10,6 +10,7 @@ unless --debug is given. Outputs are checked before any work starts.
 from __future__ import annotations
 
 import argparse
+import errno
 import os
 import sys
 import time
@@ -17,17 +18,27 @@ import traceback
 
 from drake_bridge.errors import DrakeBridgeError, UsageError
 from drake_bridge.layout import stick_poses
-from drake_bridge.outputs import check_out_file, prepare_out_dir, write_text
+from drake_bridge.outputs import (
+    check_out_file,
+    prepare_out_dir,
+    remove_empty_created,
+    write_text,
+)
 from drake_bridge.scenario import load_scenario as _load_data
 
 EXIT_FAILED = 1
 EXIT_USAGE = 2
 EXIT_INTERNAL = 3
 EXIT_INTERRUPTED = 130
+# The errors of a disk that cannot take what is written: full, over quota, read-only.
+DISK_ERRORS = (errno.ENOSPC, errno.EDQUOT, errno.EROFS)
 # Bounds on the options that set how much work a command does (a typo must not ask for
 # gigabytes): each is far above what any study here needs.
-MAX_DESIGN_STICKS = 25      # the optimizer's search grows quickly with the sticks
-MAX_SAMPLES = 100_000       # Monte Carlo samples (200 by default, ~0.1 s each 100)
+# Measured on this 2-core machine: the optimal design of 13 sticks in 4 s, of 15 in 157 s;
+# the harmonic of 15 in 27 s, of 25 in 157 s. 15 stays within a few minutes for any design.
+MAX_DESIGN_STICKS = 15
+# Monte Carlo samples (200 by default): 1000 take ~50-100 s, growing linearly.
+MAX_SAMPLES = 2000
 MAX_FRICTION = 10.0         # no real contact pair exceeds ~2
 MAX_ERROR_MM = 50.0
 MAX_TRIALS = 10_000         # seeds per design (a 50-seed campaign is ~1 h on 2 cores)
@@ -75,6 +86,10 @@ def _design(args) -> int:
                 raise UsageError(f"--plot {plot} must be a .png file")
             plot = plot.with_name(plot.name + ".png")
         check_out_file(plot, "--plot", args.force, ours=is_design_plot)
+    if args.sticks > 11 and args.design in ("optimal", "longest", "harmonic"):
+        print(f"design: the {args.design} design of {args.sticks} sticks takes minutes here "
+              "(15 sticks: ~3 min on 2 cores) unless it is cached", file=sys.stderr,
+              flush=True)
     report = design_report(args.design, args.sticks, args.friction, args.error_mm,
                            args.samples)
     analysis = report.pop("_analysis")
@@ -124,9 +139,37 @@ def _format_placeable(robot: dict) -> str:
 def _golden(args) -> int:
     from pathlib import Path
 
-    from drake_bridge.task.golden import GOLDEN_DIR, compare_with_golden, write_golden
+    from drake_bridge.motion.trajectory_io import load_moves
+    from drake_bridge.task.golden import (
+        CLOSED_LOOP_FILE,
+        GOLDEN_DIR,
+        GOLDEN_FILE,
+        compare_with_golden,
+        write_golden,
+    )
 
     directory = Path(args.dir) if args.dir else GOLDEN_DIR
+    # Checked before the minute of planning and building: a folder to read the goldens
+    # from, or (--update) one that can be written.
+    if args.update:
+        prepare_out_dir(directory, "--dir")
+        for name in (GOLDEN_FILE, CLOSED_LOOP_FILE):
+            if (directory / name).is_dir():
+                raise UsageError(f"--dir {directory}: {name} there is a folder")
+    else:
+        if not directory.is_dir():
+            raise UsageError(f"--dir {directory} is not a folder of goldens (it does not "
+                             "exist; drake-bridge golden --update --dir DIR writes them)")
+        for name in (GOLDEN_FILE, CLOSED_LOOP_FILE):
+            try:
+                load_moves(directory / name)
+            except OSError as e:
+                raise UsageError(f"--dir {directory}: cannot read {name} "
+                                 f"({e.strerror}); drake-bridge golden --update writes it"
+                                 ) from None
+            except (ValueError, KeyError, TypeError, RecursionError):
+                raise UsageError(f"--dir {directory}: {name} is not a golden moves file"
+                                 ) from None
     print("golden: planning the open loop, then running the default closed-loop build "
           "(about a minute)", flush=True)
     if args.update:
@@ -190,16 +233,32 @@ def _export(args) -> int:
 
     import numpy as np
 
-    from drake_bridge.motion.trajectory_io import FORMAT, move_from_dict
-    from drake_bridge.motion.urscript import FORMATS, csv_text, timeline, urscript
+    from drake_bridge.motion.trajectory_io import FORMAT, MovesFileError, move_from_dict
+    from drake_bridge.motion.urscript import (
+        FORMATS,
+        MAX_MOVES_BYTES,
+        ExportError,
+        check_samples,
+        csv_text,
+        timeline,
+        urscript,
+    )
 
     fmt = _one_of(args.format, FORMATS, "--format")
     path = Path(args.moves)
     try:
+        if path.stat().st_size > MAX_MOVES_BYTES:
+            raise UsageError(f"--moves {path}: {path.stat().st_size} bytes; at most "
+                             f"{MAX_MOVES_BYTES} are read (a build's moves.json is ~1 MB)")
         data = json.loads(path.read_text(encoding="utf-8"))
         if not isinstance(data, dict) or (data.get("format") != FORMAT and "outcome" not in data):
             raise ValueError("not a moves file")
-        moves = [move_from_dict(m) for m in data["moves"]]
+        moves = [move_from_dict(m, f"--moves {path}: move {i + 1}")
+                 for i, m in enumerate(data["moves"])]
+    except (MovesFileError, UsageError):
+        raise
+    except RecursionError:
+        raise UsageError(f"--moves {path}: nested too deeply to be a moves file") from None
     except OSError as e:
         raise UsageError(f"--moves {path}: cannot read it ({e.strerror})") from None
     except (ValueError, KeyError, TypeError, IndexError, RuntimeError):
@@ -216,7 +275,14 @@ def _export(args) -> int:
             return False
 
     out = check_out_file(args.out, "--out", args.force, ours=ours, protect=[args.moves])
-    times, q, suction = timeline(moves, args.rate_hz, args.speed_scale)
+    _bounded(args.rate_hz, 1.0, 1000.0, "--rate-hz", " Hz")
+    if not 0.0 < args.speed_scale <= 1.0:
+        raise UsageError(f"--speed-scale must be in (0, 1], got {args.speed_scale:g}")
+    try:
+        times, q, suction = timeline(moves, args.rate_hz, args.speed_scale)
+        check_samples(moves, times, q, args.rate_hz)
+    except ExportError as e:
+        raise ExportError(f"--moves {path}: {e}") from None
     text = urscript(times, q, suction, args.rate_hz, args.suction_output, str(path),
                     args.speed_scale) if fmt == "urscript" else \
         csv_text(times, q, suction, args.speed_scale)
@@ -598,8 +664,9 @@ def main(argv: list[str] | None = None) -> int:
     if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
         signal.signal(signal.SIGTERM, _terminate)
     try:
-        return args.run(args)
+        code = args.run(args)
     except DrakeBridgeError as e:
+        remove_empty_created()
         print(f"drake-bridge: error: {e}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
@@ -612,14 +679,30 @@ def main(argv: list[str] | None = None) -> int:
         # The reader went away (`drake-bridge design | head`): not a failure of ours.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
-    except Exception as e:  # an internal failure: one line, never a bare traceback
-        if args.debug:
-            traceback.print_exc()
-        message = " ".join(str(e).split())[:300]
-        print(f"drake-bridge: {args.command} failed (internal error): {type(e).__name__}: "
-              f"{message}" + ("" if args.debug else " (rerun with --debug for the traceback)"),
+    except OSError as e:
+        if e.errno not in DISK_ERRORS:
+            return _internal(args, e)
+        # A full disk or a read-only folder is the machine's state, not our failure: one
+        # line that says so (the files written whole so far are kept).
+        remove_empty_created()
+        where = f" ({e.filename})" if e.filename else ""
+        print(f"drake-bridge: error: cannot write{where}: {os.strerror(e.errno)}",
               file=sys.stderr)
-        return EXIT_INTERNAL
+        return EXIT_USAGE
+    except Exception as e:  # an internal failure: one line, never a bare traceback
+        return _internal(args, e)
+    return code
+
+
+def _internal(args, e: BaseException) -> int:
+    if args.debug:
+        traceback.print_exc()
+    remove_empty_created()
+    message = " ".join(str(e).split())[:300]
+    print(f"drake-bridge: {args.command} failed (internal error): {type(e).__name__}: "
+          f"{message}" + ("" if args.debug else " (rerun with --debug for the traceback)"),
+          file=sys.stderr)
+    return EXIT_INTERNAL
 
 if __name__ == "__main__":
     sys.exit(main())

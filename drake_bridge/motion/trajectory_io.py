@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import re
 from pathlib import Path
 
@@ -16,6 +17,7 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
 from pydrake.trajectories import PiecewisePolynomial
 
+from drake_bridge.errors import DrakeBridgeError, excerpt
 from drake_bridge.kinematics import JOINT_NAMES
 from drake_bridge.motion.primitives import PlannedMove, Waypoint
 from drake_bridge.outputs import write_text
@@ -51,15 +53,52 @@ def move_to_dict(move: PlannedMove) -> dict:
     }
 
 
-def move_from_dict(data: dict) -> PlannedMove:
-    breaks = np.array(data["breaks"])
-    knots = np.array(data["knots"]).T
-    velocities = np.array(data["knot_velocities"]).T
-    trajectory = PiecewisePolynomial.CubicHermite(breaks, knots, velocities)
+class MovesFileError(DrakeBridgeError):
+    """A moves file whose numbers cannot be a UR3 trajectory; the message names the move and
+    the field."""
+
+
+def _numbers(data: dict, key: str, shape_tail: tuple, where: str) -> np.ndarray:
+    try:
+        values = np.array(data[key], dtype=float)
+    except (TypeError, ValueError):
+        raise MovesFileError(f"{where}: {key} must be numbers") from None
+    if values.ndim != 1 + len(shape_tail) or values.shape[1:] != shape_tail:
+        wanted = "a list of numbers" if not shape_tail else \
+            f"a list of {shape_tail[0]} numbers per break (the UR3's {len(JOINT_NAMES)} joints)"
+        raise MovesFileError(f"{where}: {key} must be {wanted}, got shape {values.shape}")
+    bad = np.argwhere(~np.isfinite(values))
+    if len(bad):
+        raise MovesFileError(f"{where}: {key} has a value that is not a finite number "
+                             f"(at index {bad[0].tolist()})")
+    return values
+
+
+def move_from_dict(data: dict, where: str = "move") -> PlannedMove:
+    """The move of a file's entry; MovesFileError naming `where` and the field if its
+    breaks, knots or suction cannot be a trajectory of the UR3's six joints."""
+    breaks = _numbers(data, "breaks", (), where)
+    if len(breaks) < 2 or not (np.diff(breaks) > 0).all():
+        raise MovesFileError(f"{where}: breaks must be at least 2 times, strictly increasing")
+    n = len(JOINT_NAMES)
+    knots = _numbers(data, "knots", (n,), where)
+    velocities = _numbers(data, "knot_velocities", (n,), where)
+    if len(knots) != len(breaks) or len(velocities) != len(breaks):
+        raise MovesFileError(f"{where}: knots and knot_velocities need one row per break "
+                             f"({len(breaks)}), got {len(knots)} and {len(velocities)}")
+    suction = []
+    for entry in data["suction"]:
+        t, on = entry
+        if not isinstance(on, bool) or isinstance(t, bool) or \
+                not isinstance(t, (int, float)) or not math.isfinite(t):
+            raise MovesFileError(f"{where}: suction entries must be [finite time, true|false],"
+                                 f" got {excerpt(entry)}")
+        suction.append((float(t), on))
+    trajectory = PiecewisePolynomial.CubicHermite(breaks, knots.T, velocities.T)
     waypoints = [Waypoint(w["label"], w["time"], np.array(w["q"]), np.array(w["X_WT"]))
                  for w in data["waypoints"]]
-    return PlannedMove(data["name"], data["kind"], trajectory, waypoints,
-                       [(t, on) for t, on in data["suction"]], list(data.get("notes", [])))
+    return PlannedMove(data["name"], data["kind"], trajectory, waypoints, suction,
+                       list(data.get("notes", [])))
 
 
 def save_moves(path: str | Path, moves: list[PlannedMove], scenario: Scenario,

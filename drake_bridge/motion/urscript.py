@@ -9,6 +9,12 @@ and accelerations are within `MotionLimits` (half the UR3's speeds); `speed_scal
 stretches time uniformly (speeds scale by it, accelerations by its square). The program
 first moves to the start with `movej` at 0.3 rad/s and ends with `stopj`.
 
+Nothing is written for the real arm that it should not run: `check_samples` refuses a
+timeline with a sample outside the UR3's joint ranges (+-360 deg) or a speed or
+acceleration between samples beyond `MotionLimits` (the servoj stream is what the arm
+follows, so its differences are what is checked), and `timeline` refuses a program of more
+than MAX_SAMPLES samples before it allocates them.
+
 Joint angles are the controller's (the product's convention, `kinematics.py`).
 """
 
@@ -25,6 +31,11 @@ CONTROLLER_RATE_HZ = 125.0   # the UR3 CB3's control loop (an e-Series runs 500)
 FORMATS = ("urscript", "csv")
 START_SPEED = 0.3            # rad/s of the movej to the first sample
 START_ACCELERATION = 0.5     # rad/s^2
+# The UR3's position range on every joint (LAB_FACTS: +-360 deg).
+UR3_JOINT_RANGE_RAD = 2.0 * math.pi
+# About 2.2 h of servoj at 125 Hz: ~100 MB of program and ~50 MB of samples in memory.
+MAX_SAMPLES = 1_000_000
+MAX_MOVES_BYTES = 100_000_000   # a moves file read for export (a build's is ~1 MB)
 
 
 class ExportError(DrakeBridgeError):
@@ -43,7 +54,13 @@ def timeline(moves, rate_hz: float = CONTROLLER_RATE_HZ, speed_scale: float = 1.
     moves = sorted(moves, key=lambda m: m.trajectory.start_time())
     t0, t1 = moves[0].trajectory.start_time(), max(m.trajectory.end_time() for m in moves)
     step = speed_scale / rate_hz
-    times = t0 + step * np.arange(int(math.floor((t1 - t0) / step + 1e-9)) + 1)
+    count = math.floor((t1 - t0) / step + 1e-9) + 1
+    if count > MAX_SAMPLES:
+        raise ExportError(f"the program would be {count} samples ({(t1 - t0) / speed_scale:.0f} s "
+                          f"of robot time at {rate_hz:g} Hz, speed scale {speed_scale:g}); at "
+                          f"most {MAX_SAMPLES} are written (a shorter moves file, a higher "
+                          "--speed-scale or a lower --rate-hz)")
+    times = t0 + step * np.arange(count)
     q = np.empty((len(times), 6))
     held = moves[0].trajectory.value(t0).ravel()
     k = 0
@@ -63,6 +80,55 @@ def timeline(moves, rate_hz: float = CONTROLLER_RATE_HZ, speed_scale: float = 1.
     for t, on in switches:
         suction[times >= t - 1e-12] = on
     return times, q, suction
+
+
+def _move_at(moves, t: float) -> str:
+    """Which move a plan time falls in, in words ('move 3 (place_2)' or 'the wait before
+    move 4 (pick_3)')."""
+    ordered = sorted(enumerate(moves), key=lambda im: im[1].trajectory.start_time())
+    for i, m in ordered:
+        if t < m.trajectory.start_time() - 1e-12:
+            return f"the wait before move {i + 1} ({m.name})"
+        if t <= m.trajectory.end_time() + 1e-12:
+            return f"move {i + 1} ({m.name})"
+    i, m = ordered[-1]
+    return f"the hold after move {i + 1} ({m.name})"
+
+
+def check_samples(moves, times, q, rate_hz: float = CONTROLLER_RATE_HZ, limits=None) -> None:
+    """ExportError naming the move, the sample, the joint and the limit if any sample is
+    outside the UR3's joint range, or the speed or acceleration from one servoj to the next
+    (1 / rate_hz s apart on the robot's clock) is beyond `limits` (MotionLimits). A plan
+    within the limits passes exactly: a difference quotient of a spline is a mean of its
+    derivative over the samples it spans, so it never exceeds the derivative's peak."""
+    from drake_bridge.motion.primitives import MotionLimits
+
+    limits = limits or MotionLimits()
+    tol = 1e-9   # the float rounding of the differences, no more
+
+    def refuse(k: int, joint: int, what: str) -> None:
+        raise ExportError(f"sample {k} (plan time {times[k]:.3f} s, {_move_at(moves, times[k])})"
+                          f", joint {joint + 1}: {what}; nothing written")
+
+    bad = np.argwhere(~np.isfinite(q))
+    if len(bad):
+        refuse(int(bad[0][0]), int(bad[0][1]), "not a finite number")
+    over = np.argwhere(np.abs(q) > UR3_JOINT_RANGE_RAD + tol)
+    if len(over):
+        k, j = map(int, over[0])
+        refuse(k, j, f"{q[k, j]:.4f} rad is outside the UR3's range of +-360 deg "
+                     f"(+-{UR3_JOINT_RANGE_RAD:.4f} rad)")
+    for order, name, unit, limit in ((1, "speed", "rad/s", limits.velocity),
+                                     (2, "acceleration", "rad/s^2", limits.acceleration)):
+        if len(q) <= order:
+            break
+        rate = np.abs(np.diff(q, n=order, axis=0)) * rate_hz ** order
+        ratio = rate / np.asarray(limit, dtype=float)
+        k, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+        if ratio[k, j] > 1.0 + tol:
+            refuse(int(k) + 1, int(j), f"{name} {rate[k, j]:.4g} {unit} from one servoj to "
+                   f"the next, over the limit {limit[j]:.4g} {unit} (MotionLimits: half the "
+                   "UR3's rated speeds)")
 
 
 def _joints(q) -> str:
