@@ -33,6 +33,30 @@ def _worker_init() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     os.environ.update(THREAD_ENV)
+    _end_with_parent(os.getppid())
+
+
+def _end_with_parent(parent: int) -> None:
+    """A worker ends when the campaign that started it does, even by kill -9 (which runs
+    no clean-up): on Linux the kernel sends it SIGKILL (PR_SET_PDEATHSIG); elsewhere, and
+    in case the parent died before that was set, a thread checks the parent every second."""
+    import ctypes
+    import threading
+    import time
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, 9, 0, 0, 0)   # PR_SET_PDEATHSIG, SIGKILL
+    except (OSError, AttributeError):
+        pass
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    if os.getppid() != parent:
+        os._exit(1)
+    threading.Thread(target=watch, name="end-with-parent", daemon=True).start()
 
 
 def _stop_workers(pool) -> None:

@@ -21,9 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_bridge.errors import UsageError
+from drake_bridge.errors import UsageError, excerpt
 from drake_bridge.jsonio import dumps
-from drake_bridge.outputs import write_text
+from drake_bridge.outputs import save_figure, write_text
 from drake_bridge.task.backends import (
     BACKENDS,
     RAY_MISSING,
@@ -96,19 +96,23 @@ MAX_MATRIX_BYTES = 20_000
 
 def load_matrix(path) -> Matrix:
     """A matrix campaign file (YAML): its fields checked, each error a line naming it."""
-    import yaml
-
     from drake_bridge.task.build import LOOPS
+    from drake_bridge.data_files import load_yaml
     path = Path(path)
     try:
-        if path.stat().st_size > MAX_MATRIX_BYTES:
-            raise UsageError(f"--matrix {path}: {path.stat().st_size} bytes; at most "
-                             f"{MAX_MATRIX_BYTES} are read")
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        if path.is_dir():
+            raise UsageError(f"--matrix {path} is a folder; give a YAML file")
+        with open(path, "rb") as f:
+            raw = f.read(MAX_MATRIX_BYTES + 1)
+        if len(raw) > MAX_MATRIX_BYTES:
+            raise UsageError(f"--matrix {path}: larger than {MAX_MATRIX_BYTES} bytes; a "
+                             "matrix file is a few hundred")
+        text = raw.decode("utf-8")
     except OSError as e:
         raise UsageError(f"--matrix {path}: cannot read it ({e.strerror})") from None
-    except (UnicodeDecodeError, yaml.YAMLError) as e:
-        raise UsageError(f"--matrix {path}: not YAML ({type(e).__name__})") from None
+    except UnicodeDecodeError as e:
+        raise UsageError(f"--matrix {path}: not UTF-8 text (byte {e.start})") from None
+    data = load_yaml(text, f"--matrix {path}", UsageError)
     if not isinstance(data, dict):
         raise UsageError(f"--matrix {path}: must be a mapping of "
                          f"{', '.join(f.name for f in fields(Matrix))}")
@@ -213,6 +217,13 @@ def _cell(t: dict) -> str:
     return t.get("cell", t["design"])   # campaigns before matrices: one cell per design
 
 
+def _median(values) -> float | None:
+    """The median of the finite numbers among `values` (a crashed trial has no wall time:
+    null in the file), None if there are none."""
+    finite = [float(v) for v in values if isinstance(v, (int, float)) and math.isfinite(v)]
+    return float(np.median(finite)) if finite else None
+
+
 def summarize(trials: list[dict]) -> dict:
     out = {}
     for design in sorted({_cell(t) for t in trials}):
@@ -229,7 +240,7 @@ def summarize(trials: list[dict]) -> dict:
                         "min": min(spans, default=None), "max": max(spans, default=None),
                         "values": spans},
             "failures": {k: {"count": len(v), "seeds": v} for k, v in failures.items()},
-            "wall_time_s_median": float(np.median([t["wall_time_s"] for t in ts])),
+            "wall_time_s_median": _median([t.get("wall_time_s") for t in ts]),
         }
         for key in ("placement_error_mm", "yaw_error_deg"):
             errors = [e for t in ts for e in t.get(key, [])]
@@ -274,7 +285,7 @@ def plot_campaign(path: Path, summary: dict) -> Path:
         bars.invert_yaxis()
         bars.set_xlabel("built and standing (%)")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     return path
 
 
@@ -290,7 +301,8 @@ def _write(out_dir: Path, results: list[dict], trials: int, first_seed: int, des
     last = runs[-1] if runs else {}
     data = {"format": CAMPAIGN_FORMAT, "trials_per_design": trials, "first_seed": first_seed,
             "design_names": list(designs), **identity,
-            "workers": last.get("workers"), "wall_time_s": sum(r["wall_time_s"] for r in runs),
+            "workers": last.get("workers"),
+            "wall_time_s": sum(r.get("wall_time_s") or 0.0 for r in runs),
             "runs": runs, "complete": len(results) >= total_jobs,
             "trials_done": len(results), "designs": summarize(results) if results else {},
             "trials": results}
@@ -298,17 +310,61 @@ def _write(out_dir: Path, results: list[dict], trials: int, first_seed: int, des
     return data
 
 
-def _scenario_identity(scenario_path, method: str = "robust", calibration: str = "full",
-                       loop: str = "closed") -> dict:
-    """What a campaign's trials depend on besides design and seed: the scenario (its
-    file's bytes; the default scenario by name), the perception pipeline and the loop."""
+def _sha(path) -> str:
     import hashlib
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
 
+
+def design_hashes(designs) -> dict:
+    """{design: sha256 of its file} for the designs that are files (a built-in design is
+    named by the code that makes it, which the run's commit pins)."""
+    from drake_bridge.design.files import is_design_file
+    return {d: _sha(d) for d in designs if is_design_file(d) and Path(d).is_file()}
+
+
+def _scenario_identity(scenario_path, method: str = "robust", calibration: str = "full",
+                       loop: str = "closed", designs=()) -> dict:
+    """What a campaign's trials depend on besides design and seed: the scenario (its
+    file's bytes; the default scenario by name), the design files' bytes, the perception
+    pipeline and the loop."""
     from drake_bridge.paths import default_scenario_file
     path = Path(scenario_path) if scenario_path else Path(default_scenario_file())
     return {"scenario": str(scenario_path) if scenario_path else "default",
-            "scenario_sha256": hashlib.sha256(path.read_bytes()).hexdigest()[:16],
+            "scenario_sha256": _sha(path), "design_sha256": design_hashes(designs),
             "perception": method, "calibration": calibration, "loop": loop}
+
+
+# The fields of a stored trial that a resumed campaign reads, with their types.
+TRIAL_FIELDS = {"design": str, "seed": int, "stands": bool, "failure": str}
+
+
+def _checked_trials(path: Path, trials) -> list[dict]:
+    """The stored trials, each checked for the fields a resume reads (UsageError naming the
+    trial and field of a hand-edited file); a trial stored twice is kept once."""
+    if not isinstance(trials, list):
+        raise UsageError(f"{path}: trials must be a list; move the file away, or add --force "
+                         "to replace it")
+    kept: dict = {}
+    for i, t in enumerate(trials):
+        if not isinstance(t, dict):
+            raise UsageError(f"{path}: trials[{i}] must be a mapping; move the file away or "
+                             "add --force")
+        for name, kind in TRIAL_FIELDS.items():
+            value = t.get(name)
+            if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+                raise UsageError(f"{path}: trials[{i}].{name} must be "
+                                 f"{'an integer' if kind is int else kind.__name__}, got "
+                                 f"{excerpt(value)}; move the file away or add --force")
+        if "cell" in t and not isinstance(t["cell"], str):
+            raise UsageError(f"{path}: trials[{i}].cell must be a str, got {excerpt(t['cell'])}")
+        kept.setdefault((_cell(t), t["seed"]), t)
+    return list(kept.values())
+
+
+def crashed(trial: dict) -> bool:
+    """A trial that never finished (it raised, or its worker kept dying): a resume runs it
+    again."""
+    return str(trial.get("failure", "")).startswith("crash:")
 
 
 def _previous(out_dir: Path, resume: bool, force: bool, wanted, identity) -> tuple[list, list]:
@@ -322,12 +378,14 @@ def _previous(out_dir: Path, resume: bool, force: bool, wanted, identity) -> tup
         return [], []
     try:
         data = json.loads(path.read_text())
-        old = list(data["trials"])
+        old = _checked_trials(path, data["trials"])
         keys = {(_cell(t), int(t["seed"])) for t in old}
         runs = list(data.get("runs") or [{"workers": data.get("workers"),
                                            "wall_time_s": float(data.get("wall_time_s", 0.0)),
                                            "trials_run": len(old)}])
-    except (OSError, ValueError, KeyError, TypeError, AttributeError) as e:
+    except UsageError:
+        raise
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, RecursionError) as e:
         raise UsageError(f"{path} exists but cannot be read as a campaign ({type(e).__name__}); "
                          "move it away, or add --force to replace it") from None
     if not resume:
@@ -338,6 +396,12 @@ def _previous(out_dir: Path, resume: bool, force: bool, wanted, identity) -> tup
         raise UsageError(f"--resume: {path} was run on scenario {data.get('scenario')!r} "
                          f"(sha {sha}), not on {identity['scenario']!r} "
                          f"(sha {identity['scenario_sha256']}); give another --out")
+    for name, sha in (data.get("design_sha256") or {}).items():
+        now = identity["design_sha256"].get(name)
+        if now is not None and now != sha:
+            raise UsageError(f"--resume: {path} was run on design file {name} as it was then "
+                             f"(sha {sha}); it has changed since (sha {now}): give another "
+                             "--out, or the file as it was")
     # Campaigns written before the pipeline options ran the only pipeline there was.
     pipeline = (data.get("perception", "robust"), data.get("calibration", "full"),
                 data.get("loop", "closed"))
@@ -352,7 +416,8 @@ def _previous(out_dir: Path, resume: bool, force: bool, wanted, identity) -> tup
         raise UsageError(f"--resume: {path} holds {len(extra)} trials this campaign would not "
                          f"keep (e.g. {extra[0][0]} seed {extra[0][1]}); give the same or more "
                          "--design and --trials, or another --out")
-    return old, runs
+    # A trial that crashed is run again (its result was no build's).
+    return [t for t in old if not crashed(t)], runs
 
 
 def source_commit() -> str | None:
@@ -419,6 +484,53 @@ def run_campaign(trials: int, designs: list[str], workers: int | None = None,
     import signal
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    with campaign_lock(out_dir):
+        return _run_campaign(trials, designs, workers, out_dir, scenario_path, first_seed,
+                             stream, resume, force, method, calibration, loop, cells,
+                             backend, address, signal)
+
+
+class campaign_lock:
+    """An exclusive lock on a campaign's folder for as long as a run writes it: a second
+    campaign on the same --out is refused at once (UsageError), never interleaved. The lock
+    is the kernel's (a POSIX record lock: held by this process alone, not by the workers it
+    forks), so a run that dies, even by kill -9, leaves none behind."""
+
+    NAME = ".campaign.lock"
+
+    def __init__(self, out_dir: Path):
+        self.path = Path(out_dir) / self.NAME
+        self.fd: int | None = None
+
+    def __enter__(self):
+        import fcntl
+        self.fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.lockf(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            holder = os.read(self.fd, 32).decode(errors="replace").strip() or "?"
+            os.close(self.fd)
+            self.fd = None
+            raise UsageError(f"--out {self.path.parent}: another campaign is running there "
+                             f"(pid {holder}); wait for it, stop it, or give another --out"
+                             ) from None
+        os.ftruncate(self.fd, 0)
+        os.write(self.fd, str(os.getpid()).encode())
+        return self
+
+    def __exit__(self, *exc):
+        import fcntl
+        if self.fd is not None:
+            os.ftruncate(self.fd, 0)
+            fcntl.lockf(self.fd, fcntl.LOCK_UN)
+            os.close(self.fd)
+            self.fd = None
+        return False
+
+
+def _run_campaign(trials, designs, workers, out_dir, scenario_path, first_seed, stream,
+                  resume, force, method, calibration, loop, cells, backend, address,
+                  signal) -> dict:
     from drake_bridge.task.build import BuildOptions
     if backend not in BACKENDS:
         raise UsageError(f"--backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
@@ -434,7 +546,7 @@ def run_campaign(trials: int, designs: list[str], workers: int | None = None,
     jobs = [(c.label(matrix), c.design, first_seed + k, scenario_path, c.perception,
              c.calibration, c.loop, c.disturbances) for k in range(trials) for c in cells]
     wanted = {(job[0], job[2]) for job in jobs}
-    identity = _scenario_identity(scenario_path, method, calibration, loop)
+    identity = _scenario_identity(scenario_path, method, calibration, loop, designs)
     if matrix:   # the pipeline is per cell: the cell names carry it
         identity.update(perception="matrix", calibration="matrix", loop="matrix",
                         cells=[c.label(True) for c in cells])
