@@ -36,6 +36,11 @@ def stick_poses(scenario: Scenario) -> list[StickPose]:
     return poses
 
 
+# Rejected candidates in a row after which the region counts as full. Measured on the
+# default region: 40 sticks asked, 29 placed, and the 20000 tries took 6-15 s to say so.
+STALLED_TRIES = 4000
+
+
 def sample_random_layout(rnd: Random, s: Scenario, max_tries: int = 20000) -> list[StickPose]:
     """Rejection-sample `count` sticks: inside the region, clear of keep-outs and the base
     plate, `min_gap` apart, and reachable top-down by the arm at some yaw (not too close
@@ -45,9 +50,13 @@ def sample_random_layout(rnd: Random, s: Scenario, max_tries: int = 20000) -> li
     x0, x1, y0, y1 = rnd.region
     yaws = np.radians(np.arange(-180.0, 180.0, 30.0))
     poses: list[StickPose] = []
+    since_last = 0
     for _ in range(max_tries):
         if len(poses) == rnd.count:
             return poses
+        if since_last > STALLED_TRIES:   # the region is full: more tries place no more
+            break
+        since_last += 1
         cand = StickPose(float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1)),
                          float(rng.uniform(-180.0, 180.0)))
         corners = stick_corners(cand.x, cand.y, math.radians(cand.yaw_deg))
@@ -65,6 +74,7 @@ def sample_random_layout(rnd: Random, s: Scenario, max_tries: int = 20000) -> li
         if not kin.ik_batch(X)[1].any():
             continue
         poses.append(cand)
+        since_last = 0
     raise ScenarioError(f"scenario field 'sticks.count': could not place {rnd.count} sticks "
                         f"{rnd.min_gap * 1000:.0f} mm apart in region {rnd.region} "
                         f"(placed {len(poses)}); enlarge the region or lower the count")

@@ -30,5 +30,9 @@ def default_scenario_file() -> str:
 
 
 def cache_dir() -> Path:
-    """The per-user cache folder ($XDG_CACHE_HOME/drake_bridge, else ~/.cache/drake_bridge)."""
-    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "drake_bridge"
+    """The per-user cache folder ($XDG_CACHE_HOME/drake_bridge, else ~/.cache/drake_bridge).
+    An empty or relative $XDG_CACHE_HOME is ignored, as the XDG base directory spec says
+    (a relative one would write the cache wherever the command runs)."""
+    xdg = os.environ.get("XDG_CACHE_HOME", "")
+    base = Path(xdg) if xdg and Path(xdg).is_absolute() else Path.home() / ".cache"
+    return base / "drake_bridge"

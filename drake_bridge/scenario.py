@@ -29,13 +29,16 @@ from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
 from drake_bridge import lab
+from drake_bridge.data_files import MAX_DEPTH, MAX_VALUES, load_yaml
 from drake_bridge.errors import ScenarioError, excerpt
 
 # Bounds on what a scenario file may make the loader do (a small file must not expand
 # into gigabytes: YAML aliases, a device file, deep nesting).
 MAX_FILE_BYTES = 1 << 20      # 1 MiB: the default scenario is 2 KB
-MAX_VALUES = 20000            # scalars and collections after alias expansion
-MAX_DEPTH = 20                # nesting levels (the schema has 5)
+# The camera's image: 4096 x 4096 took 6.3 GB and 95 s a frame here; 1920 x 1080 is the
+# largest a build renders at a practical rate (640 x 480, the default, ~12 ms a frame).
+MAX_CAMERA_SIDE_PX = 2048
+MAX_CAMERA_PIXELS = 1920 * 1080
 MAX_STICKS = 40               # explicit poses or a random count: the table holds ~40
 # YAML 1.2 floats such as 1e-3 (PyYAML's 1.1 resolver reads them as strings; Drake's
 # loader and every other YAML 1.2 reader take them as numbers).
@@ -317,6 +320,10 @@ CONTACT_MODELS = {"corner_spheres": "point", "hydroelastic": "hydroelastic_with_
 MIN_MARKERS = 4
 MARKER_CLEARANCE = 0.01  # sticks keep this far from a calibration marker (m)
 DISCRETE_APPROXIMATIONS = ("lagged", "sap", "similar")
+SURFACE_REPRESENTATIONS = ("polygon", "triangle")
+# The calibration finds each marker in the image: a marker this close to the image's edge
+# (px) is cut off by it.
+MARKER_EDGE_PX = 10
 
 
 # ---- Loading: schema walk first, so that an error names the field. ----
@@ -422,44 +429,12 @@ def _check(tp, value, path: str) -> None:
     raise ScenarioError(f"scenario field '{path}': unsupported type {tp}")
 
 
-def _expanded_size(node, depth: int = 0, memo=None) -> int:
-    """How many values the YAML node graph holds once its aliases are expanded (an alias is
-    the same node object again, so this counts in linear time what expansion would make)."""
-    memo = {} if memo is None else memo
-    if id(node) in memo:
-        return memo[id(node)]
-    if depth > MAX_DEPTH:
-        raise ScenarioError(f"scenario is nested more than {MAX_DEPTH} levels deep")
-    size = 1
-    if isinstance(node, yaml.SequenceNode):
-        size += sum(_expanded_size(n, depth + 1, memo) for n in node.value)
-    elif isinstance(node, yaml.MappingNode):
-        size += sum(_expanded_size(k, depth + 1, memo) + _expanded_size(v, depth + 1, memo)
-                    for k, v in node.value)
-    size = min(size, MAX_VALUES + 1)
-    memo[id(node)] = size
-    return size
-
-
 def load_scenario_text(text: str) -> Scenario:
     """Parse and check a scenario from YAML text."""
     if len(text) > MAX_FILE_BYTES:
         raise ScenarioError(f"scenario text is {len(text)} characters; at most "
                             f"{MAX_FILE_BYTES} are read")
-    loader = _TagKeepingLoader(text)
-    try:
-        node = loader.get_single_node()
-        if node is not None and _expanded_size(node) > MAX_VALUES:
-            raise ScenarioError(f"scenario expands to more than {MAX_VALUES} values (YAML "
-                                "aliases or long lists); a scenario holds a few hundred")
-        data = loader.construct_document(node) if node is not None else None
-    except yaml.YAMLError as e:
-        raise ScenarioError("scenario is not valid YAML: "
-                            + " ".join(str(e).split())[:200]) from None
-    except RecursionError:
-        raise ScenarioError(f"scenario is nested more than {MAX_DEPTH} levels deep") from None
-    finally:
-        loader.dispose()
+    data = load_yaml(text, "scenario", ScenarioError, _TagKeepingLoader)
     if data is None:
         data = {}
     _check(Scenario, data, "")
@@ -619,6 +594,17 @@ def camera_fov_y(camera: Camera) -> float:
     return 2 * math.atan(camera.height / 2 / camera_fx(camera))
 
 
+def camera_pixel(camera: Camera, p_W) -> tuple[float, float]:
+    """Where the undistorted pinhole of the scenario's camera images the world point p_W
+    (px; inf if it is behind the camera)."""
+    R_WC = rotation_from_rpy_deg(camera.pose.rpy_deg)
+    p_C = R_WC.T @ (np.asarray(p_W, dtype=float) - np.array(camera.pose.translation, float))
+    if p_C[2] <= 1e-9:
+        return math.inf, math.inf
+    fx = camera_fx(camera)
+    return (camera.width / 2 + fx * p_C[0] / p_C[2], camera.height / 2 + fx * p_C[1] / p_C[2])
+
+
 def camera_table_fraction(camera: Camera, n: int = 17) -> float:
     """Fraction of an n x n grid of image rays that hit the table top."""
     R_WC = rotation_from_rpy_deg(camera.pose.rpy_deg)
@@ -673,8 +659,12 @@ def validate(s: Scenario) -> None:
     c = s.camera
     _check_vector(c.pose.translation, 3, "camera.pose.translation")
     _check_vector(c.pose.rpy_deg, 3, "camera.pose.rpy_deg")
-    _in_range(c.width, 16, 4096, "camera.width", " px")
-    _in_range(c.height, 16, 4096, "camera.height", " px")
+    _in_range(c.width, 16, MAX_CAMERA_SIDE_PX, "camera.width", " px")
+    _in_range(c.height, 16, MAX_CAMERA_SIDE_PX, "camera.height", " px")
+    _require(c.width * c.height <= MAX_CAMERA_PIXELS,
+             f"scenario fields 'camera.width' x 'camera.height' = {c.width} x {c.height} px: at "
+             f"most {MAX_CAMERA_PIXELS} px (1920 x 1080), where a build's frames stay "
+             "practical on a 2-core machine")
     _in_range(c.horizontal_fov_rad, 0.05, 2.8, "camera.horizontal_fov_rad", " rad")
     _in_range(c.near, 1e-3, 1.0, "camera.near", " m")
     _in_range(c.far, c.near + 1e-3, 100.0, "camera.far", " m")
@@ -686,6 +676,10 @@ def validate(s: Scenario) -> None:
     for i, v in enumerate(c.lens.tilt_deg):
         _in_range(v, -10.0, 10.0, f"camera.lens.tilt_deg[{i}]", " deg")
     _in_range(c.lens.noise_std, 0.0, 0.1, "camera.lens.noise_std")
+    _require(c.pose.translation[2] > lab.STICK_HEIGHT * 2,
+             f"scenario field 'camera.pose.translation' puts the camera at z = "
+             f"{c.pose.translation[2]:g} m: it must be above the table and what lies on it "
+             f"(z > {lab.STICK_HEIGHT * 2:g} m)")
     _require(camera_table_fraction(c) > 0.0,
              "scenario field 'camera.pose': the camera sees nothing of the table (no image ray "
              "hits the table top within camera.far)")
@@ -699,6 +693,18 @@ def validate(s: Scenario) -> None:
              f"scenario field 'physics.plant.discrete_contact_approximation' = "
              f"{p.plant.discrete_contact_approximation!r}; allowed: "
              + ", ".join(DISCRETE_APPROXIMATIONS))
+    # Drake's own checks of these throw deep in the plant's construction (exit 3): here
+    # each is a named field. Ranges: what MultibodyPlant accepts, bounded where a larger
+    # value would make no contact physics of this scene (a 1 m penetration, 1 m/s slip).
+    _in_range(p.plant.penetration_allowance, 1e-6, 0.1, "physics.plant.penetration_allowance",
+              " m")
+    _in_range(p.plant.stiction_tolerance, 1e-7, 1.0, "physics.plant.stiction_tolerance", " m/s")
+    _in_range(p.plant.sap_near_rigid_threshold, 0.0, 1e3,
+              "physics.plant.sap_near_rigid_threshold")
+    _require(p.plant.contact_surface_representation in SURFACE_REPRESENTATIONS,
+             f"scenario field 'physics.plant.contact_surface_representation' = "
+             f"{p.plant.contact_surface_representation!r}; allowed: "
+             + ", ".join(SURFACE_REPRESENTATIONS))
     _in_range(s.random_seed, 0, 2**32 - 1, "random_seed")
 
     u = s.suction
@@ -726,6 +732,17 @@ def validate(s: Scenario) -> None:
                  and not overlaps_box(marker_corners(m), lab.BASE_PLATE_BOUNDS),
                  f"scenario field 'markers[{i}]' = {list(m)} must be on the table, off the "
                  f"base plate")
+        for j, other in enumerate(s.markers[:i]):
+            _require(max(abs(m[0] - other[0]), abs(m[1] - other[1])) >= lab.BLOCK,
+                     f"scenario field 'markers[{i}]' = {list(m)} overlaps markers[{j}] = "
+                     f"{list(other)}: markers are {lab.BLOCK * 1000:.0f} mm cubes, each must "
+                     "stand on its own")
+        u, v = camera_pixel(c, (m[0], m[1], lab.BLOCK))
+        _require(MARKER_EDGE_PX <= u <= c.width - MARKER_EDGE_PX and
+                 MARKER_EDGE_PX <= v <= c.height - MARKER_EDGE_PX,
+                 f"scenario field 'markers[{i}]' = {list(m)} is out of the camera's view "
+                 f"(its top at pixel ({u:.0f}, {v:.0f}) of {c.width} x {c.height}); the "
+                 "calibration must see every marker")
 
     if isinstance(s.sticks, Explicit):
         _require(len(s.sticks.poses) <= MAX_STICKS,

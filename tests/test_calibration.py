@@ -77,10 +77,10 @@ def test_calibrations_round_trip_through_files(tmp_path, full_calibration, lab_c
 
 @pytest.mark.parametrize("content, message", [
     (None, "cannot read calibration file"),
-    ("{not json", "is not JSON"),
+    ("{not json", "not valid JSON"),
     (json.dumps({"kind": "fisheye"}), "'kind' must be one of lab, full"),
     (json.dumps({"kind": "full", "K": [[1, 0], [0, 1]], "distortion": [0] * 5,
-                 "X_WC": np.eye(4).tolist()}), "camera field 'K' must be 3 x 3"),
+                 "X_WC": np.eye(4).tolist()}), "field 'K' must be 3 x 3 numbers"),
     (json.dumps({"kind": "lab", "theta": 0, "t": [0, 0], "centre": [240, 320]}),
      "missing field 'beta'"),
 ])

@@ -65,7 +65,7 @@ def test_partial_scenario_keeps_defaults():
     ("sticks: [1, 2]\n", "'sticks' must be tagged with one of !Explicit, !Random"),
     ("sticks: !Grid {poses: []}\n", "'sticks' must be tagged with one of !Explicit, !Random"),
     ("sticks: !Explicit {poses: [{x: 0.1, y: a}]}\n", "'sticks.poses[0].y' must be a number"),
-    ("camera: {width: 8}\n", "'camera.width' = 8 px is out of range [16, 4096] px"),
+    ("camera: {width: 8}\n", "'camera.width' = 8 px is out of range [16, 2048] px"),
     ("physics: {plant: {time_step: 0.5}}\n", "'physics.plant.time_step' = 0.5 s is out of range"),
     ("physics: {contact: soft}\n", "'physics.contact' = 'soft'; allowed: corner_spheres, hydroelastic"),
     ("robot: {joint6_window_deg: [100, 50]}\n", "'robot.joint6_window_deg[1]'"),

@@ -5,7 +5,7 @@
     placements:                # in build order
       - {level: 1, y_mm: 80}   # level 1 lies on the table; y_mm along the bridge axis
       - {level: 1, y_mm: -80}
-      - {level: 2, y_mm: 0, yaw_deg: 90}   # yaw_deg optional (90: along the axis)
+      - {level: 2, y_mm: 0, yaw_deg: 90}   # yaw_deg optional: 90 or -90 (along the axis)
 
 A file is checked like a built-in design before anything runs: its fields (one-line error
 naming the field), then every stage of its build order by the stability analysis (sticks of
@@ -15,7 +15,6 @@ the placement). Whether the robot can reach every placement is the build's check
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -23,6 +22,7 @@ import yaml
 
 from drake_bridge import lab
 from drake_bridge.design.bridge import BridgeDesign, Placement
+from drake_bridge.data_files import load_json, load_yaml
 from drake_bridge.design.stability import analyze
 from drake_bridge.errors import DesignError
 
@@ -30,6 +30,8 @@ MAX_FILE_BYTES = 1 << 20
 MAX_PLACEMENTS = 40
 SUFFIXES = (".yaml", ".yml", ".json")
 _PLACEMENT_KEYS = ("level", "y_mm", "yaw_deg")
+# A stick within this of the bridge's axis is along it (the planner places to 0.5 deg).
+ALONG_AXIS_TOLERANCE_DEG = 0.5
 
 
 def is_design_file(name: str) -> bool:
@@ -84,9 +86,16 @@ def design_from_data(data, where: str = "design") -> BridgeDesign:
                 not 1 <= level <= MAX_PLACEMENTS:
             raise DesignError(f"{where}: field '{at}.level' must be a whole number in "
                               f"[1, {MAX_PLACEMENTS}], got {level!r}")
+        yaw_deg = _number(p.get("yaw_deg", 90.0), f"{at}.yaw_deg", -360, 360, where)
+        if abs(math.remainder(yaw_deg - 90.0, 180.0)) > ALONG_AXIS_TOLERANCE_DEG:
+            # The stability analysis is 2-D, in the plane of the bridge's axis: a stick
+            # turned off the axis is a case it cannot judge (it reported one under a stick
+            # along the axis as standing, and it fell when built).
+            raise DesignError(f"{where}: field '{at}.yaw_deg' = {yaw_deg:g}: a stick must lie "
+                              "along the bridge's axis (yaw_deg 90 or -90); the stability "
+                              "analysis is 2-D and cannot judge a stick turned off the axis")
         placements.append(Placement(level, _number(p["y_mm"], f"{at}.y_mm", -1000, 1000, where),
-                                    _number(p.get("yaw_deg", 90.0), f"{at}.yaw_deg", -360,
-                                            360, where)))
+                                    yaw_deg))
     design = BridgeDesign(name, placements, centre_xy, notes={"file": where})
     check_stages(design, where)
     return design
@@ -122,17 +131,14 @@ def load_design_file(path) -> BridgeDesign:
         raise DesignError(f"cannot read design file {path}: {e.strerror or e}") from None
     except UnicodeDecodeError:
         raise DesignError(f"design file {path}: not UTF-8 text") from None
+    what = f"design file {path}"
     try:
-        if path.suffix.lower() != ".json" and any(isinstance(t, yaml.AliasToken)
-                                                  for t in yaml.scan(text)):
-            raise DesignError(f"design file {path}: YAML aliases (*name) are not allowed in "
-                              "a design file")
-        data = json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
-    except DesignError:   # a ValueError too: already says what is wrong, keep it whole
-        raise
-    except (ValueError, yaml.YAMLError) as e:
-        first = str(e).splitlines()[0][:100]
-        raise DesignError(f"design file {path}: not valid "
-                          f"{'JSON' if path.suffix.lower() == '.json' else 'YAML'} ({first})"
-                          ) from None
+        aliases = path.suffix.lower() != ".json" and any(isinstance(t, yaml.AliasToken)
+                                                         for t in yaml.scan(text))
+    except yaml.YAMLError:
+        aliases = False   # load_yaml says what is wrong with it
+    if aliases:
+        raise DesignError(f"{what}: YAML aliases (*name) are not allowed in a design file")
+    data = load_json(text, what, DesignError) if path.suffix.lower() == ".json" else \
+        load_yaml(text, what, DesignError)
     return design_from_data(data, str(path))

@@ -28,7 +28,7 @@ import numpy as np
 
 from drake_bridge import lab
 from drake_bridge.camera_model import CameraModel, check_image_size
-from drake_bridge.errors import CalibrationError, DrakeBridgeError
+from drake_bridge.errors import CalibrationError, DrakeBridgeError, excerpt
 from drake_bridge.jsonio import dumps
 from drake_bridge.outputs import write_text
 from drake_bridge.perception.detection import measure_blobs
@@ -332,46 +332,113 @@ def _report_from(data, kind: str) -> CalibrationReport:
     return CalibrationReport(kind, **values)
 
 
+# The top-level fields of each kind of calibration file (save_calibration writes them).
+FILE_FIELDS = {"lab": ("kind", "beta", "theta", "t", "centre", "image_size", "report"),
+               "full": ("kind", "K", "distortion", "X_WC", "image_size", "report")}
+# What a pinhole in a calibration file may be: a focal length giving a field of view of
+# 5.7 to 136 deg across the image's width, square-ish pixels, the principal point on the
+# image, and distortion no real lens has more of (radial terms |k| <= 10, tangential |p|
+# <= 1; the scenario's lens model allows 0.5 and 0.02). Past these, no stick is found.
+FOCAL_PER_WIDTH = (0.2, 20.0)
+PIXEL_ASPECT = (0.5, 2.0)
+MAX_RADIAL = 10.0
+MAX_TANGENTIAL = 1.0
+DEFAULT_WIDTH_PX = 640       # a file without image_size: the default camera's
+
+
+def _numbers(value, field: str, shape: tuple) -> np.ndarray:
+    """A field's numbers as an array of `shape`: numbers only (true / false are not)."""
+    def flat(v):
+        return [x for item in v for x in flat(item)] if isinstance(v, list) else [v]
+    items = flat(value)
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+               for v in items):
+        raise CalibrationError(f"field {field!r} must hold finite numbers only, got "
+                               f"{excerpt(value)}")
+    array = np.array(value, dtype=float)
+    if shape and array.shape != shape and not (shape == (-1,) and array.ndim == 1):
+        raise CalibrationError(f"field {field!r} must be {' x '.join(map(str, shape))} numbers, "
+                               f"got shape {array.shape}")
+    return array
+
+
+def _plausible_pinhole(K: np.ndarray, dist: np.ndarray, size) -> None:
+    width, height = size if size is not None else (DEFAULT_WIDTH_PX, DEFAULT_WIDTH_PX * 3 / 4)
+    fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
+    lo, hi = (f * width for f in FOCAL_PER_WIDTH)
+    if not lo <= fx <= hi:
+        raise CalibrationError(f"field 'K' has fx = {fx:g} px; for an image {width:g} px wide "
+                               f"a real camera's is in [{lo:g}, {hi:g}]")
+    if not PIXEL_ASPECT[0] <= fy / fx <= PIXEL_ASPECT[1]:
+        raise CalibrationError(f"field 'K' has fy / fx = {fy / fx:g}; pixels are near square "
+                               f"(allowed {PIXEL_ASPECT[0]:g} to {PIXEL_ASPECT[1]:g})")
+    limit_x, limit_y = (width, height) if size is not None else (8192, 8192)
+    if not (0 <= cx <= limit_x and 0 <= cy <= limit_y):
+        raise CalibrationError(f"field 'K' puts the principal point at ({cx:g}, {cy:g}) px, "
+                               f"off the image (0..{limit_x:g}, 0..{limit_y:g})")
+    radial = [i for i in range(len(dist)) if i not in (2, 3)]
+    for i in radial:
+        if abs(dist[i]) > MAX_RADIAL:
+            raise CalibrationError(f"field 'distortion[{i}]' = {dist[i]:g}: radial terms are "
+                                   f"within +-{MAX_RADIAL:g} for a real lens")
+    for i in (2, 3):
+        if i < len(dist) and abs(dist[i]) > MAX_TANGENTIAL:
+            raise CalibrationError(f"field 'distortion[{i}]' = {dist[i]:g}: tangential terms "
+                                   f"are within +-{MAX_TANGENTIAL:g} for a real lens")
+
+
 def load_calibration(path: str | Path) -> Calibration:
-    """A calibration written by save_calibration, checked (finite numbers, a proper K, a
-    rigid pose of a camera above the table looking at it, plausible scales);
-    CalibrationError naming the file and field."""
+    """A calibration written by save_calibration, checked (a JSON object of the kind's
+    fields and no others, numbers that are numbers, a proper and plausible K, a rigid pose
+    of a camera above the table looking at it, plausible scales); CalibrationError naming
+    the file and field."""
+    from drake_bridge.data_files import load_json
+
     path = Path(path)
     try:
+        if path.is_dir():
+            raise CalibrationError(f"calibration file {path} is a folder")
         with open(path, "rb") as f:
             text = f.read(MAX_FILE_BYTES + 1)
-        if len(text) > MAX_FILE_BYTES:
-            raise CalibrationError(f"calibration file {path} is larger than "
-                                   f"{MAX_FILE_BYTES // 1000} kB (one is about 1 kB)")
-        data = json.loads(text)
     except OSError as e:
         raise CalibrationError(f"cannot read calibration file {path}: {e.strerror}") from None
-    except (ValueError, UnicodeDecodeError) as e:
-        raise CalibrationError(f"calibration file {path} is not JSON: "
-                               f"{str(e).splitlines()[0][:100]}") from None
-    kind = data.get("kind") if isinstance(data, dict) else None
+    if len(text) > MAX_FILE_BYTES:
+        raise CalibrationError(f"calibration file {path} is larger than "
+                               f"{MAX_FILE_BYTES // 1000} kB (one is about 1 kB)")
+    data = load_json(text, f"calibration file {path}", CalibrationError)
+    if not isinstance(data, dict):
+        raise CalibrationError(f"calibration file {path} must be a JSON object (kind, and the "
+                               f"kind's fields), got {type(data).__name__}")
+    kind = data.get("kind")
     try:
-        size = data.get("image_size")
-        size = None if size is None else tuple(int(v) for v in size)
-        if kind == "lab":
-            camera = LabCalibration(float(data["beta"]), float(data["theta"]),
-                                    tuple(map(float, data["t"])), tuple(map(float, data["centre"])),
-                                    size)
-        elif kind == "full":
-            K, X = np.array(data["K"], float), np.array(data["X_WC"], float)
-            dist = np.array(data["distortion"], float)
-            camera = CameraModel(K, dist, X, size)
-        else:
+        if kind not in FILE_FIELDS:
             raise CalibrationError(f"field 'kind' must be one of {', '.join(KINDS)}, got "
                                    f"{str(kind)[:40]!r}")
+        unknown = sorted(set(data) - set(FILE_FIELDS[kind]))
+        if unknown:
+            raise CalibrationError(f"field {unknown[0][:40]!r} is unknown; a {kind} calibration "
+                                   f"has: {', '.join(FILE_FIELDS[kind])}")
+        missing = [k for k in FILE_FIELDS[kind] if k not in data and
+                   k not in ("image_size", "report")]
+        if missing:
+            raise CalibrationError(f"missing field {missing[0]!r}")
+        size = data.get("image_size")
+        if size is not None:
+            size = tuple(int(v) for v in _numbers(size, "image_size", (2,)))
+        if kind == "lab":
+            camera = LabCalibration(float(_numbers(data["beta"], "beta", ())),
+                                    float(_numbers(data["theta"], "theta", ())),
+                                    tuple(_numbers(data["t"], "t", (2,))),
+                                    tuple(_numbers(data["centre"], "centre", (2,))), size)
+        else:
+            K = _numbers(data["K"], "K", (3, 3))
+            X = _numbers(data["X_WC"], "X_WC", (4, 4))
+            dist = _numbers(data["distortion"], "distortion", (-1,))
+            camera = CameraModel(K, dist, X, size)
+            _plausible_pinhole(K, dist, size)
         report = _report_from(data.get("report"), kind)
-    except KeyError as e:
-        raise CalibrationError(f"calibration file {path}: missing field {e}") from None
-    except (TypeError, ValueError) as e:  # numbers that are not numbers, ragged arrays
-        if isinstance(e, DrakeBridgeError):
-            raise CalibrationError(f"calibration file {path}: {e}") from None
-        raise CalibrationError(f"calibration file {path}: a field is not a number or "
-                               f"array of the right shape ({str(e)[:100]})") from None
+    except DrakeBridgeError as e:
+        raise CalibrationError(f"calibration file {path}: {e}") from None
     return Calibration(camera, report)
 
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from drake_bridge import lab
 from drake_bridge.jsonio import dumps
-from drake_bridge.outputs import write_text
+from drake_bridge.outputs import staged_outputs, write_text
 from drake_bridge.perception.calibration import Calibration, load_calibration
 from drake_bridge.perception.detection import DetectedStick, detect_sticks
 from drake_bridge.perception.evaluation import percentiles, score
@@ -73,6 +73,30 @@ def draw_overlay(rgb: np.ndarray, sticks: list[DetectedStick], camera) -> np.nda
     return cv2.cvtColor(out, cv2.COLOR_BGR2RGB)
 
 
+def check_fits_the_frame(calib: Calibration, rgb: np.ndarray, scenario: Scenario,
+                         method: str, where: str) -> None:
+    """CalibrationError unless the table markers in `rgb`, seen through the calibration,
+    lie where the scenario has them, to within what the pipeline's stated error and the
+    calibration's own marker residual allow (a file of another camera, or of this one
+    moved, misplaces every stick)."""
+    from drake_bridge.errors import CalibrationError
+    from drake_bridge.perception.calibration import expected_position_error, marker_shift
+
+    shift = marker_shift(rgb, calib, scenario.markers)
+    if shift is None:
+        raise CalibrationError(f"calibration file {where} does not fit this scenario's "
+                               "camera: fewer than 2 table markers are seen near where it "
+                               "projects them; calibrate this camera (drake-bridge calibrate)")
+    allowed = expected_position_error(calib, method) + shift.noise
+    moved = math.hypot(*shift.shift)
+    if moved > allowed:
+        raise CalibrationError(f"calibration file {where} does not fit this scenario's "
+                               f"camera: the table markers are seen {moved * 1000:.1f} mm from "
+                               f"where they are ({shift.markers} markers; at most "
+                               f"{allowed * 1000:.1f} mm is this pipeline's stated error); "
+                               "calibrate this camera (drake-bridge calibrate)")
+
+
 @dataclass
 class PerceiveResult:
     detections_json: Path
@@ -93,6 +117,8 @@ def run_perceive(scenario: Scenario, out_dir: str | Path, method: str = "robust"
     calib: Calibration = load_calibration(calibration_file) if calibration_file \
         else calibration_for(scenario, calibration)
     rgb, truth = settled_frame(scenario)
+    if calibration_file:
+        check_fits_the_frame(calib, rgb, scenario, method, calibration_file)
     sticks = detect_sticks(rgb, calib.camera, method)
     result = score(sticks, truth, full_turn=(method == "robust"))
     truth_of = {k: j for j, k in enumerate(result.matched) if k >= 0}
@@ -117,11 +143,14 @@ def run_perceive(scenario: Scenario, out_dir: str | Path, method: str = "robust"
         "yaw_error_deg": {"p50": p_yaw[0], "p95": p_yaw[1], "max": p_yaw[2],
                           "over": "360 deg" if method == "robust" else "180 deg (axis)"},
     }
-    path = out_dir / "detections.json"
-    write_text(path, dumps({"summary": summary, "sticks": entries,
-                            "truth": [{"x": x, "y": y, "yaw_deg": yaw} for x, y, yaw in truth]}))
     from drake_bridge.visualization import write_png
-    overlay = write_png(out_dir / "overlay.png", draw_overlay(rgb, sticks, calib.camera))
+    # Both files one run's: staged, then moved in together (detections.json last).
+    with staged_outputs(out_dir, ("detections.json", "overlay.png"), "detections.json") as stage:
+        write_png(stage / "overlay.png", draw_overlay(rgb, sticks, calib.camera))
+        write_text(stage / "detections.json", dumps(
+            {"summary": summary, "sticks": entries,
+             "truth": [{"x": x, "y": y, "yaw_deg": yaw} for x, y, yaw in truth]}))
+    path, overlay = out_dir / "detections.json", out_dir / "overlay.png"
     return PerceiveResult(path, overlay, len(sticks), summary["resolved"], len(truth),
                           len(result.missed), len(result.false), (p_pos[0], p_pos[2]),
                           (p_yaw[0], p_yaw[2]))
