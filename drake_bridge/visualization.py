@@ -29,10 +29,15 @@ def rgb_array(image: ImageRgba8U) -> np.ndarray:
 
 
 def write_png(path: str | Path, rgb: np.ndarray) -> Path:
+    """The image as a PNG, encoded in memory and written whole through Python's own file
+    I/O (cv2.imwrite takes a C string: a name that is not valid UTF-8 crashed it)."""
     import cv2
+
+    from drake_bridge.outputs import write_bytes
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    if not cv2.imwrite(str(path), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)):
-        raise OSError(f"could not write {path}")
-    return path
+    ok, encoded = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+    if not ok:
+        raise OSError(f"could not encode {path} as PNG")
+    return write_bytes(path, encoded.tobytes())

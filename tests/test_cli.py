@@ -86,13 +86,13 @@ def test_design_table_and_plot(tmp_path, capsys):
 
 
 def test_design_bad_input_exits_2_with_its_message():
-    for args, message in ((["--sticks", "2"], "--sticks must be in [3, 25], got 2"),
+    for args, message in ((["--sticks", "2"], "--sticks must be in [3, 15], got 2"),
                           (["--sticks", "4"], "--sticks must be an odd number"),
                           # Hardening (issue 12): sizes that ran to gigabytes, a wrong answer.
-                          (["--sticks", "101"], "--sticks must be in [3, 25], got 101"),
+                          (["--sticks", "101"], "--sticks must be in [3, 15], got 101"),
                           (["--samples", "1000000000"],
-                           "--samples must be in [10, 100000], got 1000000000"),
-                          (["--samples", "0"], "--samples must be in [10, 100000], got 0"),
+                           "--samples must be in [10, 2000], got 1000000000"),
+                          (["--samples", "0"], "--samples must be in [10, 2000], got 0"),
                           (["--friction", "1e6"], "--friction must be in [0, 10], got 1e+06"),
                           (["--friction", "-1"], "--friction must be in [0, 10], got -1"),
                           (["--friction", "nan"], "--friction must be in [0, 10], got nan"),

@@ -7,6 +7,7 @@ from pathlib import Path
 from drake_bridge import lab
 from drake_bridge.design.bridge import LEVEL_MM, STICK_MM
 from drake_bridge.design.stability import StabilityResult
+from drake_bridge.outputs import save_figure
 
 BLOCK_COLOURS = ("#f2d11a", "#80268f", "#1aad40")  # yellow, purple, green
 
@@ -34,7 +35,7 @@ def plot_side_view(result: StabilityResult, path: str | Path, title: str = "") -
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(path, dpi=120, metadata={"Software": PLOT_SOFTWARE})
+    save_figure(fig, path, dpi=120, metadata={"Software": PLOT_SOFTWARE})
     return path
 
 

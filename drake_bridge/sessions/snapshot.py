@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from drake_bridge.outputs import staged_outputs
 from drake_bridge.scenario import Scenario
 from drake_bridge.station import resting_station
 from drake_bridge.visualization import (
@@ -16,6 +17,9 @@ from drake_bridge.visualization import (
     start_meshcat,
     write_png,
 )
+
+
+SNAPSHOT_FILES = ("camera.png", "replay.html")
 
 
 @dataclass
@@ -34,8 +38,11 @@ def run_snapshot(scenario: Scenario, out_dir: str | Path, html: bool = False,
     context = simulator.get_mutable_context()
     simulator.AdvanceTo(settle_s)
     rgb = rgb_array(diagram.GetOutputPort("rgb_image").Eval(context))
-    camera_png = write_png(out_dir / "camera.png", rgb)
     replay = None
-    if station.replay is not None:
-        replay = station.replay.write_html(meshcat, out_dir / "replay.html")
-    return SnapshotResult(camera_png, replay, context.get_time())
+    # One run's files: an earlier --html run's replay.html does not stay beside a new view.
+    with staged_outputs(out_dir, SNAPSHOT_FILES, "camera.png") as stage:
+        write_png(stage / "camera.png", rgb)
+        if station.replay is not None:
+            station.replay.write_html(meshcat, stage / "replay.html")
+            replay = out_dir / "replay.html"
+    return SnapshotResult(out_dir / "camera.png", replay, context.get_time())

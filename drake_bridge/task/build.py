@@ -28,7 +28,7 @@ from drake_bridge.design.bridge import BridgeDesign
 from drake_bridge.errors import DesignError, ScenarioError, UsageError
 from drake_bridge.layout import stick_poses
 from drake_bridge.motion.trajectory_io import save_moves
-from drake_bridge.outputs import prepare_out_dir, write_text
+from drake_bridge.outputs import prepare_out_dir, staged_outputs, write_text
 from drake_bridge.perception.calibration import (
     Calibration,
     camera_centre,
@@ -37,7 +37,15 @@ from drake_bridge.perception.calibration import (
 from drake_bridge.perception.detection import YAW_TRUSTED_DEG
 from drake_bridge.perception.system import PerceptionSystem
 from drake_bridge.robot import robot_kinematics
-from drake_bridge.scenario import Scenario, camera_fx, stick_lengths, stick_mass_factors
+from drake_bridge.scenario import (
+    Explicit,
+    Scenario,
+    camera_fx,
+    overlaps_box,
+    stick_corners,
+    stick_lengths,
+    stick_mass_factors,
+)
 from drake_bridge.sessions.calibration import calibration_for
 from drake_bridge.station import add_station, set_stick_masses
 from drake_bridge.task.faults import (
@@ -304,9 +312,26 @@ class BuildReport:
         return dumps(data)
 
 
+# How far a stick on the table keeps from a design's footprint: the cup and the stick it
+# carries come down there, and a stick lying in the site would be built on.
+SITE_CLEARANCE = 0.010
+
+
+def bridge_site(design: BridgeDesign) -> list[tuple[float, float, float, float]]:
+    """The boxes (x_min, x_max, y_min, y_max) of the design's sticks' footprints on the
+    table, each SITE_CLEARANCE larger on every side."""
+    boxes = []
+    for x, y, _, yaw in design.world_targets():
+        c = stick_corners(x, y, yaw)
+        boxes.append((c[:, 0].min() - SITE_CLEARANCE, c[:, 0].max() + SITE_CLEARANCE,
+                      c[:, 1].min() - SITE_CLEARANCE, c[:, 1].max() + SITE_CLEARANCE))
+    return boxes
+
+
 def check_sticks_for(scenario: Scenario, design: BridgeDesign, progress=None) -> None:
-    """Refuse up front a layout with fewer sticks than the design places (ScenarioError),
-    rather than find out at the placement that has none; say so when fewer are in reach."""
+    """Refuse up front a layout with fewer sticks than the design places, or with a stick
+    lying in the bridge's site (ScenarioError), rather than find out at the placement; say
+    so when fewer are in reach."""
     from drake_bridge.motion.reachability import stick_reach, unreachable_placements
 
     need = len(design.placements)
@@ -322,6 +347,16 @@ def check_sticks_for(scenario: Scenario, design: BridgeDesign, progress=None) ->
         raise DesignError(f"the {design.name} design's placement {i + 1} (level "
                           f"{design.placements[i].level}) at ({x:.3f}, {y:.3f}) m is out "
                           "of the arm's top-down reach")
+    site = bridge_site(design)
+    for i, pose in enumerate(poses):
+        corners = stick_corners(pose.x, pose.y, math.radians(pose.yaw_deg))
+        if any(overlaps_box(corners, box) for box in site):
+            field_name = (f"sticks.poses[{i}]" if isinstance(scenario.sticks, Explicit)
+                          else f"sticks (random, stick {i + 1})")
+            raise ScenarioError(
+                f"scenario field '{field_name}' at ({pose.x:.3f}, {pose.y:.3f}) m lies in the "
+                f"{design.name} design's site (its sticks' footprints and "
+                f"{SITE_CLEARANCE * 1000:.0f} mm around them); move it off the site")
     reach = stick_reach(kin, scenario)
     out = [r for r in reach if not r.reachable]
     if len(poses) - len(out) < need and progress is not None:
@@ -431,20 +466,28 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
         regrasp=h.planner.context.cfg.regrasp, moves=[m.move for m in status.sent])
     if out_dir is not None:
         from drake_bridge.task.figures import write_figures
-        report.files = write_figures(Path(out_dir), h, context, design, outcome, first_frame,
-                                     meshcat)
-        report.wall_time_s = time.perf_counter() - wall0
-        # The effective scenario (the seed's layout and lens noise in it): the run repeats
-        # from its own output with `drake-bridge build --scenario DIR/scenario.yaml`.
-        report.files["scenario"] = str(write_text(Path(out_dir) / "scenario.yaml",
-                                                  yaml_dump_typed(scenario)))
-        report.files["moves"] = str(save_moves(
-            Path(out_dir) / "moves.json", report.moves, scenario,
-            {"design": design.name, "seed": seed,
-             "sent": [[m.time, m.kind, m.placement] for m in status.sent]}))
-        write_text(Path(out_dir) / "report.json", report.to_json())
-        report.files["report"] = str(Path(out_dir) / "report.json")
+        out = Path(out_dir)
+        # Written as one run's whole: staged, then moved in, report.json last.
+        with staged_outputs(out, BUILD_FILES, "report.json") as stage:
+            files = write_figures(stage, h, context, design, outcome, first_frame, meshcat)
+            report.wall_time_s = time.perf_counter() - wall0
+            # The effective scenario (the seed's layout and lens noise in it): the run
+            # repeats from its own output with `drake-bridge build --scenario DIR/scenario.yaml`.
+            files["scenario"] = str(write_text(stage / "scenario.yaml",
+                                               yaml_dump_typed(scenario)))
+            files["moves"] = str(save_moves(
+                stage / "moves.json", report.moves, scenario,
+                {"design": design.name, "seed": seed,
+                 "sent": [[m.time, m.kind, m.placement] for m in status.sent]}))
+            files["report"] = str(stage / "report.json")
+            report.files = {k: str(out / Path(v).name) for k, v in files.items()}
+            write_text(stage / "report.json", report.to_json())
     return report
+
+
+# Every file a build writes to its folder (report.json lists those of its run).
+BUILD_FILES = ("report.json", "moves.json", "scenario.yaml", "camera.png", "final.png",
+               "summary.png", "replay.html")
 
 
 def _pose(p):

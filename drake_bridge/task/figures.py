@@ -9,6 +9,7 @@ import numpy as np
 
 from drake_bridge import lab
 from drake_bridge.design.bridge import BridgeDesign
+from drake_bridge.outputs import save_figure
 
 
 def write_figures(out_dir: Path, handles, context, design: BridgeDesign, outcome,
@@ -136,5 +137,5 @@ def plot_summary(path: Path, design: BridgeDesign, outcome) -> Path:
                 loc="upper right", fontsize=8)
     fig.suptitle(f"{design.name} design: {outcome_words(outcome)}")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     return path
