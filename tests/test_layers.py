@@ -118,3 +118,42 @@ def test_the_check_sees_a_wrong_import(tmp_path):
     bad.write_text("def f():\n    from drake_bridge.task.build import build\n"
                    "from drake_bridge import lab\n")
     assert imports_of(bad) == {"task.build", "lab"}
+
+
+# The task unit's own layers, lowest first: the planner's policies in layers (choose over
+# moves over put_down over a pure belief module over context and state), the planner
+# system over them, the build over the planner, and the jobs that run builds on top.
+TASK_LAYERS = (
+    ("receding", "outcome", "faults", "backends", "figures"),
+    ("state",),
+    ("belief",),                      # pure: the detection queries
+    ("context",),
+    ("put_down", "measure", "grip", "open_loop"),
+    ("moves",),
+    ("choose",),
+    ("planner",),
+    ("build",),
+    ("golden", "campaign"),
+)
+TASK_LAYER_OF = {m: k for k, ms in enumerate(TASK_LAYERS) for m in ms}
+
+
+def test_the_task_modules_import_only_below_them():
+    task = {m.split(".")[1] for m in graph() if m.startswith("task.")}
+    assert task <= set(TASK_LAYER_OF), f"task modules with no layer: " \
+                                        f"{sorted(task - set(TASK_LAYER_OF))}"
+    wrong = []
+    for module, targets in graph().items():
+        if not module.startswith("task."):
+            continue
+        mine = TASK_LAYER_OF[module.split(".")[1]]
+        for target in targets:
+            if target.startswith("task.") and TASK_LAYER_OF[target.split(".")[1]] >= mine:
+                wrong.append(f"{module} (task layer {mine}) imports {target}")
+    assert not wrong, "\n".join(sorted(wrong))
+
+
+def test_the_belief_queries_need_no_planner():
+    """belief.py imports nothing of the task but its state's tolerances."""
+    targets = graph()["task.belief"]
+    assert {t for t in targets if t.startswith("task.")} == {"task.state"}

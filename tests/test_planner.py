@@ -179,7 +179,7 @@ def test_a_stick_that_fell_off_the_tower_is_placed_again_once(default_scenario,
     assert [e.kind for e in s.events] == ["placement_fell"]
     assert s.phase is Phase.OBSERVE and s.next_placement == 4 and s.records == ()
     assert len(s.built) == 2 and s.cycle is None
-    again = measure_last(planner.context, 
+    again = measure_last(planner.context,
         dataclasses.replace(s, cycle=state.cycle, records=state.records), frame, 20.0)
     assert [e.kind for e in again.events][-1] == "placement_not_seen"
     assert again.phase is Phase.SETTLE
@@ -753,6 +753,7 @@ def test_a_stick_at_the_spot_past_its_turns_is_put_down_there_again(default_scen
     from drake_bridge.perception.system import Detections
     from drake_bridge.station.arm_controller import hold_trajectory
     from drake_bridge.task import choose
+    from drake_bridge.task.moves import Declined
     from drake_bridge.task.state import (
         MAX_RESTAGES,
         MAX_TURNS,
@@ -770,7 +771,7 @@ def test_a_stick_at_the_spot_past_its_turns_is_put_down_there_again(default_scen
     table = DetectedStick(0.06, -0.18, 0.0125, 10.0, 1.0)
     frame = Detections(1.0, 1, (at_spot, table))
     plan_cycle = choose.plan_cycle
-    monkeypatch.setattr(choose, "plan_cycle", lambda ctx, s, d, *a: (None, s) if d is at_spot
+    monkeypatch.setattr(choose, "plan_cycle", lambda ctx, s, d, *a: Declined(s) if d is at_spot
                         else plan_cycle(ctx, s, d, *a))
 
     def state(restaged):
