@@ -8,7 +8,7 @@ PY := $(VENV)/bin/python
 INSTALLED := $(VENV)/.installed
 OUT ?= out
 
-.PHONY: demo test test-slow bench notebooks setup clean
+.PHONY: demo test test-slow lint bench notebooks setup clean
 
 setup: $(INSTALLED)
 
@@ -26,6 +26,10 @@ demo: $(INSTALLED)
 # -n auto: one pytest worker per core (pytest-xdist); every test is independent of the others.
 test: $(INSTALLED)
 	$(PY) -m pytest -q -n auto
+
+# Lint (ruff, configured in pyproject.toml): the package, its tests and benchmarks.
+lint: $(INSTALLED)
+	$(VENV)/bin/ruff check drake_bridge tests benchmarks
 
 # Long end-to-end runs (@pytest.mark.slow); exit 5 ("no tests collected") is not a failure.
 test-slow: $(INSTALLED)

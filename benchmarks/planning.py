@@ -4,10 +4,11 @@
 
 The slide-in of the default build's penultimate stick is solved from N randomized starting
 poses (the diagonal's angle 35-55 deg and length 25-35 mm, the grasp up to 3 mm off the
-stick centre, which the cup's target corrects for); printed: success rate, median and p95 solve time, and the smallest clearance
-on the dense check (before the final contact approach) against the bound. Targets: 100 %
-success, median solve <= 0.2 s, clearance never below the bound. Then the time to plan one
-top-down rotate-and-move, as a ratio against one closed-form IK call in this process.
+stick centre, which the cup's target corrects for); printed: success rate, median and p95
+solve time, and the smallest clearance on the dense check (before the final contact
+approach) against the bound. Targets: 100 % success, median solve <= 0.2 s, clearance
+never below the bound. Then the time to plan one top-down rotate-and-move, as a ratio
+against one closed-form IK call in this process.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from drake_bridge.errors import DrakeBridgeError
+from drake_bridge.errors import InputError
 
 
 def undistort_normalized(pixels: np.ndarray, K: np.ndarray, distortion) -> np.ndarray:
@@ -23,13 +23,13 @@ def undistort_normalized(pixels: np.ndarray, K: np.ndarray, distortion) -> np.nd
 
 
 def check_camera(K, dist, X_WC, image_size=None) -> None:
-    """DrakeBridgeError naming the field unless K, the distortion and X_WC describe a
+    """InputError naming the field unless K, the distortion and X_WC describe a
     camera that can see the table: finite; fx, fy > 0 and K's last row [0, 0, 1]; 4, 5, 8,
     12 or 14 distortion terms; X_WC rigid (R orthonormal, det 1, last row [0, 0, 0, 1]),
     above the table (z > 0) with its optical axis pointing down (at least 30 deg below
     the horizon)."""
     def bad(field, why):
-        raise DrakeBridgeError(f"camera field '{field}' {why}")
+        raise InputError(f"camera field '{field}' {why}")
     if K.shape != (3, 3) or not np.isfinite(K).all():
         bad("K", f"must be 3 x 3 finite numbers, got shape {K.shape}")
     if not (K[0, 0] > 0 and K[1, 1] > 0) or not np.allclose(K[2], [0, 0, 1]):
@@ -51,10 +51,10 @@ def check_camera(K, dist, X_WC, image_size=None) -> None:
 
 
 def check_image_size(image_size, owner: str) -> None:
-    """DrakeBridgeError unless image_size is None or (width, height) in 16..8192 px."""
+    """InputError unless image_size is None or (width, height) in 16..8192 px."""
     if image_size is not None and not (len(image_size) == 2 and
                                        all(16 <= int(v) <= 8192 for v in image_size)):
-        raise DrakeBridgeError(f"{owner} field 'image_size' must be (width, height) in "
+        raise InputError(f"{owner} field 'image_size' must be (width, height) in "
                                f"16..8192 px, got {image_size}")
 
 

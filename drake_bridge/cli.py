@@ -1,10 +1,11 @@
 """The `drake-bridge` command line.
 
 Exit codes: 0 done; 1 the run ended but its result is a failure (`build`: the bridge does
-not stand or is not complete; `golden`: differences); 2 bad input (a scenario, option, design or file: one line naming it and
-what is allowed); 3 an internal failure (one line; the traceback with --debug); 130
-interrupted (Ctrl-C or SIGTERM; whatever was finished is kept). Nothing prints a traceback
-unless --debug is given. Outputs are checked before any work starts.
+not stand or is not complete; `golden`: differences); 2 bad input (a scenario, option,
+design or file: one line naming it and what is allowed); 3 an internal failure (one line;
+the traceback with --debug); 130 interrupted (Ctrl-C or SIGTERM; whatever was finished is
+kept). Nothing prints a traceback unless --debug is given. Outputs are checked before any
+work starts.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import sys
 import time
 import traceback
 
-from drake_bridge.errors import DrakeBridgeError, UsageError
+from drake_bridge.errors import InputError, UsageError
 from drake_bridge.layout import stick_poses
 from drake_bridge.outputs import (
     check_out_file,
@@ -665,7 +666,7 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(signal.SIGTERM, _terminate)
     try:
         code = args.run(args)
-    except DrakeBridgeError as e:
+    except InputError as e:
         remove_empty_created()
         print(f"drake-bridge: error: {e}", file=sys.stderr)
         return EXIT_USAGE

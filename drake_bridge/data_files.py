@@ -5,7 +5,7 @@ read here, so that none can ask for gigabytes or a deep recursion whatever its f
 at most MAX_VALUES values once YAML aliases are expanded (counted on the node graph, in
 linear time, before anything is expanded), at most MAX_DEPTH levels of nesting, and no key
 given twice in one mapping (YAML and JSON parsers silently keep the last one). Every
-refusal is the caller's error class (a DrakeBridgeError), one line that starts with
+refusal is the caller's error class (an InputError), one line that starts with
 `what` (the file, or "scenario").
 """
 
@@ -15,7 +15,7 @@ import json
 
 import yaml
 
-from drake_bridge.errors import DrakeBridgeError
+from drake_bridge.errors import InputError
 
 MAX_VALUES = 20000            # scalars and collections after alias expansion
 MAX_DEPTH = 20                # nesting levels (the deepest schema, the scenario's, has 5)
@@ -48,7 +48,7 @@ def _node_size(node, error, what: str, depth: int = 0, memo=None) -> int:
     return size
 
 
-def load_yaml(text: str, what: str, error=DrakeBridgeError, loader_class=yaml.SafeLoader):
+def load_yaml(text: str, what: str, error=InputError, loader_class=yaml.SafeLoader):
     """The data of one YAML document, within the bounds (`error` naming `what` if not)."""
     loader = loader_class(text)
     try:
@@ -65,7 +65,7 @@ def load_yaml(text: str, what: str, error=DrakeBridgeError, loader_class=yaml.Sa
         loader.dispose()
 
 
-def load_json(text: str | bytes, what: str, error=DrakeBridgeError):
+def load_json(text: str | bytes, what: str, error=InputError):
     """The data of a JSON text, within the bounds; NaN and Infinity are not JSON."""
     def pairs(items):
         out = {}
@@ -85,9 +85,7 @@ def load_json(text: str | bytes, what: str, error=DrakeBridgeError):
         raise error(f"{what} is nested more than {MAX_DEPTH} levels deep") from None
     except UnicodeDecodeError as e:
         raise error(f"{what} is not UTF-8 text (byte {e.start})") from None
-    except ValueError as e:
-        if isinstance(e, DrakeBridgeError):
-            raise
+    except ValueError as e:   # the parser's (ours are no ValueError)
         raise error(f"{what}: not valid JSON ({str(e).splitlines()[0][:100]})") from None
     _check_depth(data, error, what)
     return data

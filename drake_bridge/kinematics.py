@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from drake_bridge.errors import InputError
+
 # UR3 (CB3) DH parameters (m, rad).
 D1, A2, A3, D4, D5, D6 = 0.1519, -0.24365, -0.21325, 0.11235, 0.08535, 0.0819
 DH_A = np.array([0.0, A2, A3, 0.0, 0.0, 0.0])
@@ -232,7 +234,7 @@ class JointLimits:
     upper: tuple[float, ...]
 
     @staticmethod
-    def lab_default() -> "JointLimits":
+    def lab_default() -> JointLimits:
         d = math.radians
         return JointLimits(
             lower=(d(-360), d(-360), d(-180), d(-360), d(-360), d(-170)),
@@ -336,7 +338,7 @@ def lab_ik(x_w: float, y_w: float, z_w: float, yaw_deg: float) -> np.ndarray:
     r_cen = math.hypot(x_cen, y_cen)
     lateral = L2 - L4 + L6
     if r_cen < lateral:
-        raise ValueError(f"lab_ik: wrist centre {r_cen:.3f} m from the base axis, inside the "
+        raise InputError(f"lab_ik: wrist centre {r_cen:.3f} m from the base axis, inside the "
                          f"{lateral:.3f} m shoulder offset")
     t1 = math.atan2(y_cen, x_cen) - math.asin(lateral / r_cen)
     t6 = t1 + math.pi / 2 - yaw
@@ -348,7 +350,7 @@ def lab_ik(x_w: float, y_w: float, z_w: float, yaw_deg: float) -> np.ndarray:
     d = math.hypot(r, zp)
     cos_elbow = (L3 * L3 + L5 * L5 - d * d) / (2 * L3 * L5)
     if abs(cos_elbow) > 1.0:
-        raise ValueError(f"lab_ik: ({x_w:.3f}, {y_w:.3f}, {z_w:.3f}) is out of the arm's reach")
+        raise InputError(f"lab_ik: ({x_w:.3f}, {y_w:.3f}, {z_w:.3f}) is out of the arm's reach")
     t3 = math.pi - math.acos(cos_elbow)
     t2 = -(math.atan2(zp, r) + math.acos((L3 * L3 + d * d - L5 * L5) / (2 * L3 * d)))
     t4 = -t2 - t3

@@ -13,7 +13,6 @@ from pathlib import Path
 
 from drake_bridge.errors import UsageError
 
-
 # Folders prepare_out_dir made in this process: a run that fails early removes those it
 # left empty (remove_empty_created), so a typo leaves no trace.
 _created: list[Path] = []

@@ -29,7 +29,7 @@ from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
 from drake_bridge import lab
-from drake_bridge.data_files import MAX_DEPTH, MAX_VALUES, load_yaml
+from drake_bridge.data_files import load_yaml
 from drake_bridge.errors import ScenarioError, excerpt
 
 # Bounds on what a scenario file may make the loader do (a small file must not expand

@@ -6,6 +6,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.trajectories import PiecewisePolynomial
 from station_helpers import waypoint_trajectory
 
+from drake_bridge.errors import InputError
 from drake_bridge.robot import home_q
 from drake_bridge.station import build_station
 from drake_bridge.station.arm_controller import TrajectorySampler, hold_trajectory
@@ -28,7 +29,7 @@ def test_sampler_rejects_a_trajectory_of_the_wrong_size():
     sampler = TrajectorySampler(np.ones(6))
     context = sampler.CreateDefaultContext()
     sampler.get_input_port(0).FixValue(context, hold_trajectory(np.zeros(3)))
-    with pytest.raises(ValueError, match="3 rows; the arm has 6 joints"):
+    with pytest.raises(InputError, match="3 rows; the arm has 6 joints"):
         sampler.get_output_port(0).Eval(context)
 
 

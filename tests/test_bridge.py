@@ -11,6 +11,7 @@ from drake_bridge.design.bridge import (
     harmonic_offsets_mm,
     lab_design,
 )
+from drake_bridge.errors import DesignError
 
 
 def test_harmonic_offsets_are_the_reports_fractions():
@@ -53,5 +54,5 @@ def test_stages():
     ("bogus", 11, "design must be one of harmonic, lab, optimal"),
 ])
 def test_bad_design_requests(name, n, message):
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(DesignError, match=message):
         get_design(name, n)

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from drake_bridge.errors import CalibrationError
 from drake_bridge.perception.calibration import (
     Calibration,
     CalibrationReport,
@@ -61,7 +62,7 @@ def test_lab_fit_recovers_a_planar_model_exactly_from_two_points():
     ([[1, 2], [1.1, 2]], [[0, 0], [0.1, 0]], "must be apart in the image"),
 ])
 def test_lab_fit_bad_input_gets_its_message(pixels, world, message):
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(CalibrationError, match=message):
         fit_lab_calibration(np.array(pixels, float), np.array(world, float))
 
 
@@ -88,14 +89,14 @@ def test_bad_calibration_files_get_their_messages(tmp_path, content, message):
     path = tmp_path / "calibration.json"
     if content is not None:
         path.write_text(content)
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(CalibrationError, match=message):
         load_calibration(path)
 
 
 def test_hidden_markers_give_a_clear_error(default_scenario, full_calibration):
     blank = np.full((480, 640, 3), 200, np.uint8)
     cam = full_calibration.camera
-    with pytest.raises(ValueError, match="found 0 of the 6 table markers"):
+    with pytest.raises(CalibrationError, match="found 0 of the 6 table markers"):
         calibrate_extrinsics(blank, default_scenario, cam.K, cam.distortion)
 
 

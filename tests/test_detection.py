@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from drake_bridge.errors import InputError
 from drake_bridge.perception.detection import (
     Block,
     TopFace,
@@ -118,14 +119,14 @@ def test_robust_method_does_not_use_a_block_twice_and_flags_what_it_cannot_resol
 
 
 @pytest.mark.parametrize("rgb, error, message", [
-    (np.zeros((10, 10, 3), np.float32), ValueError,
+    (np.zeros((10, 10, 3), np.float32), InputError,
      "image must be an H x W x 3 uint8 RGB array, got a float32 array"),
-    (np.zeros((10, 10), np.uint8), ValueError, "got a uint8 array of shape (10, 10)"),
-    (np.zeros((0, 10, 3), np.uint8), ValueError, "image is 10 x 0 px but the camera"),
-    ([[1, 2, 3]], ValueError, "got a list"),
-    (np.zeros((10, 10, 4), np.uint8), ValueError, "RGBA image: rgb[..., :3]"),
+    (np.zeros((10, 10), np.uint8), InputError, "got a uint8 array of shape (10, 10)"),
+    (np.zeros((0, 10, 3), np.uint8), InputError, "image is 10 x 0 px but the camera"),
+    ([[1, 2, 3]], InputError, "got a list"),
+    (np.zeros((10, 10, 4), np.uint8), InputError, "RGBA image: rgb[..., :3]"),
     # A 1280 x 960 image with a 640 x 480 calibration gave sticks off the table.
-    (np.zeros((960, 1280, 3), np.uint8), ValueError,
+    (np.zeros((960, 1280, 3), np.uint8), InputError,
      "image is 1280 x 960 px but the camera was calibrated at 640 x 480 px"),
 ])
 def test_bad_images_get_their_messages(default_scenario, rgb, error, message):
@@ -141,7 +142,7 @@ def test_an_image_with_no_sticks_gives_no_sticks(default_scenario):
 
 def test_unknown_method_and_camera_get_their_messages(default_scenario):
     rgb = np.zeros((48, 64, 3), np.uint8)
-    with pytest.raises(ValueError, match="method must be one of robust, lab"):
+    with pytest.raises(InputError, match="method must be one of robust, lab"):
         detect_sticks(rgb, true_camera_model(default_scenario.camera), "hough")
     with pytest.raises(TypeError, match="camera must be a calibration"):
         detect_sticks(rgb, "camera.json")

@@ -239,13 +239,17 @@ def _write(tmp_path, name, text):
     return str(path)
 
 
-def test_a_yaml_alias_bomb_is_refused_quickly(tmp_path):
+def alias_bomb(last: str) -> str:
+    """Nine levels of YAML aliases, nine each (9**9 values expanded), then `last`."""
     lines = ["a: &a [1, 1, 1, 1, 1, 1, 1, 1, 1]"]
     for i in range(1, 9):
         prev, cur = chr(ord("a") + i - 1), chr(ord("a") + i)
         lines.append(f"{cur}: &{cur} [" + ", ".join(["*" + prev] * 9) + "]")
-    lines.append("camera: {width: *i}")
-    path = _write(tmp_path, "bomb.yaml", "\n".join(lines) + "\n")
+    return "\n".join(lines + [last]) + "\n"
+
+
+def test_a_yaml_alias_bomb_is_refused_quickly(tmp_path):
+    path = _write(tmp_path, "bomb.yaml", alias_bomb("camera: {width: *i}"))
     assert os.path.getsize(path) < 500
     t0 = time.perf_counter()
     line = one_error_line(run_cli("snapshot", "--scenario", path, "--out", str(tmp_path / "o")))
@@ -670,12 +674,7 @@ def test_workers_end_with_a_campaign_killed_with_sigkill(tmp_path):
 
 
 def test_a_matrix_file_is_read_under_the_scenarios_bounds(tmp_path):
-    lines = ["a: &a [1, 1, 1, 1, 1, 1, 1, 1, 1]"]
-    for i in range(1, 9):
-        prev, cur = chr(ord("a") + i - 1), chr(ord("a") + i)
-        lines.append(f"{cur}: &{cur} [" + ", ".join(["*" + prev] * 9) + "]")
-    lines.append("designs: *i")
-    bomb = _write(tmp_path, "bomb.yaml", "\n".join(lines) + "\n")
+    bomb = _write(tmp_path, "bomb.yaml", alias_bomb("designs: *i"))
     t0 = time.perf_counter()
     line = one_error_line(run_cli("campaign", "--matrix", bomb, "--out", str(tmp_path / "o")))
     assert f"--matrix {bomb} expands to more than 20000 values" in line and len(line) < 300

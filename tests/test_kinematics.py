@@ -3,6 +3,7 @@ import math
 import numpy as np
 import pytest
 
+from drake_bridge.errors import InputError
 from drake_bridge.kinematics import (
     D4,
     D5,
@@ -145,7 +146,7 @@ def test_lab_ik_is_close_to_the_exact_model_over_the_lab_workspace(default_scena
     for x, y, z, yaw in lab_workspace():
         try:
             q = lab_ik(x, y, z, yaw)
-        except ValueError:
+        except InputError:
             continue
         X = kin.fk(q)
         errors.append(np.linalg.norm(X[:3, 3] - [x, y, z]))
@@ -160,5 +161,5 @@ def test_lab_ik_is_close_to_the_exact_model_over_the_lab_workspace(default_scena
 
 
 def test_lab_ik_rejects_out_of_reach_poses():
-    with pytest.raises(ValueError, match="reach"):
+    with pytest.raises(InputError, match="reach"):
         lab_ik(0.9, 0.15, 0.02, 0.0)

@@ -8,6 +8,7 @@ from drake_bridge.design.optimizer import (
 )
 from drake_bridge.design.robustness import p_stand
 from drake_bridge.design.stability import analyze_build, build_margin
+from drake_bridge.errors import DesignError
 
 
 def closed_form_tower(first_offset: float, top_load_at: float, levels: int = 5) -> list[float]:
@@ -69,7 +70,7 @@ def test_optimal_designs_beat_the_report_and_meet_the_robustness_requirement():
     (dict(probability=1.5), "probability must be in"),
 ])
 def test_bad_optimizer_input(kwargs, message):
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(DesignError, match=message):
         optimal_design(**kwargs)
 
 

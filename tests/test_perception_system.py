@@ -4,6 +4,7 @@ import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
+from drake_bridge.errors import InputError
 from drake_bridge.perception.evaluation import score
 from drake_bridge.perception.system import PerceptionSystem
 from drake_bridge.robot import home_q
@@ -51,7 +52,7 @@ def test_perception_takes_frames_only_when_enabled(default_scenario, full_calibr
 
 
 def test_bad_settings_get_their_messages(full_calibration):
-    with pytest.raises(ValueError, match="method must be one of"):
+    with pytest.raises(InputError, match="method must be one of"):
         PerceptionSystem(full_calibration.camera, 640, 480, "sift")
-    with pytest.raises(ValueError, match="rate_hz must be > 0"):
+    with pytest.raises(InputError, match="rate_hz must be > 0"):
         PerceptionSystem(full_calibration.camera, 640, 480, rate_hz=0.0)

@@ -7,6 +7,7 @@ from drake_bridge.design.bridge import BridgeDesign, Placement, two_tower_design
 from drake_bridge.design.optimizer import greedy_design, margin_profile
 from drake_bridge.design.robustness import perturbed_placements
 from drake_bridge.design.stability import analyze, analyze_build
+from drake_bridge.errors import UsageError
 from drake_bridge.sessions.physical_check import simulate_placed
 
 
@@ -62,5 +63,5 @@ def test_spawned_in_the_build_order_a_stage_that_cannot_stand_falls():
 
 
 def test_an_unknown_spawn_order_is_refused():
-    with pytest.raises(ValueError, match="spawn order 'sideways'; allowed: built, together"):
+    with pytest.raises(UsageError, match="spawn order 'sideways'; allowed: built, together"):
         simulate_placed(_held_by_a_counterweight(), order="sideways")

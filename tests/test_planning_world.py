@@ -11,6 +11,7 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_bridge.design.bridge import lab_design
+from drake_bridge.errors import InternalError
 from drake_bridge.kinematics import top_down_pose
 from drake_bridge.motion.planning_world import PlanningWorld
 from drake_bridge.paths import model_file
@@ -82,7 +83,7 @@ def test_collision_filters_survive_the_moves(default_scenario):
 
 def test_more_built_sticks_than_slots_is_an_error(default_scenario):
     world = PlanningWorld(default_scenario, 2)
-    with pytest.raises(ValueError, match="3 built sticks, but the world has 2 slots"):
+    with pytest.raises(InternalError, match="3 built sticks, but the world has 2 slots"):
         world.set(lab_design().world_targets()[:3], RigidTransform())
     assert math.isfinite(world.min_distance(home_q(default_scenario)))
 

@@ -3,6 +3,7 @@ import pytest
 
 from drake_bridge.design.bridge import harmonic_design, lab_design
 from drake_bridge.design.robustness import e95, p_stand, perturbed_placements
+from drake_bridge.errors import DesignError
 
 
 def test_harmonic_bridge_survives_about_nine_millimetres():
@@ -31,5 +32,5 @@ def test_overlapping_placements_are_placed_against_each_other():
 
 
 def test_negative_error_is_refused():
-    with pytest.raises(ValueError, match="placement error must be >= 0 mm"):
+    with pytest.raises(DesignError, match="placement error must be >= 0 mm"):
         p_stand(lab_design(), -1.0)

@@ -15,6 +15,7 @@ from drake_bridge.design.stability import (
     build_stands,
     find_contacts,
 )
+from drake_bridge.errors import DesignError, OverlapError
 
 EDGE = (-math.inf, 0.0)  # a table whose edge is at y = 0
 
@@ -101,13 +102,13 @@ def test_touching_end_faces_are_contacts():
 
 
 def test_overlapping_sticks_are_an_error():
-    with pytest.raises(ValueError, match="overlap"):
+    with pytest.raises(OverlapError, match="overlap"):
         find_contacts([Placement(1, 0.0), Placement(1, 50.0)])
 
 
 @pytest.mark.parametrize("friction", [-0.1, float("nan")])
 def test_bad_friction(friction):
-    with pytest.raises(ValueError, match="friction must be >= 0"):
+    with pytest.raises(DesignError, match="friction must be >= 0"):
         analyze([Placement(1, 0.0)], friction=friction)
 
 

@@ -8,6 +8,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
 from drake_bridge import lab
+from drake_bridge.errors import InternalError
 from drake_bridge.paths import model_file
 from drake_bridge.station.stick_model import stick_model_text
 
@@ -61,5 +62,5 @@ def test_a_longer_or_shorter_stick_keeps_its_box_inset_and_its_spheres_in_place(
 
 def test_a_model_without_its_collision_box_is_refused():
     text = open(model_file("stick.sdf")).read().replace('name="box"', 'name="slab"')
-    with pytest.raises(ValueError, match="collision box named 'box'"):
+    with pytest.raises(InternalError, match="collision box named 'box'"):
         stick_model_text(text, 0.070)

@@ -3,7 +3,7 @@ import json
 import numpy as np
 import pytest
 
-from drake_bridge.motion.trajectory_io import load_moves, save_moves, scenario_hash
+from drake_bridge.motion.trajectory_io import MovesFileError, load_moves, save_moves, scenario_hash
 
 
 def test_moves_round_trip_exactly(planned, default_scenario, tmp_path):
@@ -24,7 +24,7 @@ def test_moves_round_trip_exactly(planned, default_scenario, tmp_path):
 def test_a_file_of_another_kind_is_refused(tmp_path):
     path = tmp_path / "other.json"
     path.write_text(json.dumps({"format": "something/else"}))
-    with pytest.raises(ValueError, match="not a drake_bridge moves file"):
+    with pytest.raises(MovesFileError, match="not a drake_bridge moves file"):
         load_moves(path)
 
 

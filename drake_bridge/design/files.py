@@ -21,8 +21,8 @@ from pathlib import Path
 import yaml
 
 from drake_bridge import lab
-from drake_bridge.design.bridge import BridgeDesign, Placement
 from drake_bridge.data_files import load_json, load_yaml
+from drake_bridge.design.bridge import BridgeDesign, Placement
 from drake_bridge.design.stability import analyze
 from drake_bridge.errors import DesignError
 

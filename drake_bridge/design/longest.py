@@ -53,7 +53,7 @@ from drake_bridge.design.stability import (
     build_margin,
     find_contacts,
 )
-from drake_bridge.errors import DesignError
+from drake_bridge.errors import DesignError, OverlapError
 from drake_bridge.jsonio import dumps
 
 _HALF = STICK_MM / 2
@@ -129,7 +129,7 @@ def _stands(sticks: list[Placement], delta: float, friction: float, stages: bool
     sets = [sticks[: j + 1] for j in range(len(sticks))] if stages else [sticks]
     try:
         return _feasible(sets, [find_contacts(s) for s in sets], delta, friction)
-    except (DesignError, ValueError):  # two sticks of a level overlap
+    except OverlapError:  # two sticks of a level overlap
         return False
 
 
@@ -177,7 +177,7 @@ def build_profile(p: Profile, deltas_top_down, friction: float = 0.0, stages: bo
         tower = [_HALF]
     for k in range(1, p.levels):
         c = tower[-1]
-        nxt = _push(lambda x: _stands(_placements(p, tower + [x], w, stack), deltas[k],
+        nxt = _push(lambda x: _stands(_placements(p, tower + [x], w, stack), deltas[k],  # noqa: B023 (called within this iteration)
                                       friction, stages), c, c + STICK_MM)
         if nxt is None:
             return None
@@ -288,7 +288,7 @@ def _robust(p, friction, error_mm, probability, units, tapers, stages, delta_tol
     best = None
     for taper in tapers if error_mm > 0 else (0.0,):
         def robust(bottom):
-            design = _design(p, margin_profile(p.levels, bottom, taper), friction, stages)
+            design = _design(p, margin_profile(p.levels, bottom, taper), friction, stages)  # noqa: B023 (called within this iteration)
             if design is None:
                 return None, 0.0
             if error_mm == 0:

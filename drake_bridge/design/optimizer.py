@@ -31,7 +31,7 @@ from drake_bridge.design.bridge import (
 )
 from drake_bridge.design.robustness import p_stand, unit_errors
 from drake_bridge.design.stability import _feasible, build_margin, find_contacts
-from drake_bridge.errors import DesignError
+from drake_bridge.errors import DesignError, OverlapError
 from drake_bridge.jsonio import dumps
 from drake_bridge.outputs import write_text
 from drake_bridge.paths import cache_dir
@@ -66,7 +66,7 @@ def _push_out(offsets_top_down, lo, hi, delta, friction, tol) -> float:
         sticks = _structure_above(offsets_top_down + [c])
         try:
             return _feasible([sticks], [find_contacts(sticks)], delta, friction)
-        except ValueError:  # sticks of one level overlap
+        except OverlapError:  # sticks of one level overlap
             return False
     if not ok(lo):
         return lo
@@ -142,8 +142,8 @@ def optimal_design(n_sticks: int = 11, friction: float = 0.0, error_mm: float = 
     for topology in topologies:
         for taper in tapers if error_mm > 0 else (0.0,):
             def robust(bottom):
-                margins = margin_profile(levels, bottom, taper)
-                design = greedy_design(n_sticks, topology, margins, friction)
+                margins = margin_profile(levels, bottom, taper)  # noqa: B023 (called within this iteration)
+                design = greedy_design(n_sticks, topology, margins, friction)  # noqa: B023 (called within this iteration)
                 if error_mm == 0:
                     return design, 1.0 if build_margin(design, friction) >= 0 else 0.0
                 return design, p_stand(design, error_mm, friction, units=units)

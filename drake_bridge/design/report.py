@@ -7,6 +7,7 @@ import math
 from drake_bridge.design import DESIGNS, get_design
 from drake_bridge.design.robustness import e95, p_stand
 from drake_bridge.design.stability import analyze_build
+from drake_bridge.errors import UsageError
 
 
 def design_report(name: str, n_sticks: int = 11, friction: float = 0.0, error_mm: float = 2.0,
@@ -16,16 +17,16 @@ def design_report(name: str, n_sticks: int = 11, friction: float = 0.0, error_mm
     from drake_bridge.design.files import is_design_file
 
     if name not in DESIGNS and not is_design_file(name):
-        raise ValueError(f"--design must be one of {', '.join(DESIGNS)}, got {name!r}")
+        raise UsageError(f"--design must be one of {', '.join(DESIGNS)}, got {name!r}")
     if n_sticks < 3 or n_sticks % 2 == 0:
-        raise ValueError(f"--sticks must be an odd number >= 3 (two mirrored towers and a top "
+        raise UsageError(f"--sticks must be an odd number >= 3 (two mirrored towers and a top "
                          f"stick), got {n_sticks}")
     if friction < 0 or not math.isfinite(friction):
-        raise ValueError(f"--friction must be >= 0, got {friction:g}")
+        raise UsageError(f"--friction must be >= 0, got {friction:g}")
     if error_mm < 0 or not math.isfinite(error_mm):
-        raise ValueError(f"--error-mm must be >= 0, got {error_mm:g}")
+        raise UsageError(f"--error-mm must be >= 0, got {error_mm:g}")
     if samples < 10:
-        raise ValueError(f"--samples must be >= 10, got {samples}")
+        raise UsageError(f"--samples must be >= 10, got {samples}")
     searched = None
     if name == "longest":
         from drake_bridge.design.longest import longest_design_cached

@@ -57,7 +57,7 @@ def p_stand(design: BridgeDesign, error_mm: float, friction: float = 0.0, sample
     stages=False: that the finished bridge stands). A sample with a stick that cannot go
     where it is put (a top stick between two sticks pushed closer than its length) falls."""
     if error_mm < 0:
-        raise ValueError(f"placement error must be >= 0 mm, got {error_mm:g}")
+        raise DesignError(f"placement error must be >= 0 mm, got {error_mm:g}")
     units = unit_errors(design, samples, seed) if units is None else units
 
     def stands(u) -> bool:

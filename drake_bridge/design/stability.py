@@ -22,7 +22,7 @@ import numpy as np
 from pydrake.solvers import ClpSolver, MathematicalProgram
 
 from drake_bridge.design.bridge import LEVEL_MM, STICK_MM, BridgeDesign, Placement
-from drake_bridge.errors import DesignError
+from drake_bridge.errors import DesignError, OverlapError
 
 TOUCH_TOL_MM = 1e-6   # end faces this close count as touching
 _HALF = STICK_MM / 2
@@ -79,8 +79,8 @@ def find_contacts(sticks: list[Placement], table=(-math.inf, math.inf)) -> list[
             elif t.level == s.level and j < i:
                 gap = abs(s.y_mm - t.y_mm) - STICK_MM
                 if gap < -TOUCH_TOL_MM:
-                    raise DesignError(f"sticks {j} and {i} overlap on level {s.level} "
-                                     f"({-gap:.3f} mm)")
+                    raise OverlapError(f"sticks {j} and {i} overlap on level {s.level} "
+                                       f"({-gap:.3f} mm)")
                 if gap <= TOUCH_TOL_MM:
                     left, right = (j, i) if t.y_mm < s.y_mm else (i, j)
                     face = (sticks[left].y_mm + sticks[right].y_mm) / 2

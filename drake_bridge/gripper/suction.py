@@ -70,11 +70,11 @@ class SuctionCup(LeafSystem):
         for index in self._sticks:
             body = plant.get_body(index)
             m = body.default_mass()
-            I = np.diag(body.default_rotational_inertia().CopyToFullMatrix3())
+            inertia = np.diag(body.default_rotational_inertia().CopyToFullMatrix3())
             omega2 = config.stiffness / m
             self._mass.append(m)
-            self._K_rot.append(I * omega2)
-            self._C_rot.append(2 * config.damping_ratio * np.sqrt(I * I * omega2))
+            self._K_rot.append(inertia * omega2)
+            self._C_rot.append(2 * config.damping_ratio * np.sqrt(inertia * inertia * omega2))
 
         initial = np.zeros(_STATE_SIZE)
         initial[_HELD] = NOT_HOLDING

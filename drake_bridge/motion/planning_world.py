@@ -23,6 +23,7 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_bridge import lab
+from drake_bridge.errors import InternalError
 from drake_bridge.paths import model_file
 from drake_bridge.station.world import add_lab
 
@@ -137,7 +138,7 @@ class PlanningWorld:
     def set(self, built, X_TS: RigidTransform):
         """The context with `built` sticks in place and the held stick at X_TS."""
         if len(built) > self.slots:
-            raise ValueError(f"{len(built)} built sticks, but the world has {self.slots} slots")
+            raise InternalError(f"{len(built)} built sticks, but the world has {self.slots} slots")
         self._set_body(0, X_TS)
         for k in range(self.slots):
             self._set_body(k + 1, _stick_transform(*built[k]) if k < len(built) else PARKED)

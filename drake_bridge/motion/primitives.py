@@ -21,6 +21,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_bridge import lab
+from drake_bridge.errors import InternalError
 from drake_bridge.kinematics import UR3Kinematics, top_down_pose
 from drake_bridge.motion.rotation import RotationSplit
 
@@ -38,7 +39,7 @@ CARRY_CLEARANCE = 0.010
 HELD_RADIUS = 0.5 * math.hypot(lab.STICK_LENGTH, lab.STICK_WIDTH)
 
 
-class PlanningError(RuntimeError):
+class PlanningError(InternalError):
     """A move cannot be planned (unreachable pose, branch change, failed timing)."""
 
 
@@ -249,7 +250,7 @@ def concatenate(pieces: list[PiecewisePolynomial]) -> PiecewisePolynomial:
     result = copy.deepcopy(pieces[0])
     for piece in pieces[1:]:
         if abs(piece.start_time() - result.end_time()) > 1e-9:
-            raise ValueError("trajectory pieces must follow each other")
+            raise InternalError("trajectory pieces must follow each other")
         result.ConcatenateInTime(piece)
     return result
 

@@ -27,12 +27,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from drake_bridge import lab
+from drake_bridge.errors import InternalError
 from drake_bridge.kinematics import UR3Kinematics, top_down_pose
 
 REPORT_BIAS_DEG = 45.0
 
 
-class RotationError(ValueError):
+class RotationError(InternalError):
     """No pick/place split fits the arm's joint limits (joint-6 window included)."""
 
 
@@ -88,13 +89,14 @@ def plan_rotation(kin: UR3Kinematics, pick_xyz, place_xyz, start_yaw_deg: float,
             tried.append((target, bias, pick_ok, place_ok))
     window = (math.degrees(kin.limits.lower[5]), math.degrees(kin.limits.upper[5]))
     report = tried[0]
+    split = rotation_split(start_yaw_deg, report[0], bias_deg, False)
     raise RotationError(
         f"no pick/place split turns the stick from {start_yaw_deg:.1f} to "
         f"{target_yaw_deg:.1f} deg within the joint limits (joint 6 in "
         f"[{window[0]:.0f}, {window[1]:.0f}] deg): with the report's bias of {bias_deg:g} deg "
-        f"the pick at cup yaw {rotation_split(start_yaw_deg, report[0], bias_deg, False).pick_yaw_deg:.1f} deg is "
+        f"the pick at cup yaw {split.pick_yaw_deg:.1f} deg is "
         f"{'reachable' if report[2] else 'out of reach'} and the place at "
-        f"{rotation_split(start_yaw_deg, report[0], bias_deg, False).place_yaw_deg:.1f} deg is "
+        f"{split.place_yaw_deg:.1f} deg is "
         f"{'reachable' if report[3] else 'out of reach'}; {len(tried)} splits tried")
 
 

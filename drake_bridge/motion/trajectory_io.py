@@ -17,7 +17,7 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_bridge.errors import DrakeBridgeError, excerpt
+from drake_bridge.errors import InputError, excerpt
 from drake_bridge.kinematics import JOINT_NAMES
 from drake_bridge.motion.primitives import PlannedMove, Waypoint
 from drake_bridge.outputs import write_text
@@ -53,7 +53,7 @@ def move_to_dict(move: PlannedMove) -> dict:
     }
 
 
-class MovesFileError(DrakeBridgeError):
+class MovesFileError(InputError):
     """A moves file whose numbers cannot be a UR3 trajectory; the message names the move and
     the field."""
 
@@ -123,8 +123,8 @@ def load_moves(path: str | Path) -> tuple[list[PlannedMove], dict]:
     """(moves, header) from a file written by save_moves."""
     data = json.loads(Path(path).read_text())
     if data.get("format") != FORMAT:
-        raise ValueError(f"{path}: not a drake_bridge moves file (format {data.get('format')!r})")
+        raise MovesFileError(f"{path}: not a drake_bridge moves file (format {data.get('format')!r})")
     if data.get("joint_names") != list(JOINT_NAMES):
-        raise ValueError(f"{path}: joint names {data.get('joint_names')} are not the UR3's")
+        raise MovesFileError(f"{path}: joint names {data.get('joint_names')} are not the UR3's")
     header = {k: v for k, v in data.items() if k != "moves"}
     return [move_from_dict(m) for m in data["moves"]], header

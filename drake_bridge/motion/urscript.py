@@ -25,7 +25,7 @@ import re
 
 import numpy as np
 
-from drake_bridge.errors import DrakeBridgeError
+from drake_bridge.errors import InputError
 
 CONTROLLER_RATE_HZ = 125.0   # the UR3 CB3's control loop (an e-Series runs 500)
 FORMATS = ("urscript", "csv")
@@ -38,7 +38,7 @@ MAX_SAMPLES = 1_000_000
 MAX_MOVES_BYTES = 100_000_000   # a moves file read for export (a build's is ~1 MB)
 
 
-class ExportError(DrakeBridgeError):
+class ExportError(InputError):
     """Bad export input (options, a moves file)."""
 
 

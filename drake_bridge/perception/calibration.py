@@ -28,7 +28,7 @@ import numpy as np
 
 from drake_bridge import lab
 from drake_bridge.camera_model import CameraModel, check_image_size
-from drake_bridge.errors import CalibrationError, DrakeBridgeError, excerpt
+from drake_bridge.errors import CalibrationError, InputError, excerpt
 from drake_bridge.jsonio import dumps
 from drake_bridge.outputs import write_text
 from drake_bridge.perception.detection import measure_blobs
@@ -72,7 +72,7 @@ class LabCalibration:
             bad("centre", f"must be a pixel (row, col) in 0..8192, got {self.centre!r}")
         try:
             check_image_size(self.image_size, "lab calibration")
-        except DrakeBridgeError as e:
+        except InputError as e:
             raise CalibrationError(str(e)) from None
 
     def back_project(self, pixels: np.ndarray, height: float) -> np.ndarray:
@@ -437,7 +437,7 @@ def load_calibration(path: str | Path) -> Calibration:
             camera = CameraModel(K, dist, X, size)
             _plausible_pinhole(K, dist, size)
         report = _report_from(data.get("report"), kind)
-    except DrakeBridgeError as e:
+    except InputError as e:
         raise CalibrationError(f"calibration file {path}: {e}") from None
     return Calibration(camera, report)
 

@@ -23,7 +23,7 @@ import cv2
 import numpy as np
 
 from drake_bridge import lab
-from drake_bridge.errors import DrakeBridgeError
+from drake_bridge.errors import InputError
 
 # OpenCV HSV (H in 0-180). The real lab saw purple at 125-145 and yellow at 22-45.
 HSV_RANGES = {
@@ -39,18 +39,18 @@ ROBUST_NEIGHBOUR_MM = (18.0, 32.0)
 
 
 def check_image(rgb, camera=None) -> None:
-    """DrakeBridgeError unless rgb is an H x W x 3 uint8 RGB image of the size the camera
+    """InputError unless rgb is an H x W x 3 uint8 RGB image of the size the camera
     was calibrated at."""
     if not isinstance(rgb, np.ndarray) or rgb.dtype != np.uint8 or rgb.ndim != 3 or \
             rgb.shape[2] != 3:
         what = (f"{rgb.dtype} array of shape {rgb.shape}" if isinstance(rgb, np.ndarray)
                 else type(rgb).__name__)
-        raise DrakeBridgeError(
+        raise InputError(
             f"image must be an H x W x 3 uint8 RGB array, got a {what} (an RGBA image: "
             "rgb[..., :3]; a cv2.imread image is BGR: cv2.cvtColor(img, cv2.COLOR_BGR2RGB))")
     size = getattr(camera, "image_size", None)
     if size is not None and (rgb.shape[1], rgb.shape[0]) != tuple(int(v) for v in size):
-        raise DrakeBridgeError(f"image is {rgb.shape[1]} x {rgb.shape[0]} px but the camera "
+        raise InputError(f"image is {rgb.shape[1]} x {rgb.shape[0]} px but the camera "
                                f"was calibrated at {size[0]} x {size[1]} px")
 
 
@@ -228,11 +228,11 @@ def _check_image(rgb) -> None:
     if not isinstance(rgb, np.ndarray):
         raise TypeError(f"rgb must be a numpy array (H x W x 3 uint8), got {type(rgb).__name__}")
     if rgb.dtype != np.uint8:
-        raise ValueError(f"rgb must be uint8, got {rgb.dtype}")
+        raise InputError(f"rgb must be uint8, got {rgb.dtype}")
     if rgb.ndim != 3 or rgb.shape[2] != 3:
-        raise ValueError(f"rgb must be H x W x 3, got shape {rgb.shape}")
+        raise InputError(f"rgb must be H x W x 3, got shape {rgb.shape}")
     if rgb.shape[0] == 0 or rgb.shape[1] == 0:
-        raise ValueError("rgb is an empty image")
+        raise InputError("rgb is an empty image")
 
 
 def _mm(a: Block, b: Block) -> float:
@@ -410,7 +410,7 @@ def detect_sticks(rgb: np.ndarray, camera, method: str = "robust",
     `robust` uses top-face centroids and fits; `lab` the whole blobs' centroids and the
     report's assembly. An image without sticks gives an empty list."""
     if method not in METHODS:
-        raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+        raise InputError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
     if not hasattr(camera, "back_project"):
         raise TypeError("camera must be a calibration (CameraModel, LabCalibration or one "
                         f"loaded with load_calibration), got {type(camera).__name__}")

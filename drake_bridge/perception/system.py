@@ -11,6 +11,7 @@ from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
 from drake_bridge import lab
+from drake_bridge.errors import InputError
 from drake_bridge.perception.detection import METHODS, DetectedStick, detect_sticks
 
 
@@ -52,9 +53,9 @@ class PerceptionSystem(LeafSystem):
                  markers_xy=None):
         super().__init__()
         if method not in METHODS:
-            raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+            raise InputError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
         if not rate_hz > 0:
-            raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
+            raise InputError(f"rate_hz must be > 0, got {rate_hz}")
         self._camera, self._top_z = camera, top_z
         self._calibration = calibration
         self._markers_xy = tuple(markers_xy) if markers_xy is not None else None

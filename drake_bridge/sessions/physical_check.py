@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from drake_bridge.design.bridge import STICK_MM, BridgeDesign, Placement
+from drake_bridge.errors import UsageError
 from drake_bridge.lab import STICK_HEIGHT
 from drake_bridge.scenario import Explicit, Scenario, StickPose, load_scenario
 from drake_bridge.station import resting_station
@@ -62,7 +63,7 @@ def simulate_placed(design: BridgeDesign, placements: list[Placement] | None = N
     """Spawn the sticks at the design's targets (or at `placements`) in `order` (see the
     module), simulate `seconds` more, measure how far each moved from its target."""
     if order not in ORDERS:
-        raise ValueError(f"spawn order {order!r}; allowed: {', '.join(ORDERS)}")
+        raise UsageError(f"spawn order {order!r}; allowed: {', '.join(ORDERS)}")
     placements = list(design.placements if placements is None else placements)
     targets = targets_of(design, placements)
     spawned = np.array([t[:3] for t in targets])

@@ -18,7 +18,6 @@ from drake_bridge.visualization import (
     write_png,
 )
 
-
 SNAPSHOT_FILES = ("camera.png", "replay.html")
 
 

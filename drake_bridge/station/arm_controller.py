@@ -9,6 +9,8 @@ from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem
 from pydrake.trajectories import PiecewisePolynomial, Trajectory
 
+from drake_bridge.errors import InputError
+
 
 def hold_trajectory(q, t_start: float = 0.0, t_end: float = 1.0) -> PiecewisePolynomial:
     """A trajectory that stays at q."""
@@ -42,7 +44,7 @@ class TrajectorySampler(LeafSystem):
         t_clamped = min(max(t, trajectory.start_time()), trajectory.end_time())
         q = trajectory.value(t_clamped).reshape(-1)
         if q.shape[0] != self._v_max.shape[0]:
-            raise ValueError(f"arm trajectory has {q.shape[0]} rows; the arm has "
+            raise InputError(f"arm trajectory has {q.shape[0]} rows; the arm has "
                              f"{self._v_max.shape[0]} joints")
         if trajectory.start_time() < t < trajectory.end_time():
             v = np.clip(trajectory.EvalDerivative(t, 1).reshape(-1), -self._v_max, self._v_max)

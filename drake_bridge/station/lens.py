@@ -3,8 +3,8 @@
 The renderer draws an ideal pinhole image a little larger than the output (so a barrel
 distortion does not pull in empty borders) and at SUPERSAMPLE times the resolution (the
 renderer does not anti-alias; a webcam's optics do); the stage averages it down, resamples
-it through the OpenCV lens model and adds Gaussian noise. The tilt of the real camera is applied to the render pose
-(`true_camera_pose`). Perception never reads these values: it calibrates.
+it through the OpenCV lens model and adds Gaussian noise. The tilt of the real camera is
+applied to the render pose (`true_camera_pose`). Perception never reads these values: it calibrates.
 """
 
 from __future__ import annotations

@@ -7,6 +7,7 @@ import math
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
+from drake_bridge.errors import InternalError
 from drake_bridge.station.world import LabModels
 
 
@@ -18,7 +19,7 @@ def place_sticks(plant, plant_context, models: LabModels, targets) -> None:
     """Set the first len(targets) sticks to (x, y, z, yaw rad) poses, at rest."""
     bodies = stick_bodies(plant, models)
     if len(targets) > len(bodies):
-        raise ValueError(f"{len(targets)} targets for {len(bodies)} sticks")
+        raise InternalError(f"{len(targets)} targets for {len(bodies)} sticks")
     for k, target in enumerate(targets):
         place_stick(plant, plant_context, models, k, target)
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import re
 
 from drake_bridge import lab
+from drake_bridge.errors import InternalError
 
 _SPHERE_R = 0.0005   # models/stick.sdf's corner spheres
 
@@ -26,7 +27,7 @@ _BOX = re.compile(r'(<collision name="box">\s*<geometry><box><size>)([^<]+)(</si
 def _box(text: str) -> re.Match:
     box = _BOX.search(text)
     if box is None:
-        raise ValueError("the stick model has no collision box named 'box'")
+        raise InternalError("the stick model has no collision box named 'box'")
     return box
 
 

@@ -18,6 +18,7 @@ import sys
 import time
 from dataclasses import dataclass, field, fields
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -78,6 +79,21 @@ class Matrix:
         return list(dict.fromkeys(out))
 
 
+class Job(NamedTuple):
+    """One trial to run: a cell's design built by its pipeline and loop for one seed, on a
+    scenario file (None: the default). Plain names and numbers only: it crosses process
+    and machine boundaries (the pool, Ray), and each worker builds its own diagram."""
+
+    cell: str
+    design: str
+    seed: int
+    scenario_path: str | None
+    perception: str
+    calibration: str
+    loop: str
+    disturbances: str
+
+
 def split_pipeline(text, where: str = "pipeline") -> tuple[str, str]:
     """'lab+full' -> ('lab', 'full'), each checked (a UsageError names the allowed ones)."""
     from drake_bridge.perception.calibration import KINDS
@@ -96,8 +112,8 @@ MAX_MATRIX_BYTES = 20_000
 
 def load_matrix(path) -> Matrix:
     """A matrix campaign file (YAML): its fields checked, each error a line naming it."""
-    from drake_bridge.task.build import LOOPS
     from drake_bridge.data_files import load_yaml
+    from drake_bridge.task.build import LOOPS
     path = Path(path)
     try:
         if path.is_dir():
@@ -167,7 +183,7 @@ def _where() -> dict:
     return {"host": socket.gethostname(), "ray_node": node}
 
 
-def _trial(args):
+def _trial(args: Job) -> dict:
     label, design, seed, scenario_path, method, calibration, loop, disturbances = args
     import dataclasses
 
@@ -439,7 +455,7 @@ def source_commit() -> str | None:
     return head.stdout.strip() + ("+modified" if dirty else "")
 
 
-def _crashed(job, why: str) -> dict:
+def _crashed(job: Job, why: str) -> dict:
     """The result of a trial that never finished: it raised, or its worker kept dying."""
     label, design, seed, _, method, calibration, loop, disturbances = job
     return {"cell": label, "design": design, "seed": seed, "perception": method,
@@ -543,16 +559,16 @@ def _run_campaign(trials, designs, workers, out_dir, scenario_path, first_seed, 
         BuildOptions(method=c.perception, calibration=c.calibration, loop=c.loop)  # bad: now
     designs = list(dict.fromkeys(c.design for c in cells))
     # Seed by seed across the cells: a matrix stopped part way has every cell's first seeds.
-    jobs = [(c.label(matrix), c.design, first_seed + k, scenario_path, c.perception,
-             c.calibration, c.loop, c.disturbances) for k in range(trials) for c in cells]
-    wanted = {(job[0], job[2]) for job in jobs}
+    jobs = [Job(c.label(matrix), c.design, first_seed + k, scenario_path, c.perception,
+                c.calibration, c.loop, c.disturbances) for k in range(trials) for c in cells]
+    wanted = {(job.cell, job.seed) for job in jobs}
     identity = _scenario_identity(scenario_path, method, calibration, loop, designs)
     if matrix:   # the pipeline is per cell: the cell names carry it
         identity.update(perception="matrix", calibration="matrix", loop="matrix",
                         cells=[c.label(True) for c in cells])
     results, runs = _previous(out_dir, resume, force, wanted, identity)
     have = {(_cell(r), r["seed"]) for r in results}
-    todo = [job for job in jobs if (job[0], job[2]) not in have]
+    todo = [job for job in jobs if (job.cell, job.seed) not in have]
     workers, note = worker_count(workers, max(1, len(todo)))
     if note:
         stream.write(f"campaign: {note}\n")

@@ -23,6 +23,7 @@ from pydrake.systems.framework import LeafSystem
 from drake_bridge import lab
 from drake_bridge.design.bridge import BridgeDesign, Placement
 from drake_bridge.design.stability import analyze, build_margin
+from drake_bridge.errors import OverlapError
 
 MOVE_LIMIT_MM = 2.0       # a standing bridge moves less than this in the settling window
 MATCH_XY = 0.02           # m: a stick this close to a placement's target is that placement
@@ -196,7 +197,7 @@ def measure_outcome(design: BridgeDesign, stick_poses: list[RigidTransform],
     try:
         achieved_margin = analyze(achieved, friction, binding=False).margin_mm if achieved \
             else math.nan
-    except ValueError:
+    except OverlapError:
         achieved_margin = math.nan  # sticks that overlap in the 2-D model: not a bridge
     return Outcome(stands, levels if placed_stand else 0, span, len(placed), len(targets),
                    max_move, fallen, placements, build_margin(design, friction),

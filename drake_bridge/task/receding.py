@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 from drake_bridge.design.bridge import STICK_MM, BridgeDesign, Placement
 from drake_bridge.design.stability import build_margin
+from drake_bridge.errors import OverlapError
 
 SHIFTS_MM = (0.0, -1.0, 1.0, -2.0, 2.0, -3.0, 3.0)  # smallest first
 REQUIRED_MARGIN_MM = 1.0  # what the camera's error (< 1 mm) can take away
@@ -91,7 +92,7 @@ def _remaining_margin(prefix, candidate, rest, friction) -> float:
     stages = [sticks[:k + 1] for k in range(len(prefix), len(sticks))]
     try:
         return build_margin(stages, friction)
-    except ValueError:  # the shift makes two sticks of a level overlap
+    except OverlapError:  # the shift makes two sticks of a level overlap
         return -math.inf
 
 
