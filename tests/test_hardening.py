@@ -876,3 +876,14 @@ def test_golden_folders_are_checked_before_the_minute_of_work(tmp_path):
     line = one_error_line(run_cli("golden", "--update", "--dir", "/proc/x"))
     assert "--dir /proc/x: cannot write there" in line
     assert time.perf_counter() - t0 < 30
+
+
+def test_a_snapshot_without_html_leaves_no_older_replay_beside_its_view(tmp_path,
+                                                                          allow_meshcat):
+    out = tmp_path / "snap"
+    result = run_cli("snapshot", "--out", str(out), "--html")
+    assert result.returncode == 0, result.stderr
+    assert (out / "replay.html").is_file()
+    result = run_cli("snapshot", "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["camera.png"]
