@@ -744,12 +744,19 @@ def test_a_design_file_with_a_stick_off_the_axis_is_refused(tmp_path):
 
 
 @pytest.mark.parametrize("value", ["", "relative/cache"])
-def test_an_empty_or_relative_cache_home_is_ignored(monkeypatch, value):
-    from drake_bridge.paths import cache_dir
-    monkeypatch.setenv("XDG_CACHE_HOME", value)
-    assert cache_dir() == Path.home() / ".cache" / "drake_bridge"
-    monkeypatch.setenv("XDG_CACHE_HOME", "/abs/cache")
-    assert cache_dir() == Path("/abs/cache/drake_bridge")
+def test_an_empty_or_relative_cache_home_is_ignored(tmp_path, value):
+    """The calibration cache goes to ~/.cache, never under the folder the command runs in
+    (an empty XDG_CACHE_HOME wrote it into ./drake_bridge, the package's source folder
+    from the repository root)."""
+    home, work = tmp_path / "home", tmp_path / "work"
+    work.mkdir()
+    result = subprocess.run([sys.executable, "-m", "drake_bridge.cli", "perceive",
+                             "--calibration", "lab", "--out", str(tmp_path / "out")],
+                            capture_output=True, text=True, cwd=work, timeout=300,
+                            env=dict(os.environ, XDG_CACHE_HOME=value, HOME=str(home)))
+    assert result.returncode == 0, result.stderr
+    assert list(work.iterdir()) == []
+    assert list((home / ".cache" / "drake_bridge").glob("calibration-*.json"))
 
 
 @pytest.mark.parametrize("name, content, message", [

@@ -497,13 +497,12 @@ def run_campaign(trials: int, designs: list[str], workers: int | None = None,
     SIGTERM stops every worker within seconds and keeps the finished trials. `cells` (a
     matrix: `Matrix.cells()`) replaces designs x (method, calibration, loop). `backend`:
     "pool" (local processes) or "ray" (a Ray cluster at `address`, or a local one)."""
-    import signal
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     with campaign_lock(out_dir):
         return _run_campaign(trials, designs, workers, out_dir, scenario_path, first_seed,
                              stream, resume, force, method, calibration, loop, cells,
-                             backend, address, signal)
+                             backend, address)
 
 
 class campaign_lock:
@@ -545,8 +544,10 @@ class campaign_lock:
 
 
 def _run_campaign(trials, designs, workers, out_dir, scenario_path, first_seed, stream,
-                  resume, force, method, calibration, loop, cells, backend, address,
-                  signal) -> dict:
+                  resume, force, method, calibration, loop, cells, backend, address) -> dict:
+    """run_campaign's work, with the folder's lock held."""
+    import signal
+
     from drake_bridge.task.build import BuildOptions
     if backend not in BACKENDS:
         raise UsageError(f"--backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
