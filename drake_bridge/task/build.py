@@ -501,7 +501,7 @@ def build(scenario: Scenario | str | None = None, design: BridgeDesign | str = "
           options: BuildOptions | None = None, progress=None) -> BuildReport:
     """Build a bridge: `scenario` a Scenario, a YAML path or None (the default scenario);
     `design` a BridgeDesign or 'lab' | 'harmonic' | 'optimal'; `seed` a seeded random
-    layout and lens noise (see drake_bridge.perception.job.with_seed)."""
+    layout and lens noise (see drake_bridge.sessions.perceive.with_seed)."""
     from drake_bridge.scenario import load_scenario
 
     if not isinstance(scenario, Scenario):
