@@ -42,7 +42,7 @@ def run(backend: str, workers: int, trials: int, design: str, out: Path) -> dict
         start_s = time.perf_counter() - t0
     try:
         t0 = time.perf_counter()
-        data = run_campaign(trials, [design], workers, out / f"{backend}{workers}",
+        data = run_campaign(trials, [design], workers=workers, out_dir=out / f"{backend}{workers}",
                             stream=io.StringIO(), backend="pool" if backend == "pool" else "ray",
                             address=cluster.address if cluster else None, force=True)
         wall = time.perf_counter() - t0

@@ -327,7 +327,8 @@ def _build(args) -> int:
     def progress(line: str) -> None:
         print(f"build [{time.perf_counter() - t0:5.0f} s wall] {line}", flush=True)
 
-    report = run_build(scenario, design, args.seed, options, args.out, args.html, progress)
+    report = run_build(scenario, design, args.seed, options=options, out_dir=args.out,
+                       html=args.html, progress=progress)
     print(f"build: {report.outcome_line()}")
     if args.out:
         print(f"build: wrote {', '.join(sorted(report.files.values()))}")
@@ -380,8 +381,9 @@ def _campaign(args) -> int:
     backend = _one_of(args.backend, BACKENDS, "--backend")
     if args.address is not None and backend != "ray":
         raise UsageError("--address is for --backend ray (the Ray cluster to run on)")
-    data = run_campaign(trials, designs, args.workers, args.out, args.scenario,
-                        first_seed, resume=args.resume, force=args.force,
+    data = run_campaign(trials, designs, workers=args.workers, out_dir=args.out,
+                        scenario_path=args.scenario, first_seed=first_seed,
+                        resume=args.resume, force=args.force,
                         method=method, calibration=calibration, loop=loop, cells=cells,
                         backend=backend, address=args.address)
     jobs = trials * (len(cells) if cells else len(designs))

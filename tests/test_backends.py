@@ -110,9 +110,9 @@ def test_ray_missing_is_one_line_saying_how_to_install_it(tmp_path, monkeypatch)
 
     monkeypatch.setattr(campaign, "ray_available", lambda: False)
     with pytest.raises(UsageError, match=r"pip install 'drake_bridge\[ray\]'"):
-        campaign.run_campaign(1, ["lab"], 1, tmp_path, backend="ray")
+        campaign.run_campaign(1, ["lab"], workers=1, out_dir=tmp_path, backend="ray")
     with pytest.raises(UsageError, match="--backend must be one of pool, ray"):
-        campaign.run_campaign(1, ["lab"], 1, tmp_path, backend="spark")
+        campaign.run_campaign(1, ["lab"], workers=1, out_dir=tmp_path, backend="spark")
 
 
 THREE_STICKS = "name: three\nplacements:\n  - {level: 1, y_mm: 40}\n  - {level: 1, y_mm: -40}\n" \
@@ -130,7 +130,7 @@ def test_ray_and_the_pool_give_the_same_outcome_per_seed(tmp_path, local_ray):
     design.write_text(THREE_STICKS)
     runs = {}
     for backend in ("pool", "ray"):
-        data = run_campaign(4, [str(design)], 2, tmp_path / backend, stream=io.StringIO(),
+        data = run_campaign(4, [str(design)], workers=2, out_dir=tmp_path / backend, stream=io.StringIO(),
                             backend=backend)
         assert data["complete"] and data["trials_done"] == 4
         runs[backend] = {t["seed"]: (t["stands"], t["levels"], round(t["span_mm"], 6),

@@ -40,7 +40,7 @@ def test_a_campaign_keeps_every_finished_trial_and_resumes(tmp_path, monkeypatch
     from drake_bridge.task import campaign
 
     monkeypatch.setattr(campaign, "_trial", first_run)  # (the workers are forked)
-    data = campaign.run_campaign(3, ["lab"], 1, tmp_path, stream=io.StringIO())
+    data = campaign.run_campaign(3, ["lab"], workers=1, out_dir=tmp_path, stream=io.StringIO())
     assert data["complete"] and data["trials_done"] == 3
     assert data["designs"]["lab"]["failures"] == {"fell": {"count": 1, "seeds": [1]}}
     assert (tmp_path / "campaign.png").is_file()
@@ -49,7 +49,7 @@ def test_a_campaign_keeps_every_finished_trial_and_resumes(tmp_path, monkeypatch
     saved["trials"] = saved["trials"][:2]
     (tmp_path / "campaign.json").write_text(json.dumps(saved))
     monkeypatch.setattr(campaign, "_trial", second_run)
-    data = campaign.run_campaign(3, ["lab"], 1, tmp_path, stream=io.StringIO(), resume=True)
+    data = campaign.run_campaign(3, ["lab"], workers=1, out_dir=tmp_path, stream=io.StringIO(), resume=True)
     assert data["complete"] and [t.get("run") for t in data["trials"]] == [None, None, "second"]
     on_disk = json.loads((tmp_path / "campaign.json").read_text())
     assert on_disk["complete"] and on_disk["trials_done"] == 3
@@ -89,7 +89,7 @@ def test_a_matrix_campaign_runs_every_cell_for_the_same_seeds(tmp_path, monkeypa
     monkeypatch.setattr(campaign, "_trial", matrix_run)
     monkeypatch.setattr("drake_bridge.sessions.calibration.calibration_for",
                         lambda scenario, kind: full_calibration)
-    data = campaign.run_campaign(m.trials, [], 1, tmp_path / "out", stream=io.StringIO(),
+    data = campaign.run_campaign(m.trials, [], workers=1, out_dir=tmp_path / "out", stream=io.StringIO(),
                                  cells=m.cells())
     assert data["complete"] and data["trials_done"] == 10
     assert sorted(data["designs"]) == ["lab lab+lab closed", "lab lab+lab open",
@@ -104,7 +104,7 @@ def test_a_matrix_campaign_runs_every_cell_for_the_same_seeds(tmp_path, monkeypa
 
     from drake_bridge.errors import UsageError
     with pytest.raises(UsageError, match="--resume"):
-        campaign.run_campaign(2, ["lab"], 1, tmp_path / "out", stream=io.StringIO(),
+        campaign.run_campaign(2, ["lab"], workers=1, out_dir=tmp_path / "out", stream=io.StringIO(),
                               resume=True)
 
 

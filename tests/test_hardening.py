@@ -591,7 +591,7 @@ def test_a_crashed_trial_is_kept_readable_and_run_again_on_resume(tmp_path, monk
     assert strict_json((tmp_path / "campaign.json").read_text())["trials"][2]["wall_time_s"] \
         is None
     monkeypatch.setattr(campaign, "_trial", rerun)
-    data = campaign.run_campaign(2, ["lab"], 1, tmp_path, stream=io.StringIO(), resume=True)
+    data = campaign.run_campaign(2, ["lab"], workers=1, out_dir=tmp_path, stream=io.StringIO(), resume=True)
     assert data["trials_done"] == 2 and data["complete"]
     assert [(t["seed"], t.get("run"), t["failure"]) for t in data["trials"]] == \
         [(0, None, ""), (1, "again", "")]
@@ -618,10 +618,10 @@ def test_resume_refuses_a_design_file_edited_since(tmp_path, monkeypatch, full_c
     design.write_text(json.dumps({"placements": [{"level": p.level, "y_mm": p.y_mm}
                                                  for p in lab.placements]}))
     monkeypatch.setattr(campaign, "_trial", rerun)
-    campaign.run_campaign(1, [str(design)], 1, tmp_path / "c", stream=io.StringIO())
+    campaign.run_campaign(1, [str(design)], workers=1, out_dir=tmp_path / "c", stream=io.StringIO())
     design.write_text(design.read_text().replace('"y_mm": 0.0', '"y_mm": 1.0'))
     with pytest.raises(UsageError, match=r"was run on design file .*mine.yaml as it was then"):
-        campaign.run_campaign(2, [str(design)], 1, tmp_path / "c", stream=io.StringIO(),
+        campaign.run_campaign(2, [str(design)], workers=1, out_dir=tmp_path / "c", stream=io.StringIO(),
                               resume=True)
 
 

@@ -366,7 +366,7 @@ def check_sticks_for(scenario: Scenario, design: BridgeDesign, progress=None) ->
 
 
 def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int | None = None,
-              options: BuildOptions | None = None, out_dir: str | Path | None = None,
+              *, options: BuildOptions | None = None, out_dir: str | Path | None = None,
               html: bool = False, progress=None) -> BuildReport:
     """Run the whole build in one simulation; write the report (and figures) to out_dir."""
     wall0 = time.perf_counter()
@@ -497,7 +497,7 @@ def _pose(p):
 
 
 def build(scenario: Scenario | str | None = None, design: BridgeDesign | str = "lab",
-          seed: int | None = None, out_dir: str | Path | None = None, html: bool = False,
+          seed: int | None = None, *, out_dir: str | Path | None = None, html: bool = False,
           options: BuildOptions | None = None, progress=None) -> BuildReport:
     """Build a bridge: `scenario` a Scenario, a YAML path or None (the default scenario);
     `design` a BridgeDesign or 'lab' | 'harmonic' | 'optimal'; `seed` a seeded random
@@ -511,4 +511,5 @@ def build(scenario: Scenario | str | None = None, design: BridgeDesign | str = "
         scenario = with_seed(scenario, seed)
     if html and out_dir is None:
         raise UsageError("html=True needs an out_dir to write replay.html to")
-    return run_build(scenario, design, seed, options, out_dir, html, progress)
+    return run_build(scenario, design, seed, options=options, out_dir=out_dir, html=html,
+                     progress=progress)

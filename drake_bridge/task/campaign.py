@@ -485,7 +485,7 @@ def worker_count(requested: int | None, jobs: int) -> tuple[int, str]:
     return n, note
 
 
-def run_campaign(trials: int, designs: list[str], workers: int | None = None,
+def run_campaign(trials: int, designs: list[str], *, workers: int | None = None,
                  out_dir: str | Path = "out/campaign", scenario_path: str | None = None,
                  first_seed: int = 0, stream=sys.stdout, resume: bool = False,
                  force: bool = False, method: str = "robust",
