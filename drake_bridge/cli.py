@@ -239,6 +239,7 @@ def _export(args) -> int:
         FORMATS,
         MAX_MOVES_BYTES,
         ExportError,
+        check_rate,
         check_samples,
         csv_text,
         timeline,
@@ -276,9 +277,7 @@ def _export(args) -> int:
             return False
 
     out = check_out_file(args.out, "--out", args.force, ours=ours, protect=[args.moves])
-    _bounded(args.rate_hz, 1.0, 1000.0, "--rate-hz", " Hz")
-    if not 0.0 < args.speed_scale <= 1.0:
-        raise UsageError(f"--speed-scale must be in (0, 1], got {args.speed_scale:g}")
+    check_rate(args.rate_hz, args.speed_scale)   # the options' own errors, unprefixed
     try:
         times, q, suction = timeline(moves, args.rate_hz, args.speed_scale)
         check_samples(moves, times, q, args.rate_hz)

@@ -12,6 +12,7 @@ refusal is the caller's error class (an InputError), one line that starts with
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import yaml
 
@@ -19,6 +20,30 @@ from drake_bridge.errors import InputError
 
 MAX_VALUES = 20000            # scalars and collections after alias expansion
 MAX_DEPTH = 20                # nesting levels (the deepest schema, the scenario's, has 5)
+
+
+def read_text(path, what: str, error=InputError, *, max_bytes: int, size: str,
+              typical: str) -> str:
+    """The text of a small input file: UTF-8 without NUL bytes, at most `max_bytes` (read no
+    further, so a device file or a fifo cannot hand over gigabytes); `error` naming `what`
+    otherwise ("is a folder", "cannot read", "is larger than `size` (`typical`)")."""
+    path = Path(path)
+    try:
+        if path.is_dir():
+            raise error(f"{what} is a folder")
+        with open(path, "rb") as f:
+            raw = f.read(max_bytes + 1)
+    except OSError as e:
+        raise error(f"cannot read {what}: {e.strerror or e}") from None
+    if len(raw) > max_bytes:
+        raise error(f"{what} is larger than {size} ({typical})")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise error(f"{what} is not UTF-8 text (byte {e.start})") from None
+    if "\x00" in text:
+        raise error(f"{what} is not text (it holds NUL bytes)")
+    return text
 
 
 def _node_size(node, error, what: str, depth: int = 0, memo=None) -> int:

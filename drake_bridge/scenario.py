@@ -29,7 +29,7 @@ from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
 from drake_bridge import lab
-from drake_bridge.data_files import load_yaml
+from drake_bridge.data_files import load_yaml, read_text
 from drake_bridge.errors import ScenarioError, excerpt
 
 # Bounds on what a scenario file may make the loader do (a small file must not expand
@@ -456,22 +456,8 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
     MAX_FILE_BYTES, UTF-8 text."""
     from drake_bridge.paths import default_scenario_file
     path = Path(path) if path is not None else Path(default_scenario_file())
-    try:
-        if path.is_dir():
-            raise ScenarioError(f"scenario file {path} is a folder")
-        with open(path, "rb") as f:
-            raw = f.read(MAX_FILE_BYTES + 1)
-    except OSError as e:
-        raise ScenarioError(f"cannot read scenario file {path}: {e.strerror}") from None
-    if len(raw) > MAX_FILE_BYTES:
-        raise ScenarioError(f"scenario file {path} is larger than {MAX_FILE_BYTES // 1024} KiB "
-                            "(a scenario is a few KB of YAML)")
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as e:
-        raise ScenarioError(f"scenario file {path} is not UTF-8 text (byte {e.start})") from None
-    if "\x00" in text:
-        raise ScenarioError(f"scenario file {path} is not text (it holds NUL bytes)")
+    text = read_text(path, f"scenario file {path}", ScenarioError, max_bytes=MAX_FILE_BYTES,
+                     size=f"{MAX_FILE_BYTES // 1024} KiB", typical="a scenario is a few KB of YAML")
     return load_scenario_text(text)
 
 

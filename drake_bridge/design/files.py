@@ -21,7 +21,7 @@ from pathlib import Path
 import yaml
 
 from drake_bridge import lab
-from drake_bridge.data_files import load_json, load_yaml
+from drake_bridge.data_files import load_json, load_yaml, read_text
 from drake_bridge.design.bridge import BridgeDesign, Placement
 from drake_bridge.design.stability import analyze
 from drake_bridge.errors import DesignError
@@ -123,15 +123,9 @@ def check_stages(design: BridgeDesign, where: str) -> None:
 def load_design_file(path) -> BridgeDesign:
     """The design in a YAML or JSON file (DesignError naming the file and the field)."""
     path = Path(path)
-    try:
-        if path.stat().st_size > MAX_FILE_BYTES:
-            raise DesignError(f"design file {path}: larger than {MAX_FILE_BYTES} bytes")
-        text = path.read_text(encoding="utf-8")
-    except OSError as e:
-        raise DesignError(f"cannot read design file {path}: {e.strerror or e}") from None
-    except UnicodeDecodeError:
-        raise DesignError(f"design file {path}: not UTF-8 text") from None
     what = f"design file {path}"
+    text = read_text(path, what, DesignError, max_bytes=MAX_FILE_BYTES,
+                     size=f"{MAX_FILE_BYTES // 1024} KiB", typical="a design is a few hundred bytes")
     try:
         aliases = path.suffix.lower() != ".json" and any(isinstance(t, yaml.AliasToken)
                                                          for t in yaml.scan(text))

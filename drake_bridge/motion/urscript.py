@@ -42,15 +42,21 @@ class ExportError(InputError):
     """Bad export input (options, a moves file)."""
 
 
+def check_rate(rate_hz: float, speed_scale: float) -> None:
+    """ExportError naming the option unless the rate is in [1, 1000] Hz and the speed scale
+    in (0, 1] (NaN is neither)."""
+    if not 1.0 <= rate_hz <= 1000.0:
+        raise ExportError(f"--rate-hz must be in [1, 1000] Hz, got {rate_hz:g}")
+    if not 0.0 < speed_scale <= 1.0:
+        raise ExportError(f"--speed-scale must be in (0, 1], got {speed_scale:g}")
+
+
 def timeline(moves, rate_hz: float = CONTROLLER_RATE_HZ, speed_scale: float = 1.0):
     """(plan times (N,), joint angles (N, 6), suction on (N,)) of the moves sampled every
     speed_scale / rate_hz s of plan time (1 / rate_hz s of the robot's)."""
     if not moves:
         raise ExportError("no moves to export")
-    if not 1.0 <= rate_hz <= 1000.0:
-        raise ExportError(f"--rate-hz must be in [1, 1000] Hz, got {rate_hz:g}")
-    if not 0.0 < speed_scale <= 1.0:
-        raise ExportError(f"--speed-scale must be in (0, 1], got {speed_scale:g}")
+    check_rate(rate_hz, speed_scale)
     moves = sorted(moves, key=lambda m: m.trajectory.start_time())
     t0, t1 = moves[0].trajectory.start_time(), max(m.trajectory.end_time() for m in moves)
     step = speed_scale / rate_hz

@@ -392,19 +392,12 @@ def load_calibration(path: str | Path) -> Calibration:
     fields and no others, numbers that are numbers, a proper and plausible K, a rigid pose
     of a camera above the table looking at it, plausible scales); CalibrationError naming
     the file and field."""
-    from drake_bridge.data_files import load_json
+    from drake_bridge.data_files import load_json, read_text
 
     path = Path(path)
-    try:
-        if path.is_dir():
-            raise CalibrationError(f"calibration file {path} is a folder")
-        with open(path, "rb") as f:
-            text = f.read(MAX_FILE_BYTES + 1)
-    except OSError as e:
-        raise CalibrationError(f"cannot read calibration file {path}: {e.strerror}") from None
-    if len(text) > MAX_FILE_BYTES:
-        raise CalibrationError(f"calibration file {path} is larger than "
-                               f"{MAX_FILE_BYTES // 1000} kB (one is about 1 kB)")
+    text = read_text(path, f"calibration file {path}", CalibrationError,
+                     max_bytes=MAX_FILE_BYTES, size=f"{MAX_FILE_BYTES // 1000} kB",
+                     typical="one is about 1 kB")
     data = load_json(text, f"calibration file {path}", CalibrationError)
     if not isinstance(data, dict):
         raise CalibrationError(f"calibration file {path} must be a JSON object (kind, and the "

@@ -317,7 +317,7 @@ class BuildReport:
 SITE_CLEARANCE = 0.010
 
 
-def bridge_site(design: BridgeDesign) -> list[tuple[float, float, float, float]]:
+def footprint_boxes(design: BridgeDesign) -> list[tuple[float, float, float, float]]:
     """The boxes (x_min, x_max, y_min, y_max) of the design's sticks' footprints on the
     table, each SITE_CLEARANCE larger on every side."""
     boxes = []
@@ -347,7 +347,7 @@ def check_sticks_for(scenario: Scenario, design: BridgeDesign, progress=None) ->
         raise DesignError(f"the {design.name} design's placement {i + 1} (level "
                           f"{design.placements[i].level}) at ({x:.3f}, {y:.3f}) m is out "
                           "of the arm's top-down reach")
-    site = bridge_site(design)
+    site = footprint_boxes(design)
     for i, pose in enumerate(poses):
         corners = stick_corners(pose.x, pose.y, math.radians(pose.yaw_deg))
         if any(overlaps_box(corners, box) for box in site):

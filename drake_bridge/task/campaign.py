@@ -112,22 +112,11 @@ MAX_MATRIX_BYTES = 20_000
 
 def load_matrix(path) -> Matrix:
     """A matrix campaign file (YAML): its fields checked, each error a line naming it."""
-    from drake_bridge.data_files import load_yaml
+    from drake_bridge.data_files import load_yaml, read_text
     from drake_bridge.task.build import LOOPS
     path = Path(path)
-    try:
-        if path.is_dir():
-            raise UsageError(f"--matrix {path} is a folder; give a YAML file")
-        with open(path, "rb") as f:
-            raw = f.read(MAX_MATRIX_BYTES + 1)
-        if len(raw) > MAX_MATRIX_BYTES:
-            raise UsageError(f"--matrix {path}: larger than {MAX_MATRIX_BYTES} bytes; a "
-                             "matrix file is a few hundred")
-        text = raw.decode("utf-8")
-    except OSError as e:
-        raise UsageError(f"--matrix {path}: cannot read it ({e.strerror})") from None
-    except UnicodeDecodeError as e:
-        raise UsageError(f"--matrix {path}: not UTF-8 text (byte {e.start})") from None
+    text = read_text(path, f"--matrix {path}", UsageError, max_bytes=MAX_MATRIX_BYTES,
+                     size=f"{MAX_MATRIX_BYTES} bytes", typical="a matrix file is a few hundred")
     data = load_yaml(text, f"--matrix {path}", UsageError)
     if not isinstance(data, dict):
         raise UsageError(f"--matrix {path}: must be a mapping of "

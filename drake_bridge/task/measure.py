@@ -41,9 +41,10 @@ def measure_last(ctx: PlanningContext, s: TaskState, detections: Detections,
         ref = tuple(np.add(ref, _regrasp_offset(s)))
     top_z = z + lab.STICK_HEIGHT / 2
     gate = ctx.cfg.release_gate()
+    view = ctx.view
     best, nearest = None, math.inf
     for d in detections.sticks:
-        p = at_height(ctx.view, d, top_z)
+        p = at_height(view, d, top_z)
         dist = math.hypot(p[0] - ref[0], p[1] - ref[1])
         if not math.isfinite(dist):
             continue
@@ -64,8 +65,8 @@ def measure_last(ctx: PlanningContext, s: TaskState, detections: Detections,
             best = (dist, p, yaw)
     if best is None:
         below = [d for d in detections.sticks if d.resolved and
-                 math.dist(at_height(ctx.view, d, top_z), (x, y)) < 0.03 and
-                 built_seen(ctx.view, d, s.built) < BUILT_SEEN]
+                 math.dist(at_height(view, d, top_z), (x, y)) < 0.03 and
+                 built_seen(view, d, s.built) < BUILT_SEEN]
         if below and c.placement not in s.fell_retried:
             s = ctx.event(s, t, "placement_fell",
                             f"placement {c.placement + 1}: no stick seen within "
@@ -76,7 +77,7 @@ def measure_last(ctx: PlanningContext, s: TaskState, detections: Detections,
             return dataclasses.replace(s, records=s.records[:-1], cycle=None,
                                        fell_retried=s.fell_retried + (c.placement,))
         unresolved = [d.reason for d in detections.sticks if not d.resolved and
-                      math.dist(at_height(ctx.view, d, top_z), (x, y)) < 0.03]
+                      math.dist(at_height(view, d, top_z), (x, y)) < 0.03]
         s = ctx.event(s, t, "placement_not_seen",
                         f"placement {c.placement + 1}: no stick seen within "
                         f"{1000 * gate:.0f} mm of where it was released "
@@ -116,7 +117,8 @@ def _seen_again(ctx: PlanningContext, d, s: TaskState) -> bool:
     off), and only its repeatability tells it from a new stick landed on it: a pipeline
     whose sticks land 5-15 mm from their release (the lab's) puts a new stick a couple of
     millimetres from where the one below was seen, in towers planned nearly vertical."""
+    view = ctx.view
     for m in s.built:
-        if uncovered(m, s.built) and seen_off(ctx.view, d, m) < SEEN_AGAIN:
+        if uncovered(m, s.built) and seen_off(view, d, m) < SEEN_AGAIN:
             return True
     return False
