@@ -18,14 +18,22 @@ import time
 import traceback
 
 from drake_bridge.errors import InputError, UsageError
-from drake_bridge.layout import stick_poses
+from drake_bridge.layout import load_scenario_with_layout, stick_poses
+from drake_bridge.options import (
+    Backend,
+    CalibrationKind,
+    ExportFormat,
+    Loop,
+    PerceptionMethod,
+    Regrasp,
+    values,
+)
 from drake_bridge.outputs import (
     check_out_file,
     prepare_out_dir,
     remove_empty_created,
     write_text,
 )
-from drake_bridge.scenario import load_scenario as _load_data
 
 EXIT_FAILED = 1
 EXIT_USAGE = 2
@@ -56,7 +64,7 @@ def _bounded(value, lo, hi, option: str, unit: str = "") -> None:
 def _snapshot(args) -> int:
     from drake_bridge.sessions.snapshot import run_snapshot
 
-    scenario = load_scenario(args.scenario)
+    scenario = load_scenario_with_layout(args.scenario)
     prepare_out_dir(args.out)
     result = run_snapshot(scenario, args.out, html=args.html)
     print(f"snapshot: wrote {result.camera_png}"
@@ -99,42 +107,16 @@ def _design(args) -> int:
         plot_side_view(analysis.final, plot,
                        f"{report['design']}: span {report['span_mm']:.1f} mm, margin "
                        f"{report['margin_mm']:.2f} mm (binding contacts in red)")
-    report["robot"] = _placeable(analysis.design)
     from drake_bridge.jsonio import dumps
-    print(dumps(report) if args.json else format_report(report) + "\n" +
-          _format_placeable(report["robot"]))
+    from drake_bridge.motion.reachability import placeability
+    from drake_bridge.robot import robot_kinematics
+    robot = placeability(robot_kinematics(load_scenario_with_layout(None)), analysis.design)
+    report["robot"] = robot.to_json()
+    print(dumps(report) if args.json else
+          format_report(report) + "\n" + f"robot   {robot.describe()}")
     if plot and not args.json:
         print(f"plot    {plot}")
     return 0
-
-
-def _placeable(design) -> dict:
-    """Whether the default scenario's arm places every stick of the design: top-down reach
-    at each target, and the side a stick placed against a neighbour slides in from."""
-    from drake_bridge import lab
-    from drake_bridge.motion.reachability import unreachable_placements
-    from drake_bridge.motion.slide_in import slide_in_side
-    from drake_bridge.robot import robot_kinematics
-    from drake_bridge.scenario import load_scenario
-
-    kin = robot_kinematics(load_scenario(None))
-    out_of_reach = [i + 1 for i in unreachable_placements(kin, design)]
-    slide_ins = []
-    for i, p in enumerate(design.placements):
-        touching = [q for q in design.placements[:i] if q.level >= p.level and
-                    abs(abs(q.y_mm - p.y_mm) - 1000 * lab.STICK_LENGTH) < 1.0]
-        if touching:
-            slide_ins.append({"stick": i + 1, "from": "+y" if slide_in_side(design, i) > 0
-                              else "-y"})
-    return {"out_of_reach": out_of_reach, "slide_in": slide_ins}
-
-
-def _format_placeable(robot: dict) -> str:
-    reach = ("every placement in the arm's top-down reach" if not robot["out_of_reach"] else
-             "OUT OF REACH: sticks " + ", ".join(map(str, robot["out_of_reach"])))
-    slides = "; ".join(f"stick {s['stick']} slides in from {s['from']} (it is placed against "
-                       "a neighbour)" for s in robot["slide_in"])
-    return f"robot   {reach}" + (f"; {slides}" if slides else "")
 
 
 def _golden(args) -> int:
@@ -190,8 +172,6 @@ def _golden(args) -> int:
 def _perceive(args) -> int:
     from drake_bridge.sessions.perceive import run_perceive
 
-    _perception_method(args.method)
-    _calibration_kind(args.calibration)
     scenario = _scenario_of(args)
     prepare_out_dir(args.out)
     r = run_perceive(scenario, args.out, args.method, args.calibration, args.calibration_file)
@@ -210,8 +190,8 @@ def _calibrate(args) -> int:
     )
     from drake_bridge.sessions.calibration import calibrate
 
-    kind = _calibration_kind(args.calibration)
-    scenario = load_scenario(args.scenario)
+    kind = args.calibration
+    scenario = load_scenario_with_layout(args.scenario)
     out = check_out_file(args.out, "--out", args.force, ours=is_calibration_file,
                          protect=[args.scenario])
     result = calibrate(scenario, kind)
@@ -236,7 +216,6 @@ def _export(args) -> int:
 
     from drake_bridge.motion.trajectory_io import FORMAT, MovesFileError, move_from_dict
     from drake_bridge.motion.urscript import (
-        FORMATS,
         MAX_MOVES_BYTES,
         ExportError,
         check_rate,
@@ -246,7 +225,7 @@ def _export(args) -> int:
         urscript,
     )
 
-    fmt = _one_of(args.format, FORMATS, "--format")
+    fmt = args.format
     path = Path(args.moves)
     try:
         if path.stat().st_size > MAX_MOVES_BYTES:
@@ -309,13 +288,11 @@ def _design_name(name: str) -> str:
 
 
 def _build(args) -> int:
-    from drake_bridge.task.build import REGRASP, BuildOptions, run_build
+    from drake_bridge.task.build import BuildOptions, run_build
 
     design = _design_name(args.design)
-    options = BuildOptions(method=_perception_method(args.method),
-                           calibration=_calibration_kind(args.calibration), loop=_loop(args.loop),
-                           design_error_mm=args.design_error_mm,
-                           regrasp=_one_of(args.regrasp, REGRASP, "--regrasp"))
+    options = BuildOptions(method=args.method, calibration=args.calibration, loop=args.loop,
+                           design_error_mm=args.design_error_mm, regrasp=args.regrasp)
     if args.html and not args.out:
         raise UsageError("--html needs --out (the folder replay.html is written to)")
     scenario = _scenario_of(args)
@@ -336,16 +313,10 @@ def _build(args) -> int:
 
 
 def _campaign(args) -> int:
-    from drake_bridge.task.backends import BACKENDS
-    from drake_bridge.task.campaign import (
-        Cell,
-        Matrix,
-        load_matrix,
-        run_campaign,
-        split_pipeline,
-    )
+    from drake_bridge.options import split_pipeline
+    from drake_bridge.task.campaign import Cell, Matrix, load_matrix, run_campaign
 
-    loops = [_loop(x) for x in args.loop or ["closed"]]
+    loops = args.loop or ["closed"]
     pipelines = [split_pipeline(p, "--pipeline") for p in args.pipeline or []]
     if args.matrix is not None:
         if args.pipeline or args.loop or args.design:
@@ -357,7 +328,7 @@ def _campaign(args) -> int:
     elif pipelines or len(loops) > 1:
         m = Matrix(designs=[_design_name(d) for d in args.design or ["lab"]],
                    pipelines=[f"{a}+{b}" for a, b in pipelines] or
-                   [f"{_perception_method(args.method)}+{_calibration_kind(args.calibration)}"],
+                   [f"{args.method}+{args.calibration}"],
                    loops=loops)
     else:
         m = None
@@ -367,17 +338,15 @@ def _campaign(args) -> int:
     first_seed = m.first_seed if args.matrix and args.first_seed is None else \
         (args.first_seed or 0)
     designs = list(dict.fromkeys(_design_name(d) for d in (args.design or ["lab"])))
-    method = _perception_method(args.method)
-    calibration = _calibration_kind(args.calibration)
-    loop = loops[0]
+    method, calibration, loop = args.method, args.calibration, loops[0]
     _bounded(trials, 1, MAX_TRIALS, "--trials")
     _bounded(first_seed, 0, MAX_SEED - trials + 1, "--first-seed")
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
-    load_scenario(args.scenario)  # a bad scenario is reported before any worker starts
+    load_scenario_with_layout(args.scenario)  # a bad scenario is reported before any worker starts
     prepare_out_dir(args.out)
     cells: list[Cell] | None = m.cells() if m is not None else None
-    backend = _one_of(args.backend, BACKENDS, "--backend")
+    backend = args.backend
     if args.address is not None and backend != "ray":
         raise UsageError("--address is for --backend ray (the Ray cluster to run on)")
     data = run_campaign(trials, designs, workers=args.workers, out_dir=args.out,
@@ -399,14 +368,6 @@ def _campaign(args) -> int:
     return 0
 
 
-def load_scenario(path):
-    """The scenario of a file (or the default), its stick layout checked: a random layout
-    that cannot be sampled is bad input here, before any work starts."""
-    scenario = _load_data(path)
-    stick_poses(scenario)
-    return scenario
-
-
 def _scenario_options(parser, seed: bool = False) -> None:
     parser.add_argument("--scenario", default=None,
                         help="scenario YAML (default: the built-in default scenario)")
@@ -418,7 +379,7 @@ def _scenario_options(parser, seed: bool = False) -> None:
 
 def _scenario_of(args):
     """The scenario of --scenario, with --seed's random layout if given."""
-    scenario = load_scenario(args.scenario)
+    scenario = load_scenario_with_layout(args.scenario)
     if getattr(args, "seed", None) is not None:
         _bounded(args.seed, 0, MAX_SEED, "--seed")
         from drake_bridge.sessions.perceive import with_seed
@@ -427,42 +388,19 @@ def _scenario_of(args):
     return scenario
 
 
-def _one_of(value: str, allowed, option: str) -> str:
-    if value not in allowed:
-        raise UsageError(f"{option} must be one of {', '.join(allowed)}; got {value!r}")
-    return value
-
-
-def _calibration_kind(kind: str) -> str:
-    from drake_bridge.perception.calibration import KINDS
-
-    return _one_of(kind, KINDS, "--calibration")
-
-
-def _perception_method(method: str) -> str:
-    from drake_bridge.perception.detection import METHODS
-
-    return _one_of(method, METHODS, "--perception")
-
-
 def _pipeline_options(parser) -> None:
     """The perception pipeline: the detection method and the calibration it uses."""
     parser.add_argument("--perception", "--method", dest="method", default="robust",
+                        choices=values(PerceptionMethod),
                         help="robust | lab (the report's yaw method); default robust")
-    parser.add_argument("--calibration", default="full",
+    parser.add_argument("--calibration", default="full", choices=values(CalibrationKind),
                         help="full | lab (the report's planar model); default full")
 
 
 def _loop_option(parser) -> None:
-    parser.add_argument("--loop", default="closed",
+    parser.add_argument("--loop", default="closed", choices=values(Loop),
                         help="closed (every placement measured, the rest re-planned) | open "
                              "(the lab's way: one frame, nothing measured); default closed")
-
-
-def _loop(loop: str) -> str:
-    from drake_bridge.task.build import LOOPS
-
-    return _one_of(loop, LOOPS, "--loop")
 
 
 # Each subcommand's help page: what it does, and examples (`drake-bridge CMD --help`).
@@ -529,8 +467,22 @@ def _page(name: str) -> dict:
                 epilog="examples:\n" + "\n".join(f"  {e}" for e in examples))
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with a bad option said as every other bad input is: one line (the option,
+    what is allowed, what was given; a value outside `choices` from options.py), exit 2."""
+
+    def error(self, message):
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+    def _check_value(self, action, value):
+        if action.choices is not None and value not in action.choices:
+            raise argparse.ArgumentError(
+                None, f"{action.option_strings[0]} must be one of "
+                      f"{', '.join(action.choices)}; got {value!r}")
+
+
 def make_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="drake-bridge", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="drake-bridge", description=__doc__.splitlines()[0])
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -571,7 +523,8 @@ def make_parser() -> argparse.ArgumentParser:
     cal = sub.add_parser("calibrate", **_page("calibrate"),
                          help="calibrate the scenario's camera, save to a file")
     _scenario_options(cal)
-    cal.add_argument("--calibration", default="full", help="full | lab (default full)")
+    cal.add_argument("--calibration", default="full", choices=values(CalibrationKind),
+                     help="full | lab (default full)")
     cal.add_argument("--out", required=True, help="calibration file to write (JSON)")
     cal.add_argument("--force", action="store_true",
                      help="replace an existing --out file that is not a calibration file")
@@ -585,7 +538,7 @@ def make_parser() -> argparse.ArgumentParser:
                           "(default lab)")
     _pipeline_options(bld)
     _loop_option(bld)
-    bld.add_argument("--regrasp", default="auto",
+    bld.add_argument("--regrasp", default="auto", choices=values(Regrasp),
                      help="on | off | auto: put every stick down at one spot first and pick it "
                           "from there, so that the camera's error is the same for every stick "
                           "(auto: where the pipeline's error could tip a stick off the one "
@@ -614,9 +567,9 @@ def make_parser() -> argparse.ArgumentParser:
     cam.add_argument("--pipeline", action="append", default=None,
                      help="PERCEPTION+CALIBRATION, e.g. lab+lab (repeat for a matrix; "
                           "replaces --perception and --calibration)")
-    cam.add_argument("--loop", action="append", default=None,
+    cam.add_argument("--loop", action="append", default=None, choices=values(Loop),
                      help="closed | open (repeat for a matrix; default closed)")
-    cam.add_argument("--backend", default="pool",
+    cam.add_argument("--backend", default="pool", choices=values(Backend),
                      help="pool (local processes, default) | ray (a Ray cluster; the "
                           "optional extra: pip install 'drake_bridge[ray]')")
     cam.add_argument("--address", default=None,
@@ -635,7 +588,8 @@ def make_parser() -> argparse.ArgumentParser:
                          help="a build's moves as a URScript program or CSV")
     exp.add_argument("--moves", required=True,
                      help="a build's moves.json (build --out) or a golden file")
-    exp.add_argument("--format", default="urscript", help="urscript | csv (default urscript)")
+    exp.add_argument("--format", default="urscript", choices=values(ExportFormat),
+                     help="urscript | csv (default urscript)")
     exp.add_argument("--out", required=True, help="file to write (.script or .csv)")
     exp.add_argument("--rate-hz", type=float, default=125.0,
                      help="samples per second: the controller's rate (CB3 125, e-Series 500)")
@@ -662,7 +616,10 @@ def _terminate(signum, frame):
 def main(argv: list[str] | None = None) -> int:
     import signal
     parser = make_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:   # --help (0), or a bad option said in one line (2)
+        return int(e.code or 0)
     if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
         signal.signal(signal.SIGTERM, _terminate)
     try:

@@ -20,6 +20,7 @@ from drake_bridge.scenario import (
     check_sticks_on_table,
     footprint_gap,
     inside_box,
+    load_scenario,
     marker_box,
     overlaps_box,
     stick_corners,
@@ -34,6 +35,14 @@ def stick_poses(scenario: Scenario) -> list[StickPose]:
     poses = sample_random_layout(scenario.sticks, scenario)
     check_sticks_on_table(poses, "sticks (random)", scenario.sticks.min_gap, scenario.markers)
     return poses
+
+
+def load_scenario_with_layout(path=None) -> Scenario:
+    """The scenario of a file (or the default), its stick layout checked: a random layout
+    that cannot be sampled is bad input when the scenario is read, before any work starts."""
+    scenario = load_scenario(path)
+    stick_poses(scenario)
+    return scenario
 
 
 # Rejected candidates in a row after which the region counts as full. Measured on the

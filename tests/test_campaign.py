@@ -117,7 +117,7 @@ def test_a_matrix_file_with_a_bad_field_is_one_line_naming_it(tmp_path):
     from drake_bridge.task.campaign import load_matrix
 
     for text, needle in (("pipelines: [lab+best]\n", "pipelines must be PERCEPTION+CALIBRATION"),
-                         ("loops: [half]\n", "loops must be among closed, open"),
+                         ("loops: [half]\n", "loops must be one of closed, open"),
                          ("trials: 0\n", "trials must be an integer >= 1"),
                          ("seeds: 3\n", "unknown field 'seeds'"),
                          ("designs: []\n", "designs must be a non-empty list"),

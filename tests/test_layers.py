@@ -17,7 +17,8 @@ PACKAGE = Path(drake_bridge.__file__).parent
 
 # Lowest first. A unit is a top-level module or subpackage of drake_bridge.
 LAYERS = (
-    ("lab", "geometry", "paths", "errors", "jsonio", "outputs", "data_files"),  # lab, geometry, files
+    # lab, geometry, files, the options' allowed values
+    ("lab", "geometry", "paths", "errors", "options", "jsonio", "outputs", "data_files"),
     ("scenario",),                                             # what exists, as data
     ("kinematics", "robot", "camera_model", "layout", "gripper"),  # robot and camera models
     ("station", "perception", "design", "visualization"),      # each on its own

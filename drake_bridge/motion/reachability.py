@@ -62,3 +62,46 @@ def stick_reach(kin: UR3Kinematics, scenario) -> list[Reach]:
     """Reachability of every stick of a scenario's layout, named stick_k."""
     return [top_down_reach(kin, f"stick_{k}", p.x, p.y, lab.STICK_HEIGHT)
             for k, p in enumerate(stick_poses(scenario))]
+
+
+@dataclass(frozen=True)
+class SlideIn:
+    """A stick placed against a neighbour of its level: the side it slides in from."""
+
+    stick: int          # numbered from 1, in build order
+    side: str           # "+y" or "-y"
+
+
+@dataclass(frozen=True)
+class Placeability:
+    """Whether a scenario's arm places every stick of a design: the placements out of its
+    top-down reach (numbered from 1) and the sticks that slide in against a neighbour."""
+
+    out_of_reach: tuple[int, ...]
+    slide_ins: tuple[SlideIn, ...]
+
+    def to_json(self) -> dict:
+        return {"out_of_reach": list(self.out_of_reach),
+                "slide_in": [{"stick": s.stick, "from": s.side} for s in self.slide_ins]}
+
+    def describe(self) -> str:
+        reach = ("every placement in the arm's top-down reach" if not self.out_of_reach else
+                 "OUT OF REACH: sticks " + ", ".join(map(str, self.out_of_reach)))
+        slides = "; ".join(f"stick {s.stick} slides in from {s.side} (it is placed against "
+                           "a neighbour)" for s in self.slide_ins)
+        return reach + (f"; {slides}" if slides else "")
+
+
+def placeability(kin: UR3Kinematics, design) -> Placeability:
+    """Top-down reach at each of the design's targets, and the side each stick placed
+    against a neighbour of its level (end to end) slides in from (slide_in.py)."""
+    from drake_bridge.motion.slide_in import slide_in_side
+
+    slide_ins = []
+    for i, p in enumerate(design.placements):
+        touching = [q for q in design.placements[:i] if q.level >= p.level and
+                    abs(abs(q.y_mm - p.y_mm) - 1000 * lab.STICK_LENGTH) < 1.0]
+        if touching:
+            slide_ins.append(SlideIn(i + 1, "+y" if slide_in_side(design, i) > 0 else "-y"))
+    return Placeability(tuple(i + 1 for i in unreachable_placements(kin, design)),
+                        tuple(slide_ins))

@@ -30,11 +30,12 @@ from drake_bridge import lab
 from drake_bridge.camera_model import CameraModel, check_image_size
 from drake_bridge.errors import CalibrationError, InputError, excerpt
 from drake_bridge.jsonio import dumps
+from drake_bridge.options import CalibrationKind, values
 from drake_bridge.outputs import write_text
 from drake_bridge.perception.detection import measure_blobs
 from drake_bridge.scenario import Scenario
 
-KINDS = ("lab", "full")
+KINDS = values(CalibrationKind)   # options.Calibration: the one source
 LAB_FIT_HEIGHT = lab.BLOCK  # the lab's model is fitted on the markers' tops
 MAX_FILE_BYTES = 100_000   # a calibration file is about 1 kB
 

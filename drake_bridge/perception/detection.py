@@ -24,6 +24,7 @@ import numpy as np
 
 from drake_bridge import lab
 from drake_bridge.errors import InputError
+from drake_bridge.options import PerceptionMethod, one_of, values
 
 # OpenCV HSV (H in 0-180). The real lab saw purple at 125-145 and yellow at 22-45.
 HSV_RANGES = {
@@ -386,7 +387,7 @@ def assemble_robust(blocks: list[Block], top_z: float = lab.STICK_HEIGHT,
     return sticks
 
 
-METHODS = ("robust", "lab")
+METHODS = values(PerceptionMethod)   # options.Perception: the one source
 # How far (deg) from the world x axis a method's yaw is within 1 deg of the truth. The
 # report's arcsin(dy / dx) reads arcsin(tan(yaw)) for a stick at `yaw` from the x axis:
 # 1 deg off at 18 deg (15.5 at 15, 18.96 at 18, 21.3 at 20; 57 at 40). The robust fit
@@ -409,8 +410,7 @@ def detect_sticks(rgb: np.ndarray, camera, method: str = "robust",
 
     `robust` uses top-face centroids and fits; `lab` the whole blobs' centroids and the
     report's assembly. An image without sticks gives an empty list."""
-    if method not in METHODS:
-        raise InputError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+    method = one_of(PerceptionMethod, method, "method")
     if not hasattr(camera, "back_project"):
         raise TypeError("camera must be a calibration (CameraModel, LabCalibration or one "
                         f"loaded with load_calibration), got {type(camera).__name__}")

@@ -12,7 +12,8 @@ from pydrake.systems.sensors import ImageRgba8U
 
 from drake_bridge import lab
 from drake_bridge.errors import InputError
-from drake_bridge.perception.detection import METHODS, DetectedStick, detect_sticks
+from drake_bridge.options import PerceptionMethod, one_of
+from drake_bridge.perception.detection import DetectedStick, detect_sticks
 
 
 @dataclass(frozen=True)
@@ -52,8 +53,7 @@ class PerceptionSystem(LeafSystem):
                  rate_hz: float = 2.0, top_z: float = lab.STICK_HEIGHT, calibration=None,
                  markers_xy=None):
         super().__init__()
-        if method not in METHODS:
-            raise InputError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+        method = one_of(PerceptionMethod, method, "method")
         if not rate_hz > 0:
             raise InputError(f"rate_hz must be > 0, got {rate_hz}")
         self._camera, self._top_z = camera, top_z

@@ -28,6 +28,7 @@ from drake_bridge.design.bridge import BridgeDesign
 from drake_bridge.errors import DesignError, ScenarioError, UsageError
 from drake_bridge.layout import stick_poses
 from drake_bridge.motion.trajectory_io import save_moves
+from drake_bridge.options import CalibrationKind, Loop, PerceptionMethod, Regrasp, one_of
 from drake_bridge.outputs import prepare_out_dir, staged_outputs, write_text
 from drake_bridge.perception.calibration import (
     Calibration,
@@ -61,8 +62,6 @@ from drake_bridge.visualization import rgb_array
 
 PERCEPTION_RATE_HZ = 4.0  # while the planner looks; no frames otherwise
 MAX_SIM_TIME_S = 600.0
-LOOPS = ("closed", "open")
-REGRASP = ("auto", "on", "off")
 
 
 def regrasp_needed(position_error: float) -> bool:
@@ -93,14 +92,9 @@ class BuildOptions:
     design_error_mm: float | None = None
 
     def __post_init__(self):
-        from drake_bridge.perception.calibration import KINDS
-        from drake_bridge.perception.detection import METHODS
-        for name, allowed in (("method", METHODS), ("calibration", KINDS), ("loop", LOOPS),
-                              ("regrasp", REGRASP)):
-            value = getattr(self, name)
-            if value not in allowed:
-                raise UsageError(f"BuildOptions.{name} must be one of {', '.join(allowed)}; "
-                                 f"got {value!r}")
+        for name, kind in (("method", PerceptionMethod), ("calibration", CalibrationKind),
+                           ("loop", Loop), ("regrasp", Regrasp)):
+            one_of(kind, getattr(self, name), f"BuildOptions.{name}")
         if self.regrasp == "on" and self.loop == "open":
             raise UsageError("BuildOptions.regrasp (--regrasp) 'on' needs the closed loop (the "
                              "stick is seen again at the regrasp spot); got --loop open")

@@ -24,9 +24,9 @@ import numpy as np
 
 from drake_bridge.errors import UsageError, excerpt
 from drake_bridge.jsonio import dumps
+from drake_bridge.options import Backend, Loop, one_of, split_pipeline
 from drake_bridge.outputs import save_figure, write_text
 from drake_bridge.task.backends import (
-    BACKENDS,
     RAY_MISSING,
     ray_available,
     run_pool,
@@ -94,26 +94,12 @@ class Job(NamedTuple):
     disturbances: str
 
 
-def split_pipeline(text, where: str = "pipeline") -> tuple[str, str]:
-    """'lab+full' -> ('lab', 'full'), each checked (a UsageError names the allowed ones)."""
-    from drake_bridge.perception.calibration import KINDS
-    from drake_bridge.perception.detection import METHODS
-
-    parts = str(text).split("+")
-    if len(parts) != 2 or parts[0] not in METHODS or parts[1] not in KINDS:
-        raise UsageError(f"{where} must be PERCEPTION+CALIBRATION with perception one of "
-                         f"{', '.join(METHODS)} and calibration one of {', '.join(KINDS)}; "
-                         f"got {text!r}")
-    return parts[0], parts[1]
-
-
 MAX_MATRIX_BYTES = 20_000
 
 
 def load_matrix(path) -> Matrix:
     """A matrix campaign file (YAML): its fields checked, each error a line naming it."""
     from drake_bridge.data_files import load_yaml, read_text
-    from drake_bridge.task.build import LOOPS
     path = Path(path)
     text = read_text(path, f"--matrix {path}", UsageError, max_bytes=MAX_MATRIX_BYTES,
                      size=f"{MAX_MATRIX_BYTES} bytes", typical="a matrix file is a few hundred")
@@ -153,9 +139,7 @@ def load_matrix(path) -> Matrix:
                              + (f"; got {bad[0]!r}" if bad else ""))
         split_pipeline(e.get("pipeline", "robust+full"), f"--matrix {path}: extra[{i}].pipeline")
     for loop in m.loops + [e.get("loop", "closed") for e in m.extra]:
-        if loop not in LOOPS:
-            raise UsageError(f"--matrix {path}: loops must be among {', '.join(LOOPS)}; "
-                             f"got {loop!r}")
+        one_of(Loop, loop, f"--matrix {path}: loops")
     for d in m.disturbances + [e.get("disturbances", "none") for e in m.extra]:
         if d not in PRESETS:
             raise UsageError(f"--matrix {path}: disturbances must be among "
@@ -538,8 +522,7 @@ def _run_campaign(trials, designs, workers, out_dir, scenario_path, first_seed, 
     import signal
 
     from drake_bridge.task.build import BuildOptions
-    if backend not in BACKENDS:
-        raise UsageError(f"--backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
+    one_of(Backend, backend, "--backend")
     if backend == "ray" and not ray_available():
         raise UsageError(RAY_MISSING)
     matrix = cells is not None
