@@ -58,7 +58,7 @@ def main() -> None:
     from drake_bridge.scenario import load_scenario
     from drake_bridge.sessions.calibration import calibration_for
     scenario = load_scenario(args.scenario)
-    calibration_for(scenario, "full")
+    calibration_for(scenario, kind="full")
     design = get_design(args.design)
 
     baseline = scene_at_rest_rtf(load_scenario())

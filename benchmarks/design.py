@@ -50,7 +50,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
 
-    optimal = optimal_design_cached(11, 0.0, 2.0)
+    optimal = optimal_design_cached(n_sticks=11, friction=0.0, error_mm=2.0)
     bases = [harmonic_design(), lab_design(), optimal.design]
     print("designs: harmonic, lab, optimal "
           f"({optimal.design.notes['topology']}, {optimal.span_mm:.1f} mm)")
@@ -75,7 +75,7 @@ def main() -> None:
         placed = perturbed_placements(design, rng.uniform(-scale, scale, len(design.placements)))
         margin = analyze(placed, friction=SIM_FRICTION, binding=False).margin_mm
         predicted = margin >= 0.0
-        physics = simulate_placed(design, placed, seconds=args.seconds,
+        physics = simulate_placed(design, placements=placed, seconds=args.seconds,
                                   order="together").stands
         agree["rigid"] += predicted == physics
         agree["inset"] += (margin >= SIM_INSET_MM) == physics

@@ -68,7 +68,7 @@ def main() -> None:
     args = parser.parse_args()
     scenario = load_scenario(args.scenario)
 
-    result = longest_design_cached(11, 0.0, args.error_mm)
+    result = longest_design_cached(n_sticks=11, friction=0.0, error_mm=args.error_mm)
     designs = {"longest (" + result.design.notes["profile"] + ")": result.design}
     for row in result.profiles:
         if row.buildable and row.design is not None and row.profile != \
@@ -90,7 +90,7 @@ def main() -> None:
             row = done.get((name, k))
             if row is None:
                 t0 = time.perf_counter()
-                check = simulate_placed(design, placed, seconds=args.seconds,
+                check = simulate_placed(design, placements=placed, seconds=args.seconds,
                                         scenario=scenario, order=args.order)
                 row = dict(design=name, sample=k, physics=check.stands,
                            max_motion_mm=check.max_motion_mm,

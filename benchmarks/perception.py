@@ -49,7 +49,7 @@ def main() -> None:
 
     scenario = load_scenario()
     scenario = dataclasses.replace(scenario, sticks=Random(count=args.sticks, keep_out=[]))
-    calibrations = {k: calibration_for(scenario, k).camera for k in ("lab", "full")}
+    calibrations = {k: calibration_for(scenario, kind=k).camera for k in ("lab", "full")}
     # One station; each layout is set in the plant (sticks at rest on the table) and
     # rendered, a new noise draw per frame.
     diagram, station, simulator = resting_station(scenario)

@@ -55,8 +55,8 @@ def main() -> None:
         scenario.physics.plant.time_step = step
         scenario.physics.plant.discrete_contact_approximation = approximation
         rng = np.random.default_rng(0)
-        checks = [simulate_placed(design, perturbed(design, rng), args.seconds, scenario,
-                                  args.order)
+        checks = [simulate_placed(design, placements=perturbed(design, rng),
+                                  seconds=args.seconds, scenario=scenario, order=args.order)
                   for _ in range(args.seeds)]
         standing = [c.max_motion_mm for c in checks if c.stands]
         fallen = [k for k, c in enumerate(checks) if not c.stands]

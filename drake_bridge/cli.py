@@ -99,8 +99,8 @@ def _design(args) -> int:
         print(f"design: the {args.design} design of {args.sticks} sticks takes minutes here "
               "(15 sticks: ~3 min on 2 cores) unless it is cached", file=sys.stderr,
               flush=True)
-    report = design_report(args.design, args.sticks, args.friction, args.error_mm,
-                           args.samples)
+    report = design_report(args.design, n_sticks=args.sticks, friction=args.friction, error_mm=args.error_mm,
+                           samples=args.samples)
     analysis = report.pop("_analysis")
     if plot:
         from drake_bridge.design.plot import plot_side_view
@@ -174,7 +174,8 @@ def _perceive(args) -> int:
 
     scenario = _scenario_of(args)
     prepare_out_dir(args.out)
-    r = run_perceive(scenario, args.out, args.method, args.calibration, args.calibration_file)
+    r = run_perceive(scenario, args.out, method=args.method, calibration=args.calibration,
+                     calibration_file=args.calibration_file)
     print(f"perceive: {r.resolved} of {r.found} sticks resolved ({r.truth} on the table; "
           f"missed {r.missed}, false {r.false}); position error p50 {r.position_mm_p50_max[0]:.2f}"
           f" / max {r.position_mm_p50_max[1]:.2f} mm, yaw p50 {r.yaw_deg_p50_max[0]:.2f} / max "
@@ -194,7 +195,7 @@ def _calibrate(args) -> int:
     scenario = load_scenario_with_layout(args.scenario)
     out = check_out_file(args.out, "--out", args.force, ours=is_calibration_file,
                          protect=[args.scenario])
-    result = calibrate(scenario, kind)
+    result = calibrate(scenario, kind=kind)
     path = save_calibration(result, out)
     r = result.report
     if r.kind == "full":
@@ -258,13 +259,13 @@ def _export(args) -> int:
     out = check_out_file(args.out, "--out", args.force, ours=ours, protect=[args.moves])
     check_rate(args.rate_hz, args.speed_scale)   # the options' own errors, unprefixed
     try:
-        times, q, suction = timeline(moves, args.rate_hz, args.speed_scale)
+        times, q, suction = timeline(moves, rate_hz=args.rate_hz, speed_scale=args.speed_scale)
         check_samples(moves, times, q, args.rate_hz)
     except ExportError as e:
         raise ExportError(f"--moves {path}: {e}") from None
-    text = urscript(times, q, suction, args.rate_hz, args.suction_output, str(path),
-                    args.speed_scale) if fmt == "urscript" else \
-        csv_text(times, q, suction, args.speed_scale)
+    text = urscript(times, q, suction, rate_hz=args.rate_hz, output=args.suction_output, source=str(path),
+                    speed_scale=args.speed_scale) if fmt == "urscript" else \
+        csv_text(times, q, suction, speed_scale=args.speed_scale)
     write_text(out, text)
     switches = int(np.count_nonzero(np.diff(suction.astype(int))))
     print(f"export: {len(moves)} moves, {len(times)} samples at {args.rate_hz:g} Hz "

@@ -49,14 +49,14 @@ def full_calibration(default_scenario):
     """The default camera's full calibration (checkerboard + markers), once per session."""
     from drake_bridge.sessions.calibration import calibration_for
 
-    return calibration_for(default_scenario, "full")
+    return calibration_for(default_scenario, kind="full")
 
 
 @pytest.fixture(scope="session")
 def lab_calibration(default_scenario):
     from drake_bridge.sessions.calibration import calibration_for
 
-    return calibration_for(default_scenario, "lab")
+    return calibration_for(default_scenario, kind="lab")
 
 
 @pytest.fixture

@@ -55,4 +55,4 @@ def test_stages():
 ])
 def test_bad_design_requests(name, n, message):
     with pytest.raises(DesignError, match=message):
-        get_design(name, n)
+        get_design(name, n_sticks=n)

@@ -158,7 +158,7 @@ def test_the_optimal_design_follows_the_pipelines_expected_error(default_scenari
     lab_full = design_error_mm(default_scenario, BuildOptions(method="lab"))
     lab_closed = design_error_mm(default_scenario, lab_lab())
     assert good == 2.0
-    expected = 1000 * expected_position_error(calibration_for(default_scenario, "lab"), "lab")
+    expected = 1000 * expected_position_error(calibration_for(default_scenario, kind="lab"), "lab")
     assert lab_closed == pytest.approx(expected, abs=0.05) and lab_closed > lab_full > good
     assert design_error_mm(default_scenario, lab_lab(loop="open")) == lab_closed
     asked = []
@@ -178,7 +178,7 @@ def test_the_regrasp_is_on_where_the_pipelines_error_could_tip_a_stick(default_s
     from drake_bridge.task.build import BuildOptions, regrasp_needed
 
     def error(method, kind):
-        return expected_position_error(calibration_for(default_scenario, kind), method)
+        return expected_position_error(calibration_for(default_scenario, kind=kind), method)
 
     assert regrasp_needed(error("lab", "lab")) and regrasp_needed(error("robust", "lab"))
     assert not regrasp_needed(error("lab", "full")) and not regrasp_needed(error("robust", "full"))

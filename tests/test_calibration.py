@@ -115,9 +115,9 @@ def test_a_pipelines_expected_error_covers_what_it_measures(default_scenario, tm
     from drake_bridge.sessions.calibration import calibration_for
     from drake_bridge.sessions.perceive import run_perceive, with_seed
 
-    bound_mm = 1000 * expected_position_error(calibration_for(default_scenario, kind), method)
+    bound_mm = 1000 * expected_position_error(calibration_for(default_scenario, kind=kind), method)
     for k, scenario in enumerate((default_scenario, with_seed(default_scenario, 5))):
-        r = run_perceive(scenario, tmp_path / str(k), method, kind, None)
+        r = run_perceive(scenario, tmp_path / str(k), method=method, calibration=kind, calibration_file=None)
         assert r.resolved >= 5
         assert r.position_mm_p50_max[1] <= bound_mm
     assert bound_mm < (2.0 if (method, kind) == ("robust", "full") else 20.0)

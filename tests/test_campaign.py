@@ -155,4 +155,15 @@ def test_a_build_that_placed_every_stick_and_fell_is_a_fall_whatever_it_said_bef
 
     assert _failure_kind(report("built", 6)) == "fell"
     assert _failure_kind(report("the towers fell", 1, ("bridge_fell",))) == "bridge_fell"
-    assert _failure_kind(report("no stick left", 4)) == "aligned_stick"
+    # Otherwise the last fault (events.EventKind): what the planner did about one is not.
+    assert _failure_kind(report("no stick left", 4, ("empty_pick", "no_stick", "aligned_stick",
+                                                     "regrasp"))) == "no_stick"
+    assert _failure_kind(report("no stick left", 4)) == "fell"   # no fault said at all
+
+
+def test_every_event_kind_is_registered_once_with_its_meaning():
+    from drake_bridge.task.events import EventKind
+
+    assert len({k.value for k in EventKind}) == len(EventKind)
+    assert all(k.meaning and isinstance(k.fault, bool) for k in EventKind)
+    assert EventKind("no_stick").fault and not EventKind("replanned").fault

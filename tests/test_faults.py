@@ -6,10 +6,10 @@ import pytest
 from drake_bridge.errors import UsageError
 from drake_bridge.station.arm_controller import hold_trajectory
 from drake_bridge.task.faults import VacuumFault, VacuumFaultSpec, choose_cycle
-from drake_bridge.task.state import Cycle, Phase, TaskState
+from drake_bridge.task.state import Cycle, CycleKind, Phase, TaskState
 
 
-def status(placement, grip_check, release=None, kind="place"):
+def status(placement, grip_check, release=None, kind=CycleKind.PLACE):
     cycle = Cycle(placement, (0.1, 0.2), (0.1, 0.2), grip_check, release or grip_check + 5.0,
                   grip_check + 9.0, kind=kind)
     return TaskState(Phase.EXECUTE, hold_trajectory(np.zeros(6)), cycle=cycle)

@@ -6,6 +6,7 @@ import pytest
 from drake_bridge.design import get_design
 from drake_bridge.station.arm_controller import hold_trajectory
 from drake_bridge.task.context import PlanningContext
+from drake_bridge.task.events import EventKind
 from drake_bridge.task.grip import watch_grip
 from drake_bridge.task.state import Cycle, Phase, PlacementRecord, TaskState, same_stick
 
@@ -21,8 +22,10 @@ def executing(ctx, grip_confirmed=False):
     xy = (float(X[0, 3]), float(X[1, 3]))   # the cup is where it was sent
     cycle = Cycle(0, xy, xy, grip_check_time=3.0, release_time=8.0, end_time=11.0,
                   grip_confirmed=grip_confirmed)
-    record = PlacementRecord(0, 1, (0.27, 0.343, 0.0125, 1.57), (0.27, 0.343, 0.0125, 1.57),
-                             0.0, 9.0)
+    record = PlacementRecord(placement=0, level=1,
+                             design_xyz_yaw_rad=(0.27, 0.343, 0.0125, 1.57),
+                             target_xyz_yaw_rad=(0.27, 0.343, 0.0125, 1.57), shift_mm=0.0,
+                             predicted_margin_mm=9.0)
     return TaskState(Phase.EXECUTE, hold_trajectory(q), cycle=cycle, records=(record,),
                      attempts=((xy, 1),)), q
 
@@ -31,7 +34,7 @@ def test_nothing_sealed_after_the_pick_is_an_empty_pick_and_the_cycle_is_given_u
     s, q = executing(ctx)
     out = watch_grip(ctx, s, False, q, 3.05)
     (event,) = out.events
-    assert event.kind == "empty_pick" and "(attempt 1)" in event.detail
+    assert event.kind == EventKind.EMPTY_PICK and event.data["attempt"] == 1
     assert out.phase is Phase.OBSERVE and out.cycle.aborted and out.records == ()
     assert out.suction == ((3.05, False),) and out.sent[-1].kind == "abort"
 
@@ -46,7 +49,8 @@ def test_a_grip_lost_in_the_carry_is_a_drop_remembered_where_it_happened(ctx):
     s, q = executing(ctx, grip_confirmed=True)
     out = watch_grip(ctx, s, False, q, 5.0)
     (event,) = out.events
-    assert event.kind == "dropped" and "lost during the carry" in event.detail
+    assert event.kind == EventKind.DROPPED and event.data["cup_xy"] == pytest.approx(
+        list(s.cycle.pick_xy), abs=0.015)
     assert len(out.dropped_at) == 1 and same_stick(out.dropped_at[0], s.cycle.pick_xy)
 
 

@@ -343,11 +343,11 @@ def test_a_bad_calibration_file_is_refused_naming_file_and_field(tmp_path, chang
 def test_a_bad_calibration_cache_entry_is_recomputed(default_scenario):
     from drake_bridge.paths import cache_dir
     from drake_bridge.sessions.calibration import _scenario_key, calibration_for
-    calibration_for(default_scenario, "lab")
+    calibration_for(default_scenario, kind="lab")
     path = cache_dir() / f"calibration-{_scenario_key(default_scenario, 'lab')}.json"
     good = json.loads(path.read_text())
     path.write_text(json.dumps(dict(good, beta=float("nan"))))   # Python writes NaN
-    again = calibration_for(default_scenario, "lab")
+    again = calibration_for(default_scenario, kind="lab")
     assert math.isfinite(again.camera.beta)
     assert again.camera.beta == pytest.approx(good["beta"])
     assert math.isfinite(strict_json(path.read_text())["beta"])
@@ -477,8 +477,11 @@ def test_device_files_as_outputs_or_calibrations_are_refused_quickly(tmp_path):
 def test_the_outcome_line_counts_levels_in_words():
     from drake_bridge.task.build import BuildReport
     def report(stands, placed_stand, levels, placed):
-        return BuildReport(stands, levels, 120.0, placed, 11, "lab", None, 30.0, 20.0, "",
-                           [], [], 9.0, 9.0, 0.1, {}, "robust", placed_stand=placed_stand)
+        return BuildReport(stands=stands, levels=levels, span_mm=120.0, sticks_placed=placed,
+                           sticks_total=11, design="lab", seed=None, sim_time_s=30.0,
+                           wall_time_s=20.0, stop_reason="", events=[], placements=[],
+                           predicted_margin_mm=9.0, achieved_margin_mm=9.0, max_move_mm=0.1,
+                           calibration={}, perception="robust", placed_stand=placed_stand)
     assert report(True, True, 6, 11).outcome_line().startswith("stands: 6 levels, span")
     assert report(False, True, 1, 3).outcome_line().startswith(
         "incomplete (what was placed stands): 1 level, span 120.0 mm, 3 of 11 sticks")

@@ -125,11 +125,11 @@ def test_the_check_sees_a_wrong_import(tmp_path):
 # moves over put_down over a pure belief module over context and state), the planner
 # system over them, the build over the planner, and the jobs that run builds on top.
 TASK_LAYERS = (
-    ("receding", "outcome", "faults", "backends", "figures"),
+    ("receding", "outcome", "events", "backends", "figures"),
     ("state",),
     ("belief",),                      # pure: the detection queries
     ("context",),
-    ("put_down", "measure", "grip", "open_loop"),
+    ("put_down", "measure", "grip", "open_loop", "faults"),
     ("moves",),
     ("choose",),
     ("planner",),

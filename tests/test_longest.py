@@ -113,14 +113,14 @@ def test_placed_exactly_the_top_counterweights_beat_the_spine_and_more_when_fini
 @pytest.mark.slow   # two searches with Monte Carlo, ~20 s
 def test_the_longest_design_stands_robustly_and_reaches_at_least_the_optimal_one():
     samples, error = 40, 2.0
-    result = longest_design(5, error_mm=error, samples=samples)
+    result = longest_design(n_sticks=5, error_mm=error, samples=samples)
     design = result.design
     analysis = analyze_build(design)
     assert analysis.buildable and analysis.margin_mm == pytest.approx(result.margin_mm,
                                                                       abs=0.01)
     units = unit_errors(design, samples, 0)
     assert p_stand(design, error, units=units) >= 0.95
-    assert result.span_mm >= optimal_design(5, error_mm=error, samples=samples).span_mm - 1e-6
+    assert result.span_mm >= optimal_design(n_sticks=5, error_mm=error, samples=samples).span_mm - 1e-6
     for row in result.profiles:
         if row.buildable:
             assert analyze_build(row.design).buildable if row.design is not None else True

@@ -33,7 +33,9 @@ def test_a_finished_placement_is_taken_as_planned_and_its_stick_not_picked_again
     design = get_design("lab")
     planner, q_home = home_planner(default_scenario, design)
     x, y, z, yaw = design.world_targets()[0]
-    record = PlacementRecord(0, 1, (x, y, z, yaw), (x, y + 0.001, z, yaw), 1.0, 2.0)
+    record = PlacementRecord(placement=0, level=1, design_xyz_yaw_rad=(x, y, z, yaw),
+                             target_xyz_yaw_rad=(x, y + 0.001, z, yaw), shift_mm=1.0,
+                             predicted_margin_mm=2.0)
     s = TaskState(Phase.OBSERVE, hold_trajectory(q_home), records=(record,),
                   cycle=Cycle(0, (0.1, 0.3), (0.1, 0.3), 1.0, 2.0, 3.0),
                   frame=_frame(0.5, (0.1, 0.3, 0.0)))

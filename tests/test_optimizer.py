@@ -51,7 +51,7 @@ def test_margin_profile():
 
 
 def test_optimal_designs_beat_the_report_and_meet_the_robustness_requirement():
-    result = optimal_design(11, friction=0.0, error_mm=2.0, samples=200)
+    result = optimal_design(n_sticks=11, friction=0.0, error_mm=2.0, samples=200)
     touching, separated = result.candidates["touching"], result.candidates["separated"]
     assert touching[0] >= 283.0      # the report's topology, robust to +-2 mm at 95 %
     assert separated[0] >= 327.0     # level-5 sticks apart
@@ -76,9 +76,9 @@ def test_bad_optimizer_input(kwargs, message):
 
 def test_cached_optimal_design_round_trips(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-    first = optimal_design_cached(5, error_mm=1.0, samples=40)
+    first = optimal_design_cached(n_sticks=5, error_mm=1.0, samples=40)
     assert list(tmp_path.glob("drake_bridge/optimal-*.json"))
-    second = optimal_design_cached(5, error_mm=1.0, samples=40)
+    second = optimal_design_cached(n_sticks=5, error_mm=1.0, samples=40)
     assert second.design.placements == first.design.placements
     assert second.span_mm == first.span_mm
     # The notes come back as they went in (they came back as one string: a notebook
@@ -96,7 +96,7 @@ def test_a_bad_cached_optimal_design_is_recomputed(tmp_path, monkeypatch, corrup
 
     from drake_bridge.design.optimizer import _load_cached
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-    first = optimal_design_cached(5, error_mm=1.0, samples=40)
+    first = optimal_design_cached(n_sticks=5, error_mm=1.0, samples=40)
     (path,) = tmp_path.glob("drake_bridge/optimal-*.json")
     data = json.loads(path.read_text())
     assert _load_cached(path, 5, 0.0) is not None
@@ -109,6 +109,6 @@ def test_a_bad_cached_optimal_design_is_recomputed(tmp_path, monkeypatch, corrup
         del data["placements"]
     path.write_text(json.dumps(data))
     assert _load_cached(path, 5, 0.0) is None
-    again = optimal_design_cached(5, error_mm=1.0, samples=40)
+    again = optimal_design_cached(n_sticks=5, error_mm=1.0, samples=40)
     assert again.design.placements == first.design.placements
     assert _load_cached(path, 5, 0.0) is not None   # rewritten good

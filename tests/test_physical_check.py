@@ -19,7 +19,7 @@ def test_robust_design_with_placement_errors_stands_for_five_seconds():
     errors = np.random.default_rng(3).uniform(-2.0, 2.0, len(design.placements))
     placed = perturbed_placements(design, errors)
     assert analyze(placed, friction=0.5, binding=False).balanced
-    check = simulate_placed(design, placed, seconds=5.0)
+    check = simulate_placed(design, placements=placed, seconds=5.0)
     assert check.stands, f"moved {check.max_motion_mm:.2f} mm"
     assert check.max_motion_mm < 0.5
 
@@ -38,7 +38,7 @@ def test_a_design_just_past_its_limit_falls(level4_mm, stands):
     stage = design.stages()[8]  # up to the first level-5 stick
     assert analysis.stages[8].balanced is stands
     assert analysis.stages[8].margin_mm == pytest.approx(75.0 - level4_mm, abs=0.01)
-    check = simulate_placed(design, stage, seconds=3.0)
+    check = simulate_placed(design, placements=stage, seconds=3.0)
     assert check.stands is stands, f"moved {check.max_motion_mm:.2f} mm"
     if not stands:
         assert check.max_motion_mm > 10.0

@@ -64,7 +64,8 @@ def test_a_camera_bumped_after_its_calibration_is_found_by_the_markers(default_s
                                    disturbances=Disturbances(preset="lab"))
     report = build(scenario, THREE)
     (moved,) = [e for e in report.events if e["kind"] == "camera_moved"]
-    assert "the camera moved after its calibration" in moved["detail"]
+    assert moved["data"]["markers"] >= 3
+    assert math.hypot(*moved["data"]["shift_mm"]) > moved["data"]["chance_mm"]
     assert report.stands and report.sticks_placed == 3, report.outcome_line()
     # Each placement within the pipeline's error, the markers' residual after the shift
     # (measured 0.5-0.7 mm), and the grasp offset (3 sigma, both axes).

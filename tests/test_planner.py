@@ -6,7 +6,6 @@ could not resolve and a predicted collapse."""
 
 import dataclasses
 import math
-import re
 
 import pytest
 from planner_helpers import as_built, home_planner
@@ -18,7 +17,7 @@ from drake_bridge.task.build import BuildOptions, build
 from drake_bridge.task.choose import observe_and_plan
 from drake_bridge.task.faults import VacuumFaultSpec
 from drake_bridge.task.measure import measure_last
-from drake_bridge.task.state import Phase
+from drake_bridge.task.state import CycleKind, Phase
 
 
 def one_placement() -> BridgeDesign:
@@ -35,7 +34,7 @@ def test_an_empty_pick_is_retried_and_reported(default_scenario, full_calibratio
     report = build(default_scenario, one_placement(), options=options)
     assert kinds(report).count("empty_pick") == 1
     (event,) = [e for e in report.events if e["kind"] == "empty_pick"]
-    assert event["placement"] == 1 and "holds nothing" in event["detail"]
+    assert event["placement"] == 1 and event["data"]["attempt"] == 1
     assert report.sticks_placed == 1 and report.placements[0]["error_mm"] < 3.0
 
 
@@ -44,7 +43,7 @@ def test_a_stick_dropped_during_the_carry_is_reported_and_the_placement_made_aga
     options = BuildOptions(faults=(VacuumFaultSpec("lost_mid_carry", 0),))
     report = build(default_scenario, one_placement(), options=options)
     (dropped,) = [e for e in report.events if e["kind"] == "dropped"]
-    assert dropped["placement"] == 1 and "lost during the carry" in dropped["detail"]
+    assert dropped["placement"] == 1 and len(dropped["data"]["cup_xy"]) == 2
     assert "empty_pick" not in kinds(report)    # the grip held before the vacuum went
     assert report.sticks_placed == 1 and report.placements[0]["error_mm"] < 3.0
     assert report.stands
@@ -60,7 +59,7 @@ sticks: !Explicit
 """)
     report = build(scenario, one_placement())
     (event,) = [e for e in report.events if e["kind"] == "unreachable_stick"]
-    assert re.search(r"stick at \(0\.45\d, 0\.30\d\) m", event["detail"])
+    assert event["data"]["stick_xy"] == pytest.approx([0.45, 0.30], abs=0.01)
     assert report.sticks_placed == 1 and report.stands
 
 
@@ -86,7 +85,8 @@ sticks: !Explicit
     report = build(scenario, one_placement(), options=options)
     assert kinds(report).count("empty_pick") == 2
     (skipped,) = [e for e in report.events if e["kind"] == "skipped_stick"]
-    assert re.search(r"stick at \(0\.13\d, 0\.46\d\) m: 2 empty picks", skipped["detail"])
+    assert skipped["data"]["stick_xy"] == pytest.approx([0.13, 0.46], abs=0.01)
+    assert skipped["data"]["attempts"] == 2
     assert report.sticks_placed == 1 and report.stands       # with the other stick
 
 
@@ -121,8 +121,9 @@ def _planner_state(default_scenario, detections_xy, position_error=0.0, resolved
                             config=PlannerConfig(position_error=position_error))
     q_home = home_q(default_scenario)
     x, y, z, yaw = design.world_targets()[4]
-    record = PlacementRecord(4, 3, (x, y, z, yaw), (x, y, z, yaw), 0.0, 9.0,
-                             released_xyz_yaw_deg=(x, y, z, 90.0))
+    record = PlacementRecord(placement=4, level=3, design_xyz_yaw_rad=(x, y, z, yaw),
+                             target_xyz_yaw_rad=(x, y, z, yaw), shift_mm=0.0,
+                             predicted_margin_mm=9.0, released_xyz_yaw_deg=(x, y, z, 90.0))
     built = (MeasuredStick(0, 1, 0.27, 0.343, 90.0), MeasuredStick(2, 2, 0.27, 0.338, 90.0))
     state = TaskState(Phase.OBSERVE, hold_trajectory(q_home), next_placement=4,
                       cycle=Cycle(4, (0.1, 0.3), (0.1, 0.3), 1.0, 2.0, 3.0),
@@ -151,7 +152,7 @@ def test_the_release_gate_follows_the_pipelines_expected_error(default_scenario)
         s = measure_last(planner.context, state, frame, 10.0)
         assert (s.next_placement == 5) is found
         if not found:
-            assert "no stick seen within 7 mm" in s.events[-1].detail
+            assert s.events[-1].data["gate_mm"] == pytest.approx(7.0, abs=0.5)
 
 
 def test_a_placed_stick_seen_but_not_resolved_is_measured_at_its_release_yaw(
@@ -215,8 +216,9 @@ sticks: !Explicit
 """)
     report = build(scenario, one_placement())
     (turn,) = [e for e in report.events if e["kind"] == "turned_stick"]
-    assert re.search(r"stick at \(0\.338, -0\.1[34]\d\) m from its yaw (89|90|91) deg; it is turned "
-                     r"[+-](45|90|135) deg", turn["detail"])
+    assert turn["data"]["stick_xy"] == pytest.approx([0.338, -0.14], abs=0.01)
+    assert abs(turn["data"]["yaw_deg"] - 90.0) <= 1.5
+    assert abs(turn["data"]["turn_deg"]) in (45.0, 90.0, 135.0)
     assert report.sticks_placed == 1 and report.placements[0]["error_mm"] < 3.0
     assert report.stands
 
@@ -243,9 +245,13 @@ def test_a_failed_trajectory_solve_is_reported_and_the_stick_turned_first(defaul
     from drake_bridge.perception.detection import DetectedStick
     s = _plan_from(default_scenario, "lab", [DetectedStick(0.3376, -0.1395, 0.0125, 82.45, 1.0)])
     assert [e.kind for e in s.events] == ["plan_failed", "turned_stick"]
-    assert re.search(r"placement 1 with the stick at \(0\.338, -0\.14\d\) m: .*IK branch "
-                     r"changes along a straight segment", s.events[0].detail)
-    assert s.phase is Phase.EXECUTE and s.cycle.kind == "turn"
+    failed = s.events[0]
+    assert failed.placement == 0
+    assert failed.data["stick_xy"] == pytest.approx([0.3376, -0.1395])
+    assert {f["kind"] for f in failed.data["failures"]} == {"move"}
+    assert any("IK branch changes along a straight segment" in f["message"]
+               for f in failed.data["failures"])
+    assert s.phase is Phase.EXECUTE and s.cycle.kind == CycleKind.TURN
 
 
 def test_a_stick_perception_could_not_resolve_is_reported_and_not_picked(default_scenario):
@@ -256,8 +262,8 @@ def test_a_stick_perception_could_not_resolve_is_reported_and_not_picked(default
     usable = DetectedStick(0.06, -0.18, 0.0125, 10.0, 1.0)
     s = _plan_from(default_scenario, "lab", [unresolved, usable])
     (event,) = [e for e in s.events if e.kind == "unresolved_stick"]
-    assert event.detail == ("stick at (0.250, -0.100) m not resolved by perception (no "
-                            "yellow or green block fits this purple block); not picked")
+    assert event.data == {"stick_xy": [0.25, -0.10], "turned": False,
+                          "reason": "no yellow or green block fits this purple block"}
     assert s.phase is Phase.EXECUTE and s.cycle.stick_xy == (0.06, -0.18)
 
 
@@ -269,7 +275,7 @@ def test_a_predicted_collapse_stops_the_build_and_says_so(default_scenario):
     s = _plan_from(default_scenario, "lab", [DetectedStick(0.06, -0.18, 0.0125, 10.0, 1.0)],
                    next_placement=4, built=built)
     (event,) = [e for e in s.events if e.kind == "predicted_collapse"]
-    assert event.placement == 4 and "the build stops" in event.detail
+    assert event.placement == 4 and event.data["margin_mm"] < 0
     assert s.phase is Phase.SETTLE and s.stop_reason == "predicted collapse"
     assert s.cycle is None                    # nothing more is planned
 
@@ -285,8 +291,8 @@ def test_a_turned_stick_that_lands_where_no_split_places_it_is_turned_again_once
     s = _plan_from(default_scenario, "optimal", seen, next_placement=10, built=built,
                    turned=once)
     assert [e.kind for e in s.events] == ["plan_failed", "turned_stick"]
-    assert "from its yaw 177 deg" in s.events[1].detail
-    assert s.phase is Phase.EXECUTE and s.cycle.kind == "turn" and len(s.turned) == 2
+    assert s.events[1].data["yaw_deg"] == pytest.approx(177.29)
+    assert s.phase is Phase.EXECUTE and s.cycle.kind == CycleKind.TURN and len(s.turned) == 2
     twice = _plan_from(default_scenario, "optimal", seen, next_placement=10, built=built,
                        turned=once * 2)
     assert [e.kind for e in twice.events] == ["plan_failed", "no_stick"]
@@ -305,7 +311,7 @@ def test_a_stick_dropped_onto_the_towers_is_picked_off_and_used(default_scenario
     report = build(default_scenario, design, options=options)
     assert kinds(report).count("dropped") == 1
     (off,) = [e for e in report.events if e["kind"] == "stick_off_bridge"]
-    assert off["placement"] == 4 and "resting at level 2" in off["detail"]
+    assert off["placement"] == 4 and off["data"]["level"] == 2
     assert "stick_on_bridge" not in kinds(report)
     assert report.stands and report.sticks_placed == 4 and report.levels == 2
     assert max(p["error_mm"] for p in report.placements) < 3.0
@@ -325,7 +331,7 @@ def test_a_stick_on_the_towers_not_seen_whole_is_reported_and_the_build_stops(
     s = _plan_from(default_scenario, "lab", [lying], next_placement=3, built=built,
                    dropped_at=((x, y + 0.02),))
     (event,) = [e for e in s.events if e.kind == "stick_on_bridge"]
-    assert event.placement == 3 and "not seen whole" in event.detail
+    assert event.placement == 3 and event.data["tries"] == 0
     assert s.phase is Phase.SETTLE and s.stop_reason == "a dropped stick lies on the built towers"
     # With no drop near it, the same detection is not taken for a lost stick.
     s = _plan_from(default_scenario, "lab", [lying], next_placement=3, built=built)
@@ -343,7 +349,7 @@ def test_a_stick_the_reports_arcsin_gives_no_yaw_is_turned_when_no_other_is_left
     assert s.phase is Phase.EXECUTE and s.cycle.kind == "turn"
     assert s.cycle.stick_xy == (0.06, -0.18) and s.turned == (((0.06, -0.18),),)
     (turn,) = [e for e in s.events if e.kind == "turned_stick"]
-    assert "turned 90 deg where it lies to be seen again" in turn.detail
+    assert turn.data["turn_deg"] == 90.0 and turn.data["put_xy"] == [0.06, -0.18]
     yaws = [math.degrees(math.atan2(w.X_WT[1, 0], w.X_WT[0, 0])) for w in s.sent[-1].move.waypoints
             if w.label in ("pick", "place")]
     assert abs((yaws[1] - yaws[0] + 180.0) % 360.0 - 180.0) == pytest.approx(90.0, abs=0.5)
@@ -354,7 +360,7 @@ def test_a_stick_the_reports_arcsin_gives_no_yaw_is_turned_when_no_other_is_left
                               "no yellow or green block fits this purple block")
     s = _plan_from(default_scenario, "lab", [unyawed, neighbour])
     (turn,) = [e for e in s.events if e.kind == "turned_stick"]
-    assert "lies too near others to be turned there: carried to" in turn.detail
+    assert turn.data["turn_deg"] == 90.0 and turn.data["put_xy"] != [0.06, -0.18]
     assert s.phase is Phase.EXECUTE and s.cycle.kind == "turn"
     assert s.cycle.pick_xy == (0.06, -0.18) and len(s.turned) == 1   # one turn, two places
     (lay, put), = s.turned
@@ -390,14 +396,13 @@ def test_a_stick_turned_from_a_yaw_it_was_read_at_is_taken_at_the_yaw_it_was_tur
     s = _plan_from(default_scenario, "lab", [unyawed], config=lab_method, cycle=turn,
                    turned=((xy,),))
     (carried,) = [e for e in s.events if e.kind == "carried_yaw"]
-    assert "has no yaw" in carried.detail and "taken at the 89 deg it was turned to" in \
-        carried.detail
+    assert carried.data["read_yaw_deg"] is None and carried.data["yaw_deg"] == 89.0
     assert s.phase is Phase.EXECUTE and s.cycle.kind == "place"   # placed from 89 deg
     # So is one read where the method is biased (it would be turned to the x axis).
     biased = DetectedStick(*xy, 0.0125, 66.0, 1.0)
     s = _plan_from(default_scenario, "lab", [biased], config=lab_method, cycle=turn,
                    turned=((xy,),))
-    assert "reads 66 deg" in [e for e in s.events if e.kind == "carried_yaw"][0].detail
+    assert [e for e in s.events if e.kind == "carried_yaw"][0].data["read_yaw_deg"] == 66.0
     assert s.cycle.kind == "place" and not [e for e in s.events if e.kind == "aligned_stick"]
     # A turn from a yaw not known (a blind turn, an aligning turn) carries nothing: the
     # stick is turned blind again; and a stick elsewhere is not the turned one.
@@ -429,11 +434,13 @@ def test_a_short_carry_counts_as_one_turn(default_scenario):
     seen = DetectedStick(0.07, -0.179, 0.0125, math.nan, 0.0, (3, 4), False, ARCSIN_NO_YAW)
     s = _plan_from(default_scenario, "lab", [seen], turned=carried.turned)
     (turn,) = [e for e in s.events if e.kind == "turned_stick"]
-    assert "turned 45 deg where it lies" in turn.detail and times_turned(s, put) == 2
+    assert turn.data["turn_deg"] == 45.0 and turn.data["put_xy"] == [seen.x, seen.y]
+    assert times_turned(s, put) == 2
     assert _turn_about_z_deg(s) == pytest.approx(45.0, abs=1.0)
     s = _plan_from(default_scenario, "lab", [seen], turned=s.turned)
     (turn,) = [e for e in s.events if e.kind == "turned_stick"]
-    assert "turned 90 deg where it lies" in turn.detail and times_turned(s, put) == 3
+    assert turn.data["turn_deg"] == 90.0 and turn.data["put_xy"] == [seen.x, seen.y]
+    assert times_turned(s, put) == 3
     assert _turn_about_z_deg(s) == pytest.approx(90.0, abs=1.0)
     s = _plan_from(default_scenario, "lab", [seen], turned=s.turned)
     assert not [e for e in s.events if e.kind == "turned_stick"]
@@ -475,7 +482,7 @@ def test_a_stick_read_where_the_lab_yaw_is_biased_is_turned_to_read_true_first(
     far = DetectedStick(0.06, -0.18, 0.0125, 57.0, 1.0)
     s = _plan_from(default_scenario, "lab", [far], config=lab_method)
     (event,) = [e for e in s.events if e.kind == "aligned_stick"]
-    assert "reads 57 deg" in event.detail and "turned -57 deg" in event.detail
+    assert event.data["yaw_deg"] == 57.0 and event.data["turn_deg"] == -57.0
     assert s.cycle.kind == "turn" and abs(s.cycle.yaw_after_deg) < 1e-9
     near = DetectedStick(0.06, -0.18, 0.0125, 10.0, 1.0)
     s = _plan_from(default_scenario, "lab", [near], config=lab_method)
@@ -498,10 +505,10 @@ def test_a_biased_stick_too_near_another_to_turn_is_turned_at_a_free_spot(defaul
     s = _plan_from(default_scenario, "lab", [crowded, beside], config=lab_method)
     assert s.cycle.kind == "turn" and abs(s.cycle.yaw_after_deg) < 1e-9
     (event,) = [e for e in s.events if e.kind == "aligned_stick"]
-    assert "reads -64 deg" in event.detail and "put down at" in event.detail
+    assert event.data["yaw_deg"] == -64.3
     (lay, put), = s.turned
     assert lay == (0.121, 0.348) and put != lay
-    assert f"put down at ({put[0]:.3f}, {put[1]:.3f}) m" in event.detail
+    assert event.data["put_xy"] == list(put)
     # Where it is put, every yaw it may have after the turn keeps clear of the other.
     from drake_bridge.scenario import StickPose, footprint_gap
     from drake_bridge.task.state import TURN_CLEARANCE
@@ -533,13 +540,12 @@ def test_a_stick_no_turn_plans_for_is_reported_with_why(default_scenario, monkey
     s = _plan_from(default_scenario, "lab", [unyawed],
                    config=PlannerConfig(yaw_trusted_deg=YAW_TRUSTED_DEG["lab"]))
     assert [e.kind for e in s.events] == ["unresolved_stick", "turn_failed", "no_stick"]
-    detail = s.events[1].detail
-    m = re.match(r"placement 1: no turn of the stick at \(0\.221, -0\.051\) m plans at "
-                 r"(\d) put-down spot\(s\), (\d+) splits; 1 kind\(s\) of failure: where it "
-                 r"lies: split turning ", detail)
-    assert m and int(m.group(1)) > 1 and int(m.group(2)) >= int(m.group(1))
-    # the splits all fail alike, at every spot: one is quoted
-    assert detail.count("the test's wall") == 1
+    failed = s.events[1].data
+    assert failed["stick_xy"] == [0.221, -0.051]
+    assert failed["spots"] > 1 and failed["splits"] >= failed["spots"]
+    # the splits all fail alike, at every spot: one kind, one split of it quoted
+    assert failed["failure_kinds"] == ["move"]
+    assert s.events[1].detail.count("the test's wall") == 1
 
 
 def test_the_top_stick_from_beyond_the_bridge_is_reached_over_it(default_scenario):
@@ -572,9 +578,9 @@ def test_a_split_that_could_not_be_timed_is_a_retry_event(default_scenario, monk
     s = _plan_from(default_scenario, "lab", [DetectedStick(0.06, -0.18, 0.0125, 10.0, 1.0)])
     (event,) = [e for e in s.events if e.kind == "split_retried"]
     assert event.placement == 0
-    assert re.fullmatch(r"placement 1: split turning [+-]\d+ deg \(cup [+-]\d+ -> [+-]\d+ deg\): "
-                        r"TOPPRA found no timing within the joint limits; planned with the "
-                        r"split turning [+-]\d+ deg instead", event.detail)
+    (failure,) = event.data["failures"]
+    assert failure["kind"] == "move" and failure["turn_deg"] != event.data["turn_deg"]
+    assert failure["message"] == "TOPPRA found no timing within the joint limits"
     assert s.phase is Phase.EXECUTE
 
 
@@ -623,15 +629,15 @@ def test_towers_that_lost_a_stick_since_the_last_frame_are_rebuilt_once(default_
     s = _plan_from(default_scenario, "lab", [other, fallen, table], next_placement=2,
                    built=built, seen_before=before)
     (fell,) = [e for e in s.events if e.kind == "bridge_fell"]
-    assert "built stick 1 (level 1) is not seen where it was measured" in fell.detail
-    assert "(0.230, 0.350) m" in fell.detail
-    assert "built sticks 1 are gone" in fell.detail and "from placement 1" in fell.detail
+    assert fell.data["missing"] == 1 and fell.data["missing_level"] == 1
+    assert fell.data["beside_xy"] == [0.23, 0.35]
+    assert fell.data["gone"] == [1] and fell.data["from_placement"] == 1
     assert s.rebuilds == 1 and [m.placement for m in s.built] == [1]
     assert s.phase is Phase.EXECUTE and s.records[-1].placement == 0
     s = _plan_from(default_scenario, "lab", [other, fallen, table], next_placement=2,
                    built=built, seen_before=before, rebuilds=1)
     (fell,) = [e for e in s.events if e.kind == "bridge_fell"]
-    assert fell.detail.endswith("the towers fell; the build stops")
+    assert fell.data["rebuilds"] == 1 and "gone" not in fell.data
     assert s.stop_reason == "the towers fell"
     # The same stick lying there in the last frame too (it was never on the towers), or
     # the built stick still seen: not a fall; the build goes on.
@@ -661,9 +667,9 @@ def test_a_fallen_top_level_is_not_taken_for_the_stick_it_uncovered(default_scen
     s = _plan_from(default_scenario, "lab", [level2, minus, fallen], next_placement=5,
                    built=built, seen_before=before)
     (fell,) = [e for e in s.events if e.kind == "bridge_fell"]
-    assert "built stick 5 (level 3) is not seen where it was measured" in fell.detail
+    assert fell.data["missing"] == 5 and fell.data["missing_level"] == 3
     # Only level 3 fell (level 2 is seen): placement 5 is made again, on level 2.
-    assert "built sticks 5 are gone" in fell.detail
+    assert fell.data["gone"] == [5]
     assert [m.placement for m in s.built] == [0, 1, 2, 3] and s.records[-1].placement == 4
     # Seed 12 itself: the +y tower's levels 4 and 5 (placements 7 and 9) fell, the -y
     # tower's level 4 (placement 8) stands: both fallen ones are forgotten, placement 7 is
@@ -676,7 +682,7 @@ def test_a_fallen_top_level_is_not_taken_for_the_stick_it_uncovered(default_scen
     s = _plan_from(default_scenario, "lab", [level3, minus4, fallen], next_placement=9,
                    built=nine, seen_before=[(m.x, m.y) for m in (nine[7], nine[8])])
     (fell,) = [e for e in s.events if e.kind == "bridge_fell"]
-    assert "built sticks 9, 7 are gone" in fell.detail and "from placement 7" in fell.detail
+    assert fell.data["gone"] == [9, 7] and fell.data["from_placement"] == 7
     assert [m.placement for m in s.built] == [0, 1, 2, 3, 4, 5, 7]
     assert s.records[-1].placement == 6
     # The level 3 left standing seen 9 mm off where it was measured (it crept, or it is
@@ -685,7 +691,7 @@ def test_a_fallen_top_level_is_not_taken_for_the_stick_it_uncovered(default_scen
     s = _plan_from(default_scenario, "lab", [crept, minus4, fallen], next_placement=9,
                    built=nine, seen_before=[(m.x, m.y) for m in (nine[7], nine[8])])
     (fell,) = [e for e in s.events if e.kind == "bridge_fell"]
-    assert "so what still stands is not known; the build stops" in fell.detail
+    assert fell.data["unverified"] and "from_placement" not in fell.data
     assert s.stop_reason == "the towers fell"
     # Level 3 still there, seen 0.5 mm off (within BUILT_SEEN) though a level below is
     # nearer to where it is seen (a level's offset equal to the camera's parallax): no fall.

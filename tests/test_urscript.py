@@ -40,8 +40,8 @@ def _plan_q(moves, t):
 
 @pytest.mark.parametrize("scale", [1.0, 0.5])
 def test_the_program_read_back_is_the_plan_at_every_sample(moves, scale):
-    times, q, suction = timeline(moves, RATE, scale)
-    script = urscript(times, q, suction, RATE, 0, "golden", scale)
+    times, q, suction = timeline(moves, rate_hz=RATE, speed_scale=scale)
+    script = urscript(times, q, suction, rate_hz=RATE, output=0, source="golden", speed_scale=scale)
     read, switches = read_urscript(script)
     assert read.shape == (len(times), 6)
     # Every sample within the 6 decimals written of the plan at its time.
@@ -62,8 +62,8 @@ def test_the_program_read_back_is_the_plan_at_every_sample(moves, scale):
 
 
 def test_the_csv_is_the_same_samples_on_the_robots_clock(moves):
-    times, q, suction = timeline(moves, RATE, 0.5)
-    rows = np.loadtxt(csv_text(times, q, suction, 0.5).splitlines()[1:], delimiter=",")
+    times, q, suction = timeline(moves, rate_hz=RATE, speed_scale=0.5)
+    rows = np.loadtxt(csv_text(times, q, suction, speed_scale=0.5).splitlines()[1:], delimiter=",")
     assert np.allclose(np.diff(rows[:, 0]), 1 / RATE, atol=2e-6)
     assert np.abs(rows[:, 1:7] - q).max() < 1e-6
     assert (rows[:, 7] == suction).all() and rows[:, 7].sum() > 0

@@ -21,7 +21,7 @@ __all__ = ["BridgeDesign", "Placement", "harmonic_design", "lab_design", "two_to
 DESIGNS = ("harmonic", "lab", "optimal", "longest")
 
 
-def get_design(name: str, n_sticks: int = 11, friction: float = 0.0,
+def get_design(name: str, *, n_sticks: int = 11, friction: float = 0.0,
                error_mm: float = 2.0) -> BridgeDesign:
     """A built-in design by name (`optimal` and `longest` are searched for the given friction
     and error),
@@ -36,8 +36,8 @@ def get_design(name: str, n_sticks: int = 11, friction: float = 0.0,
         return lab_design(n_sticks)
     if name == "optimal":
         from drake_bridge.design.optimizer import optimal_design_cached
-        return optimal_design_cached(n_sticks, friction, error_mm).design
+        return optimal_design_cached(n_sticks=n_sticks, friction=friction, error_mm=error_mm).design
     if name == "longest":
         from drake_bridge.design.longest import longest_design_cached
-        return longest_design_cached(n_sticks, friction, error_mm).design
+        return longest_design_cached(n_sticks=n_sticks, friction=friction, error_mm=error_mm).design
     raise DesignError(f"design must be one of {', '.join(DESIGNS)}, got {name!r}")

@@ -293,7 +293,7 @@ def _robust(p, friction, error_mm, probability, units, tapers, stages, delta_tol
                 return None, 0.0
             if error_mm == 0:
                 return design, 1.0 if build_margin(design, friction) >= 0 else 0.0
-            return design, p_stand(design, error_mm, friction, units=units, stages=stages)
+            return design, p_stand(design, error_mm, friction=friction, units=units, stages=stages)
 
         found = _smallest_robust(robust, probability, max(error_mm, 1.0), delta_tol)
         if found is not None and found[0] is not None and (
@@ -336,14 +336,15 @@ def _profile_results(p, spine, friction, error_mm, probability, samples, seed, t
     return results
 
 
-def longest_design(n_sticks: int = 11, friction: float = 0.0, error_mm: float = 2.0,
+def longest_design(*, n_sticks: int = 11, friction: float = 0.0, error_mm: float = 2.0,
                    probability: float = 0.95, samples: int = 200, seed: int = 0,
                    tapers=(0.0, 0.4, 0.8), delta_tol: float = 0.05) -> LongestResult:
     """The longest buildable design over every profile meeting P(stand | +-error_mm) >=
     probability, each profile's best, and the longest structure that would meet it only
     once finished (when it is longer than every buildable one)."""
     _check(n_sticks, friction, error_mm, probability)
-    spine = optimal_design_cached(n_sticks, friction, error_mm, probability, samples, seed)
+    spine = optimal_design_cached(n_sticks=n_sticks, friction=friction, error_mm=error_mm,
+                                  probability=probability, samples=samples, seed=seed)
     results = []
     for p in profiles(n_sticks):
         limits = dict(limit_mm=span_limit(p, friction),
@@ -412,7 +413,7 @@ def _from_json(text: str, n_sticks: int, friction: float) -> LongestResult | Non
         return None
 
 
-def longest_design_cached(n_sticks: int = 11, friction: float = 0.0, error_mm: float = 2.0,
+def longest_design_cached(*, n_sticks: int = 11, friction: float = 0.0, error_mm: float = 2.0,
                           probability: float = 0.95, samples: int = 200, seed: int = 0,
                           use_cache: bool = True) -> LongestResult:
     """longest_design(), remembered per user: the search over profiles takes minutes."""
@@ -420,6 +421,7 @@ def longest_design_cached(n_sticks: int = 11, friction: float = 0.0, error_mm: f
                   probability=probability, samples=samples, seed=seed)
     return cached_search(
         "longest", params,
-        lambda: longest_design(n_sticks, friction, error_mm, probability, samples, seed),
+        lambda: longest_design(n_sticks=n_sticks, friction=friction, error_mm=error_mm,
+                               probability=probability, samples=samples, seed=seed),
         lambda path: _from_json(path.read_text(), n_sticks, friction), _to_json, use_cache,
         extra=("longest.py", "layer_program.py"))

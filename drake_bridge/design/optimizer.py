@@ -125,7 +125,7 @@ def margin_profile(levels: int, bottom: float, taper: float) -> list[float]:
     return [bottom + taper * (levels - 1 - k) / (levels - 1) for k in range(levels)]
 
 
-def optimal_design(n_sticks: int = 11, friction: float = 0.0, error_mm: float = 2.0,
+def optimal_design(*, n_sticks: int = 11, friction: float = 0.0, error_mm: float = 2.0,
                    probability: float = 0.95, topologies=TOPOLOGIES, samples: int = 200,
                    seed: int = 0, tapers=(0.0, 0.4, 0.8), delta_tol: float = 0.05) -> OptimalResult:
     """The longest buildable design meeting P(stand | +-error_mm) >= probability.
@@ -146,7 +146,7 @@ def optimal_design(n_sticks: int = 11, friction: float = 0.0, error_mm: float = 
                 design = greedy_design(n_sticks, topology, margins, friction)  # noqa: B023 (called within this iteration)
                 if error_mm == 0:
                     return design, 1.0 if build_margin(design, friction) >= 0 else 0.0
-                return design, p_stand(design, error_mm, friction, units=units)
+                return design, p_stand(design, error_mm, friction=friction, units=units)
 
             found = _smallest_robust(robust, probability, max(error_mm, 1.0), delta_tol)
             if found is None:
@@ -246,7 +246,7 @@ def cached_search(kind: str, params: dict, compute, load, dump, use_cache: bool 
     return result
 
 
-def optimal_design_cached(n_sticks: int = 11, friction: float = 0.0, error_mm: float = 2.0,
+def optimal_design_cached(*, n_sticks: int = 11, friction: float = 0.0, error_mm: float = 2.0,
                           probability: float = 0.95, samples: int = 200, seed: int = 0,
                           use_cache: bool = True) -> OptimalResult:
     """optimal_design(), remembered per user: the search takes tens of seconds."""
@@ -254,8 +254,8 @@ def optimal_design_cached(n_sticks: int = 11, friction: float = 0.0, error_mm: f
                   probability=probability, samples=samples, seed=seed)
     return cached_search(
         "optimal", params,
-        lambda: optimal_design(n_sticks, friction, error_mm, probability, samples=samples,
-                               seed=seed),
+        lambda: optimal_design(n_sticks=n_sticks, friction=friction, error_mm=error_mm,
+                               probability=probability, samples=samples, seed=seed),
         lambda path: _load_cached(path, n_sticks, friction),
         lambda result: dumps(dict(
             placements=[dataclasses.asdict(p) for p in result.design.placements],

@@ -10,7 +10,7 @@ from drake_bridge.design.stability import analyze_build
 from drake_bridge.errors import UsageError
 
 
-def design_report(name: str, n_sticks: int = 11, friction: float = 0.0, error_mm: float = 2.0,
+def design_report(name: str, *, n_sticks: int = 11, friction: float = 0.0, error_mm: float = 2.0,
                   samples: int = 200) -> dict:
     """Everything `drake-bridge design` prints, as plain data (sticks numbered from 1 in the
     build order, as the plot numbers them)."""
@@ -30,10 +30,10 @@ def design_report(name: str, n_sticks: int = 11, friction: float = 0.0, error_mm
     searched = None
     if name == "longest":
         from drake_bridge.design.longest import longest_design_cached
-        searched = longest_design_cached(n_sticks, friction, error_mm)
+        searched = longest_design_cached(n_sticks=n_sticks, friction=friction, error_mm=error_mm)
         design = searched.design
     else:
-        design = get_design(name, n_sticks, friction, error_mm)
+        design = get_design(name, n_sticks=n_sticks, friction=friction, error_mm=error_mm)
     analysis = analyze_build(design, friction)
     final = analysis.final
     report = {
@@ -44,8 +44,8 @@ def design_report(name: str, n_sticks: int = 11, friction: float = 0.0, error_mm
         "span_mm": design.span_mm(),
         "margin_mm": analysis.margin_mm,
         "buildable": analysis.buildable,
-        "p_stand": p_stand(design, error_mm, friction, samples),
-        "e95_mm": e95(design, friction, samples),
+        "p_stand": p_stand(design, error_mm, friction=friction, samples=samples),
+        "e95_mm": e95(design, friction=friction, samples=samples),
         "binding": [c.describe() for c in final.binding],
         "centre_xy": list(design.centre_xy),
         "placements": [

@@ -51,7 +51,7 @@ def unit_errors(design: BridgeDesign, samples: int, seed: int) -> np.ndarray:
     return np.random.default_rng(seed).uniform(-1.0, 1.0, size=(samples, len(design.placements)))
 
 
-def p_stand(design: BridgeDesign, error_mm: float, friction: float = 0.0, samples: int = 200,
+def p_stand(design: BridgeDesign, error_mm: float, *, friction: float = 0.0, samples: int = 200,
             seed: int = 0, units: np.ndarray | None = None, stages: bool = True) -> float:
     """Probability that every stage stands under uniform +-error_mm placement errors (with
     stages=False: that the finished bridge stands). A sample with a stick that cannot go
@@ -69,28 +69,28 @@ def p_stand(design: BridgeDesign, error_mm: float, friction: float = 0.0, sample
     return sum(stands(u) for u in units) / len(units)
 
 
-def e95(design: BridgeDesign, friction: float = 0.0, samples: int = 200, seed: int = 0,
+def e95(design: BridgeDesign, *, friction: float = 0.0, samples: int = 200, seed: int = 0,
         tol_mm: float = 0.05, max_mm: float = 40.0) -> float:
     """The largest error e (mm, to tol_mm) with P(stand | +-e) >= 0.95."""
     units = unit_errors(design, samples, seed)
-    if p_stand(design, 0.0, friction, units=units[:1]) < 1.0:
+    if p_stand(design, 0.0, friction=friction, units=units[:1]) < 1.0:
         return 0.0
     lo, hi = 0.0, 2.0
-    while p_stand(design, hi, friction, units=units) >= 0.95:
+    while p_stand(design, hi, friction=friction, units=units) >= 0.95:
         lo, hi = hi, 2 * hi
         if hi > max_mm:
             return max_mm
     while hi - lo > tol_mm:
         mid = 0.5 * (lo + hi)
-        if p_stand(design, mid, friction, units=units) >= 0.95:
+        if p_stand(design, mid, friction=friction, units=units) >= 0.95:
             lo = mid
         else:
             hi = mid
     return lo
 
 
-def robustness(design: BridgeDesign, error_mm: float = 2.0, friction: float = 0.0,
+def robustness(design: BridgeDesign, *, error_mm: float = 2.0, friction: float = 0.0,
                samples: int = 200, seed: int = 0, with_e95: bool = True) -> Robustness:
-    p = p_stand(design, error_mm, friction, samples, seed)
-    e = e95(design, friction, samples, seed) if with_e95 else None
+    p = p_stand(design, error_mm, friction=friction, samples=samples, seed=seed)
+    e = e95(design, friction=friction, samples=samples, seed=seed) if with_e95 else None
     return Robustness(error_mm, samples, p, e)

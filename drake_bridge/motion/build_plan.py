@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from drake_bridge import lab
 from drake_bridge.design.bridge import BridgeDesign
 from drake_bridge.layout import stick_poses
-from drake_bridge.motion.placement import PlacementPlanner
+from drake_bridge.motion.placement import NoPlacement, PlacementPlanner, PlacementRequest
 from drake_bridge.motion.primitives import MotionLimits, PlannedMove, PlanningError
 from drake_bridge.motion.reachability import Reach, stick_reach
 from drake_bridge.motion.rotation import REPORT_BIAS_DEG, RotationError, plan_rotation
@@ -43,7 +43,7 @@ class BuildPlan:
         return self.moves[-1].end_time if self.moves else 0.0
 
 
-def plan_build(scenario: Scenario, design: BridgeDesign, symmetric: bool = True,
+def plan_build(scenario: Scenario, design: BridgeDesign, *, symmetric: bool = True,
                bias_deg: float = REPORT_BIAS_DEG, limits: MotionLimits = MotionLimits(),
                slide_in: bool = True, slide_in_config=None,
                planner: PlacementPlanner | None = None) -> BuildPlan:
@@ -75,16 +75,18 @@ def plan_build(scenario: Scenario, design: BridgeDesign, symmetric: bool = True,
             except (RotationError, PlanningError) as e:
                 events.append(f"placement {i + 1}: stick_{k} skipped: {e}")
                 continue
-            found, errors = planner.plan(stick, (stick.x, stick.y), [split], (x, y, top_z),
-                                         design, i, q, t, slide_in=slide_in,
-                                         name=f"stick_{k}->placement_{i}")
-            if found is not None and found.descent_clearance is not None:
+            found = planner.plan(PlacementRequest(
+                stick=stick, pick_xy=(stick.x, stick.y), place_xyz=(x, y, top_z),
+                built_design=design, index=i, q=q, t=t, slide_in=slide_in,
+                name=f"stick_{k}->placement_{i}"), [split])
+            if isinstance(found, NoPlacement):
+                events.extend(f"placement {i + 1}: stick_{k} skipped: {f.describe()}"
+                              for f in found.failures)
+                continue
+            if found.descent_clearance is not None:
                 events.append(f"placement {i + 1}: a top-down descent passes "
                               f"{found.descent_clearance * 1000:.1f} mm from the built "
-                              "sticks; " + found.note.split(": ", 1)[1])
-            if found is None:
-                events.extend(f"placement {i + 1}: stick_{k} skipped: {e}" for e in errors)
-                continue
+                              f"sticks; {found.note}")
             planned = (k, found)
             break
         if planned is None:

@@ -12,12 +12,15 @@ returns in joint space; the whole motion is checked against the arm running into
 
 from __future__ import annotations
 
+import dataclasses
+import enum
 from dataclasses import dataclass
 
 import numpy as np
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_bridge import lab
+from drake_bridge.design.bridge import BridgeDesign
 from drake_bridge.kinematics import UR3Kinematics
 from drake_bridge.motion.arm_clearance import (
     CHECK_STEP,
@@ -29,6 +32,7 @@ from drake_bridge.motion.planning_world import PARKED, PlanningWorld
 from drake_bridge.motion.primitives import (
     CARRY_CLEARANCE,
     MotionLimits,
+    MoveKind,
     PlannedMove,
     PlanningError,
     cartesian_segment,
@@ -60,20 +64,84 @@ CARRY_UP = 0.20          # m: the cup rises to this height before heading home
 BUILT_CLEARANCE = CARRY_CLEARANCE
 
 
+@dataclass(frozen=True, kw_only=True)
+class PlacementRequest:
+    """One placement to plan: the stick as seen (`stick`: where it lies, its yaw), where
+    the cup goes down on it (`pick_xy`; the top at `pick_top_z`), where its centre's top
+    goes (`place_xyz`), the design whose first `index` placements are built, and the arm's
+    joints `q` at time `t`. The carry clears `built` ((x, y, z, yaw) centres; default: the
+    built placements' targets); `slide_in`: whether the slide-in may be tried."""
+
+    stick: StickPose
+    pick_xy: tuple[float, float]
+    place_xyz: tuple[float, float, float]
+    built_design: BridgeDesign
+    index: int
+    q: np.ndarray
+    t: float
+    slide_in: bool = True
+    built: tuple | list | None = None
+    pick_top_z: float = lab.STICK_HEIGHT
+    name: str | None = None
+
+
+class FailureKind(enum.StrEnum):
+    """Which check a rotation split failed."""
+
+    MOVE = "move"                   # the move itself: a split, IK, a carry, TOPPRA's timing
+    SELF_CONTACT = "self_contact"   # the arm runs into itself (arm_clearance.py)
+    BUILT_CONTACT = "built_contact"  # the arm comes too close to a built stick
+
+
 @dataclass(frozen=True)
+class SplitFailure:
+    """One rotation split that did not plan: the split, which check failed, and why; and
+    which primitive's move was checked (None where the move itself failed)."""
+
+    split: RotationSplit
+    kind: FailureKind
+    message: str
+    move_kind: MoveKind | None = None
+
+    def describe(self) -> str:
+        """Named by its split: a caller reporting the retry (a split TOPPRA could not
+        time, or that runs the arm into itself) says which one failed."""
+        return (f"split turning {self.split.turn_deg:+.0f} deg (cup "
+                f"{self.split.pick_yaw_deg:+.0f} -> {self.split.place_yaw_deg:+.0f} deg): "
+                f"{self.message}")
+
+    def to_json(self) -> dict:
+        return {"turn_deg": self.split.turn_deg, "pick_yaw_deg": self.split.pick_yaw_deg,
+                "place_yaw_deg": self.split.place_yaw_deg, "kind": str(self.kind),
+                "message": self.message}
+
+
+@dataclass(frozen=True, kw_only=True)
 class PlannedPlacement:
     """A planned placement: the move (pick to above the placed stick), the way home, both
-    as one trajectory, which primitive placed it ("top_down" or "slide_in"), the split
-    used and, where a slide-in was tried, its note (planned, or why not) and the straight
-    descent's clearance (m) that made it needed."""
+    as one trajectory, which primitive placed it, the split used, the splits tried before
+    it that did not plan and, where a slide-in was tried, its note (planned, or why not;
+    without the placement's number) and the straight descent's clearance (m) that made it
+    needed."""
 
     move: PlannedMove
     home: PiecewisePolynomial
     trajectory: PiecewisePolynomial
-    kind: str
+    kind: MoveKind
     split: RotationSplit
+    failed_first: tuple[SplitFailure, ...] = ()
     note: str = ""
     descent_clearance: float | None = None
+
+
+@dataclass(frozen=True)
+class NoPlacement:
+    """No split planned: each one's failure, in the order tried."""
+
+    failures: tuple[SplitFailure, ...]
+
+
+PlacementPlan = PlannedPlacement | NoPlacement
 
 
 class PlacementPlanner:
@@ -112,69 +180,67 @@ class PlacementPlanner:
                 out.append(split)
         return out
 
-    def plan(self, stick: StickPose, pick_xy, splits, place_xyz, built_design, index: int,
-             q, t: float, slide_in: bool = True, built=None,
-             pick_top_z: float = lab.STICK_HEIGHT, name: str | None = None):
-        """The first split whose move (top-down, or the slide-in where a straight descent
-        passes too close to what is built) and way home plan and keep the arm clear:
-        (PlannedPlacement, errors), or (None, errors). `built_design`'s first `index`
-        placements are what is built; the carry clears `built` ((x, y, z, yaw) centres;
-        default: those placements' targets)."""
-        errors = []
-        if built is None:
-            built = built_design.world_targets()[:index]
-        cfg = self.slide_in
+    def plan(self, request: PlacementRequest, splits) -> PlacementPlan:
+        """The first of `splits` whose move (top-down, or the slide-in where a straight
+        descent passes too close to what is built) and way home plan and keep the arm
+        clear (PlannedPlacement, with the failures of the splits before it), or
+        NoPlacement with every split's failure."""
+        failures: list[SplitFailure] = []
+        if request.built is None:
+            request = dataclasses.replace(
+                request, built=request.built_design.world_targets()[:request.index])
         for split in splits:
-            args = (stick, pick_xy, split, place_xyz, built_design, index, q, t, slide_in,
-                    built, pick_top_z, name, cfg)
-            found, error, clearance_hit = self._plan_split(*args, over_built=False)
-            if found is None and clearance_hit:   # then with the transit over what is built
-                found, _, _ = self._plan_split(*args, over_built=True)
-            if found is not None:
-                return found, errors
-            errors.append(error)
-        return None, errors
+            found = self._plan_split(request, split, over_built=False)
+            if isinstance(found, SplitFailure) and found.kind is not FailureKind.MOVE and \
+                    found.move_kind == MoveKind.TOP_DOWN:
+                # A top-down move the arm's checks refused: then with the transit over
+                # what is built.
+                retry = self._plan_split(request, split, over_built=True)
+                if isinstance(retry, PlannedPlacement):
+                    found = retry
+            if isinstance(found, PlannedPlacement):
+                return dataclasses.replace(found, failed_first=tuple(failures))
+            failures.append(found)
+        return NoPlacement(tuple(failures))
 
-    def _plan_split(self, stick, pick_xy, split, place_xyz, built_design, index, q, t,
-                    slide_in, built, pick_top_z, name, cfg, over_built):
-        """(PlannedPlacement, "", False) or (None, the error naming the split, whether the
-        arm's clearance checks were what failed)."""
-        clearance_hit = False
+    def _plan_split(self, r: PlacementRequest, split: RotationSplit,
+                    over_built: bool) -> PlannedPlacement | SplitFailure:
+        """The placement with this split, or its failure (which check failed)."""
+        cfg = self.slide_in
+        kind, stage = MoveKind.TOP_DOWN, FailureKind.MOVE
         try:
-            move, kind, note, descent = None, "top_down", "", None
-            if index > 0 and slide_in:
-                clearance = top_down_clearance(self.world, self.kin, stick, split,
-                                               built_design, index, cfg)
+            move, note, descent = None, "", None
+            if r.index > 0 and r.slide_in:
+                clearance = top_down_clearance(self.world, self.kin, r.stick, split,
+                                               r.built_design, r.index, cfg)
                 if clearance < cfg.clearance:
                     move, note = slide_in_move(
-                        self.world, self.kin, self.arm_plant, q,
-                        StickPose(pick_xy[0], pick_xy[1], stick.yaw_deg), split,
-                        built_design, index, t, self.limits, cfg)
+                        self.world, self.kin, self.arm_plant, r.q,
+                        StickPose(r.pick_xy[0], r.pick_xy[1], r.stick.yaw_deg), split,
+                        r.built_design, r.index, r.t, self.limits, cfg)
                     descent = clearance
-                    kind = "slide_in" if move is not None else "top_down"
+                    kind = MoveKind.SLIDE_IN if move is not None else MoveKind.TOP_DOWN
             if move is None:
-                move = rotate_and_move(self.kin, self.arm_plant, q, pick_xy, pick_top_z,
-                                       place_xyz[:2], place_xyz[2], split, t, self.limits,
-                                       name=name or f"placement_{index}", built=built,
-                                       over_built=over_built)
+                move = rotate_and_move(self.kin, self.arm_plant, r.q, r.pick_xy, r.pick_top_z,
+                                       r.place_xyz[:2], r.place_xyz[2], split, r.t,
+                                       self.limits, name=r.name or f"placement_{r.index}",
+                                       built=r.built, over_built=over_built)
             home = self.way_home(move.waypoints[-1].q, move.end_time)
             trajectory = concatenate([move.trajectory, home])
-            clearance_hit = kind == "top_down"
             if self.arm_clearance is not None:
+                stage = FailureKind.SELF_CONTACT
                 hit = self.arm_clearance.check(trajectory)
                 if hit is not None:
                     raise PlanningError(hit.describe())
-            hit = self.built_contact(move, trajectory, built)
-            if hit:
-                raise PlanningError(hit)
-            return PlannedPlacement(move, home, trajectory, kind, split, note,
-                                    descent), "", False
+            stage = FailureKind.BUILT_CONTACT
+            contact = self.built_contact(move, trajectory, r.built)
+            if contact:
+                raise PlanningError(contact)
+            return PlannedPlacement(move=move, home=home, trajectory=trajectory, kind=kind,
+                                    split=split, note=note, descent_clearance=descent)
         except (RotationError, PlanningError) as e:
-            # Named by its split, so that a caller reporting the retry (a split TOPPRA
-            # could not time, or that runs the arm into itself) says which one failed.
-            return None, (f"split turning {split.turn_deg:+.0f} deg (cup "
-                          f"{split.pick_yaw_deg:+.0f} -> {split.place_yaw_deg:+.0f} deg): "
-                          f"{e}"), clearance_hit
+            return SplitFailure(split, stage, str(e),
+                                None if stage is FailureKind.MOVE else kind)
 
     def built_contact(self, move: PlannedMove, trajectory, built,
                       step: float = CHECK_STEP) -> str:

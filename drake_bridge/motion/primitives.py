@@ -11,6 +11,7 @@ ends at rest.
 from __future__ import annotations
 
 import copy
+import enum
 import logging
 import math
 from dataclasses import dataclass, field
@@ -63,12 +64,20 @@ class Waypoint:
     X_WT: np.ndarray
 
 
+class MoveKind(enum.StrEnum):
+    """How a move reaches its placement, or that it only goes home."""
+
+    TOP_DOWN = "top_down"     # the report's rotate-and-move, straight down onto the target
+    SLIDE_IN = "slide_in"     # the diagonal slide-in beside a neighbour (slide_in.py)
+    WAY_HOME = "way_home"     # a cycle given up: straight home
+
+
 @dataclass
 class PlannedMove:
     """One pick-and-place: the joint trajectory, its waypoints and the suction switching."""
 
     name: str
-    kind: str                                  # "top_down" or "slide_in"
+    kind: MoveKind
     trajectory: PiecewisePolynomial
     waypoints: list[Waypoint]
     suction: list[tuple[float, bool]] = field(default_factory=list)  # (time, on)
@@ -294,7 +303,7 @@ class MoveBuilder:
         self.suction.append((self.t, on))
         self.t += SUCTION_DWELL
 
-    def build(self, name: str, kind: str, notes=()) -> PlannedMove:
+    def build(self, name: str, kind: MoveKind, notes=()) -> PlannedMove:
         return PlannedMove(name, kind, concatenate(self.pieces), self.waypoints, self.suction,
                            list(notes))
 
@@ -467,4 +476,4 @@ def rotate_and_move(kin: UR3Kinematics, plant: MultibodyPlant, q_start, pick_xy,
     builder.switch_suction(False)
     builder.line(tip_pose(*place_xy, place_top_z + HOVER + APPROACH_HEIGHT, split.place_yaw_deg),
                  "above_placed")
-    return builder.build(name, "top_down")
+    return builder.build(name, MoveKind.TOP_DOWN)

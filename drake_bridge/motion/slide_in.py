@@ -38,6 +38,7 @@ from drake_bridge.motion.primitives import (
     HOVER,
     MotionLimits,
     MoveBuilder,
+    MoveKind,
     PlanningError,
     cartesian_segment,
     limit_ratios,
@@ -267,10 +268,10 @@ def slide_in_move(world: PlanningWorld, kin, arm_plant, q_start, stick, split: R
         builder.line(tip_pose(x, y, top_z + HOVER + APPROACH_HEIGHT, split.place_yaw_deg),
                      "above_placed")
     except PlanningError as e:
-        return None, f"placement {index + 1}: slide-in not planned ({e}); top-down instead"
-    move = builder.build(f"stick->placement_{index}", "slide_in",
+        return None, f"slide-in not planned ({e}); top-down instead"
+    move = builder.build(f"stick->placement_{index}", MoveKind.SLIDE_IN,
                          [f"{note}; dense-check clearance {clearance * 1000:.2f} mm"])
-    return move, f"placement {index + 1}: {note}, clearance {clearance * 1000:.2f} mm"
+    return move, f"{note}, clearance {clearance * 1000:.2f} mm"
 
 
 def _sampled(bspline, t0: float, limits: MotionLimits, dt: float = 0.02) -> PiecewisePolynomial:

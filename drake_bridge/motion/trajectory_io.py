@@ -19,7 +19,8 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_bridge.errors import InputError, excerpt
 from drake_bridge.kinematics import JOINT_NAMES
-from drake_bridge.motion.primitives import PlannedMove, Waypoint
+from drake_bridge.motion.primitives import MoveKind, PlannedMove, Waypoint
+from drake_bridge.options import values
 from drake_bridge.outputs import write_text
 from drake_bridge.scenario import Scenario
 
@@ -97,7 +98,10 @@ def move_from_dict(data: dict, where: str = "move") -> PlannedMove:
     trajectory = PiecewisePolynomial.CubicHermite(breaks, knots.T, velocities.T)
     waypoints = [Waypoint(w["label"], w["time"], np.array(w["q"]), np.array(w["X_WT"]))
                  for w in data["waypoints"]]
-    return PlannedMove(data["name"], data["kind"], trajectory, waypoints, suction,
+    if data.get("kind") not in values(MoveKind):
+        raise MovesFileError(f"{where}: kind must be one of {', '.join(values(MoveKind))}, "
+                             f"got {excerpt(data.get('kind'))}")
+    return PlannedMove(data["name"], MoveKind(data["kind"]), trajectory, waypoints, suction,
                        list(data.get("notes", [])))
 
 

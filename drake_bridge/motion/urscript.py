@@ -52,7 +52,7 @@ def check_rate(rate_hz: float, speed_scale: float) -> None:
         raise ExportError(f"--speed-scale must be in (0, 1], got {speed_scale:g}")
 
 
-def timeline(moves, rate_hz: float = CONTROLLER_RATE_HZ, speed_scale: float = 1.0):
+def timeline(moves, *, rate_hz: float = CONTROLLER_RATE_HZ, speed_scale: float = 1.0):
     """(plan times (N,), joint angles (N, 6), suction on (N,)) of the moves sampled every
     speed_scale / rate_hz s of plan time (1 / rate_hz s of the robot's)."""
     if not moves:
@@ -142,7 +142,7 @@ def _joints(q) -> str:
     return "[" + ", ".join(f"{v:.6f}" for v in q) + "]"
 
 
-def urscript(times, q, suction, rate_hz: float = CONTROLLER_RATE_HZ, output: int = 0,
+def urscript(times, q, suction, *, rate_hz: float = CONTROLLER_RATE_HZ, output: int = 0,
              source: str = "", speed_scale: float = 1.0) -> str:
     """The program: a movej to the start, one servoj per sample, the suction output
     switched where the plan switches it, stopj at the end."""
@@ -188,7 +188,7 @@ def read_urscript(text: str):
     return np.array(q), switches
 
 
-def csv_text(times, q, suction, speed_scale: float = 1.0) -> str:
+def csv_text(times, q, suction, *, speed_scale: float = 1.0) -> str:
     """t (s of the robot's, from 0), q1..q6 (rad, the controller's), suction (0 / 1)."""
     t = (times - times[0]) / speed_scale
     rows = ["t,q1,q2,q3,q4,q5,q6,suction"]

@@ -123,7 +123,7 @@ def calibration_images(scenario: Scenario, with_boards: bool = True):
     return boards, shot(0)
 
 
-def calibrate(scenario: Scenario, kind: str = "full") -> Calibration:
+def calibrate(scenario: Scenario, *, kind: str = "full") -> Calibration:
     """Calibrate the scenario's camera from simulated images of its targets."""
     from drake_bridge.sessions.calibration import calibration_images
 
@@ -151,7 +151,7 @@ def _scenario_key(scenario: Scenario, kind: str) -> str:
     return hashlib.sha256(setup.encode() + code).hexdigest()[:20]
 
 
-def calibration_for(scenario: Scenario, kind: str = "full", use_cache: bool = True) -> Calibration:
+def calibration_for(scenario: Scenario, *, kind: str = "full", use_cache: bool = True) -> Calibration:
     """The scenario's calibration: from the user's cache if this camera was calibrated
     before with this code, else calibrated now (a second or two) and cached. Always of
     the undisturbed camera: the disturbances are what happens after the calibration."""
@@ -164,7 +164,7 @@ def calibration_for(scenario: Scenario, kind: str = "full", use_cache: bool = Tr
                 return cached
         except CalibrationError:
             pass  # an unreadable or implausible cache entry is recomputed
-    result = calibrate(scenario, kind)
+    result = calibrate(scenario, kind=kind)
     if use_cache:
         try:
             save_calibration(result, path)

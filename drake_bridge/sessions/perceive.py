@@ -34,7 +34,7 @@ def with_seed(scenario: Scenario, seed: int) -> Scenario:
     return seeded
 
 
-def settled_frame(scenario: Scenario, settle_s: float = 0.3):
+def settled_frame(scenario: Scenario, *, settle_s: float = 0.3):
     """(rgb, true stick poses [(x, y, yaw deg)]) after the sticks settle, arm at home."""
     from drake_bridge.station import resting_station
     from drake_bridge.station.placement import stick_xy_yaw
@@ -110,12 +110,12 @@ class PerceiveResult:
     yaw_deg_p50_max: tuple[float, float]
 
 
-def run_perceive(scenario: Scenario, out_dir: str | Path, method: str = "robust",
+def run_perceive(scenario: Scenario, out_dir: str | Path, *, method: str = "robust",
                  calibration: str = "full", calibration_file: str | None = None) -> PerceiveResult:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     calib: Calibration = load_calibration(calibration_file) if calibration_file \
-        else calibration_for(scenario, calibration)
+        else calibration_for(scenario, kind=calibration)
     rgb, truth = settled_frame(scenario)
     if calibration_file:
         check_fits_the_frame(calib, rgb, scenario, method, calibration_file)

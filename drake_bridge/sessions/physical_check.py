@@ -57,7 +57,7 @@ def _supports(targets, levels: list[int], k: int) -> list[int]:
             and 1000 * abs(targets[i][1] - targets[k][1]) < STICK_MM]
 
 
-def simulate_placed(design: BridgeDesign, placements: list[Placement] | None = None,
+def simulate_placed(design: BridgeDesign, *, placements: list[Placement] | None = None,
                     seconds: float = 5.0, scenario: Scenario | None = None,
                     order: str = "built") -> PhysicalCheck:
     """Spawn the sticks at the design's targets (or at `placements`) in `order` (see the
@@ -68,7 +68,7 @@ def simulate_placed(design: BridgeDesign, placements: list[Placement] | None = N
     targets = targets_of(design, placements)
     spawned = np.array([t[:3] for t in targets])
     station, simulator = spawn_sticks(scenario or load_scenario(), targets,
-                                      [p.level for p in placements], order)
+                                      [p.level for p in placements], order=order)
     plant, models = station.plant, station.models
     context = simulator.get_mutable_context()
     plant_context = plant.GetMyContextFromRoot(context)
@@ -78,7 +78,7 @@ def simulate_placed(design: BridgeDesign, placements: list[Placement] | None = N
                          seconds)
 
 
-def spawn_sticks(scenario: Scenario, targets, levels: list[int], order: str = "built"):
+def spawn_sticks(scenario: Scenario, targets, levels: list[int], *, order: str = "built"):
     """A resting station (arm home, suction off) of the scenario with one stick at each
     world target (x, y, z, yaw rad) of the given levels, spawned in `order` (see the
     module): (station, simulator), the simulator's clock after the spawn."""

@@ -28,7 +28,7 @@ class SnapshotResult:
     sim_time_s: float
 
 
-def run_snapshot(scenario: Scenario, out_dir: str | Path, html: bool = False,
+def run_snapshot(scenario: Scenario, out_dir: str | Path, *, html: bool = False,
                  settle_s: float = 0.5) -> SnapshotResult:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -49,6 +49,7 @@ from drake_bridge.scenario import (
 )
 from drake_bridge.sessions.calibration import calibration_for
 from drake_bridge.station import add_station, set_stick_masses
+from drake_bridge.task.events import EventKind
 from drake_bridge.task.faults import (
     DetectionOffset,
     DetectionOffsetSpec,
@@ -75,18 +76,18 @@ def regrasp_needed(position_error: float) -> bool:
 
 @dataclass
 class BuildOptions:
-    method: str = "robust"            # perception's assembly: robust | lab (the report's)
-    calibration: str = "full"         # full | lab (the report's planar model)
+    method: PerceptionMethod = PerceptionMethod.ROBUST   # perception's assembly
+    calibration: CalibrationKind = CalibrationKind.FULL  # the camera model
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     max_sim_time_s: float = MAX_SIM_TIME_S
     perception_rate_hz: float = PERCEPTION_RATE_HZ
     # Faults injected by systems in the diagram (faults.py): between the planner and the
     # cup (VacuumFaultSpec), between perception and the planner (DetectionOffsetSpec).
     faults: tuple[VacuumFaultSpec | DetectionOffsetSpec, ...] = ()
-    loop: str = "closed"              # closed | open (the lab's: one frame, nothing measured)
+    loop: Loop = Loop.CLOSED          # open: the lab's (one frame, nothing measured)
     # Every stick put down at one spot first and picked from there (PlannerConfig.regrasp):
     # on | off | auto (on where regrasp_needed, closed loop only).
-    regrasp: str = "auto"
+    regrasp: Regrasp = Regrasp.AUTO
     # The placement error (mm, uniform +-) the `optimal` design is made robust to at 95 %;
     # None: the pipeline's expected error (design_error_mm), at least the +-2 mm default.
     design_error_mm: float | None = None
@@ -94,8 +95,10 @@ class BuildOptions:
     def __post_init__(self):
         for name, kind in (("method", PerceptionMethod), ("calibration", CalibrationKind),
                            ("loop", Loop), ("regrasp", Regrasp)):
-            one_of(kind, getattr(self, name), f"BuildOptions.{name}")
-        if self.regrasp == "on" and self.loop == "open":
+            # Kept as the enum's member (it equals its value: files and messages read the same)
+            object.__setattr__(self, name, one_of(kind, getattr(self, name),
+                                                  f"BuildOptions.{name}"))
+        if self.regrasp == Regrasp.ON and self.loop == Loop.OPEN:
             raise UsageError("BuildOptions.regrasp (--regrasp) 'on' needs the closed loop (the "
                              "stick is seen again at the regrasp spot); got --loop open")
         e = self.design_error_mm
@@ -117,8 +120,9 @@ def regrasps(options: BuildOptions, position_error: float) -> bool:
     """Whether the build regrasps every stick (BuildOptions.regrasp) for a pipeline whose
     expected position error is `position_error` (m): on, or auto where regrasp_needed;
     closed loop only."""
-    return options.loop == "closed" and (
-        options.regrasp == "on" or (options.regrasp == "auto" and regrasp_needed(position_error)))
+    return options.loop == Loop.CLOSED and (
+        options.regrasp == Regrasp.ON or
+        (options.regrasp == Regrasp.AUTO and regrasp_needed(position_error)))
 
 
 def design_error_mm(scenario: Scenario, options: BuildOptions) -> float:
@@ -134,7 +138,7 @@ def design_error_mm(scenario: Scenario, options: BuildOptions) -> float:
     released, it stands), where the +-16.2 mm one stood in 6 of 8 (at 38138f2)."""
     if options.design_error_mm is not None:
         return float(options.design_error_mm)
-    calibration = calibration_for(scenario, options.calibration)
+    calibration = calibration_for(scenario, kind=options.calibration)
     return max(DEFAULT_DESIGN_ERROR_MM,
                round(1000.0 * expected_position_error(calibration, options.method), 1))
 
@@ -206,7 +210,7 @@ def build_diagram(scenario: Scenario, design: BridgeDesign, options: BuildOption
     options = options or BuildOptions()
     # Calibrated before any disturbance (calibration_for): a camera bumped later is not
     # known to it.
-    calibration = calibration or calibration_for(scenario, options.calibration)
+    calibration = calibration or calibration_for(scenario, kind=options.calibration)
     builder = DiagramBuilder()
     station = add_station(builder, scenario, meshcat)
     cam = scenario.camera
@@ -215,7 +219,7 @@ def build_diagram(scenario: Scenario, design: BridgeDesign, options: BuildOption
     perception = builder.AddNamedSystem("perception", PerceptionSystem(
         calibration.camera, cam.width, cam.height, options.method, options.perception_rate_hz,
         calibration=calibration,
-        markers_xy=scenario.markers if options.loop == "closed" else None))
+        markers_xy=scenario.markers if options.loop == Loop.CLOSED else None))
     builder.Connect(station.lens.GetOutputPort("image"), perception.get_input_port(0))
     centre = camera_centre(calibration, camera_fx(cam))
     # The planner looks for what it placed as far as this pipeline may be off.
@@ -259,7 +263,7 @@ def build_diagram(scenario: Scenario, design: BridgeDesign, options: BuildOption
     return BuildHandles(diagram, station, perception, planner, recorder, side, calibration)
 
 
-@dataclass
+@dataclass(kw_only=True)
 class BuildReport:
     stands: bool
     levels: int
@@ -408,13 +412,14 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
     stop_reason = status.stop_reason
     if failure is not None:
         stop_reason = failure
-        events.append({"time": context.get_time(), "kind": "simulation_failed",
-                       "detail": failure, "placement": None})
+        events.append({"time": context.get_time(), "kind": EventKind.SIMULATION_FAILED,
+                       "detail": failure, "placement": None, "data": {}})
     elif status.phase is not Phase.DONE:
         stop_reason = (f"time limit: {options.max_sim_time_s:.0f} s simulated, phase "
                        f"{status.phase.value}")
-        events.append({"time": context.get_time(), "kind": "time_limit", "detail": stop_reason,
-                       "placement": None})
+        events.append({"time": context.get_time(), "kind": EventKind.TIME_LIMIT,
+                       "detail": stop_reason, "placement": None,
+                       "data": {"max_sim_time_s": options.max_sim_time_s}})
     plant = h.station.plant
     plant_context = plant.GetMyContextFromRoot(context)
     settling = h.recorder.GetOutputPort("settling").Eval(h.recorder.GetMyContextFromRoot(context))
@@ -451,11 +456,13 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
                 entry["camera"] = _pose((m.x, m.y, z, m.yaw_deg))
         placements.append(entry)
     report = BuildReport(
-        outcome.stands, outcome.levels, outcome.span_mm, outcome.sticks_placed,
-        outcome.sticks_total, design.name, seed, context.get_time(),
-        time.perf_counter() - wall0, stop_reason, events, placements,
-        outcome.predicted_margin_mm, outcome.achieved_margin_mm, outcome.max_move_mm,
-        dataclasses.asdict(h.calibration.report), options.method,
+        stands=outcome.stands, levels=outcome.levels, span_mm=outcome.span_mm,
+        sticks_placed=outcome.sticks_placed, sticks_total=outcome.sticks_total,
+        design=design.name, seed=seed, sim_time_s=context.get_time(),
+        wall_time_s=time.perf_counter() - wall0, stop_reason=stop_reason, events=events,
+        placements=placements, predicted_margin_mm=outcome.predicted_margin_mm,
+        achieved_margin_mm=outcome.achieved_margin_mm, max_move_mm=outcome.max_move_mm,
+        calibration=dataclasses.asdict(h.calibration.report), perception=options.method,
         placed_stand=outcome.placed_stand, loop=options.loop,
         regrasp=h.planner.context.cfg.regrasp, moves=[m.move for m in status.sent])
     if out_dir is not None:

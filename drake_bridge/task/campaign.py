@@ -32,6 +32,7 @@ from drake_bridge.task.backends import (
     run_pool,
     run_ray,
 )
+from drake_bridge.task.events import EventKind
 
 
 @dataclass(frozen=True)
@@ -192,13 +193,12 @@ def _trial(args: Job) -> dict:
 
 def _failure_kind(report) -> str:
     """What a failed build's failure was: "fell" when the planner placed every stick (it
-    stopped as built) or the outcome found every one, else the last fault it reported."""
+    stopped as built) or the outcome found every one, else the last fault it reported
+    (events.EventKind: what the planner did about a fault is not one)."""
     if not report.stands and (report.sticks_placed == report.sticks_total or
                               report.stop_reason == "built"):
         return "fell"
-    faults = [e["kind"] for e in report.events
-              if e["kind"] not in ("slide_in", "replanned", "no_robust_completion",
-                                   "regrasp_spot", "regrasp")]
+    faults = [e["kind"] for e in report.events if EventKind(e["kind"]).fault]
     return faults[-1] if faults else ("fell" if not report.stands else "incomplete")
 
 
@@ -550,7 +550,7 @@ def _run_campaign(trials, designs, workers, out_dir, scenario_path, first_seed, 
     from drake_bridge.scenario import load_scenario
     from drake_bridge.sessions.calibration import calibration_for
     for kind in dict.fromkeys(c.calibration for c in cells):
-        calibration_for(load_scenario(scenario_path), kind)
+        calibration_for(load_scenario(scenario_path), kind=kind)
     for d in designs:
         get_design(d)
     t0 = time.perf_counter()

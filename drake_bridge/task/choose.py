@@ -14,6 +14,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from drake_bridge.options import Loop
 from drake_bridge.perception.detection import ARCSIN_NO_YAW
 from drake_bridge.perception.system import Detections
 from drake_bridge.task.belief import (
@@ -28,6 +29,7 @@ from drake_bridge.task.belief import (
     yaw_trusted,
 )
 from drake_bridge.task.context import PlanningContext
+from drake_bridge.task.events import EventKind
 from drake_bridge.task.measure import measure_last
 from drake_bridge.task.moves import (
     Attempt,
@@ -51,6 +53,7 @@ from drake_bridge.task.state import (
     MAX_RESTAGES,
     MAX_TURNS,
     REGRASP_TURN_DEG,
+    CycleKind,
     Phase,
     TaskState,
     same_stick,
@@ -107,22 +110,24 @@ def note_camera_moved(ctx: PlanningContext, s: TaskState, detections: Detections
     m = detections.marker_shift
     if m is None or not m.moved:
         return s
-    return ctx.say_once(s, t, "camera_moved",
+    return ctx.say_once(s, t, EventKind.CAMERA_MOVED,
                         f"the table markers are seen {1000 * -m.shift[0]:+.1f} mm in x, "
                         f"{1000 * -m.shift[1]:+.1f} mm in y from where the calibration "
                         f"puts them ({m.markers} markers; chance: {1000 * m.noise:.1f} mm): "
                         "the camera moved after its calibration; every detection is "
                         f"corrected by the markers (residual {1000 * m.residual_rms:.1f} mm)",
-                        None)
+                        None, shift_mm=(-1000 * m.shift[0], -1000 * m.shift[1]),
+                        markers=m.markers, chance_mm=1000 * m.noise,
+                        residual_mm=1000 * m.residual_rms)
 
 
 def take_in_last_cycle(ctx: PlanningContext, s: TaskState, detections: Detections,
                        t: float) -> Seen | Done:
     """The last cycle's result: the open loop's one frame updated as planned; the closed
     loop's placement measured (Done if it stops there); a turned stick's yaw carried."""
-    if ctx.cfg.loop == "open":
+    if ctx.cfg.loop == Loop.OPEN:
         s, detections = open_loop_view(ctx, s, detections, t)
-    elif s.cycle is not None and not s.cycle.aborted and s.cycle.kind == "place":
+    elif s.cycle is not None and not s.cycle.aborted and s.cycle.kind == CycleKind.PLACE:
         s = measure_last(ctx, s, detections, t)
         if s.phase is not Phase.OBSERVE:
             return Done(s)
@@ -136,7 +141,7 @@ def answer_a_fall(ctx: PlanningContext, s: TaskState, detections: Detections,
     """The closed loop's check that the towers still stand: after a fall, what still stands
     verified is rebuilt around (once, MAX_REBUILDS), else the build stops."""
     index = s.next_placement
-    if ctx.cfg.loop != "closed":
+    if ctx.cfg.loop != Loop.CLOSED:
         return Next(s, index)
     view = ctx.view
     fallen = fallen_from_towers(view, detections.sticks, s.built, s.seen_before, s.dropped_at)
@@ -144,22 +149,26 @@ def answer_a_fall(ctx: PlanningContext, s: TaskState, detections: Detections,
     if fallen is None:
         return Next(s, index)
     m, d = fallen
+    fell = dict(missing=m.placement + 1, missing_level=m.level, beside_xy=(d.x, d.y))
     what = (f"placement {index + 1}: built stick {m.placement + 1} (level {m.level}) is "
             f"not seen where it was measured, and a stick lies beside the bridge's site, "
             f"({d.x:.3f}, {d.y:.3f}) m, {1000 * built_seen(view, d, s.built):.0f} mm from "
             "every built stick: the towers fell")
     if s.rebuilds >= MAX_REBUILDS:
-        s = ctx.event(s, t, "bridge_fell", what + "; the build stops", index)
+        s = ctx.event(s, t, EventKind.BRIDGE_FELL, what + "; the build stops", index,
+                      **fell, rebuilds=s.rebuilds)
         return Done(ctx.stop(s, t, "the towers fell"))
     lost = fallen_sticks(view, detections.sticks, s.built)
     unsure = unverified(view, detections.sticks, [b for b in s.built if b not in lost])
     if unsure:
-        s = ctx.event(s, t, "bridge_fell",
+        s = ctx.event(s, t, EventKind.BRIDGE_FELL,
                       what + f"; built stick {unsure[0].placement + 1} is not seen within "
                       f"{1000 * BUILT_SEEN:.0f} mm of where it was measured, so what "
-                      "still stands is not known; the build stops", index)
+                      "still stands is not known; the build stops", index,
+                      **fell, gone=[b.placement + 1 for b in lost],
+                      unverified=[b.placement + 1 for b in unsure])
         return Done(ctx.stop(s, t, "the towers fell"))
-    s, index = rebuild(ctx, s, detections, lost, t, what)
+    s, index = rebuild(ctx, s, detections, lost, t, what, fell)
     return Next(s, index)
 
 
@@ -179,12 +188,12 @@ def clear_the_towers(ctx: PlanningContext, s: TaskState, detections: Detections,
         if isinstance(attempt, Planned):
             return Done(attempt.state)
         s = attempt.state
-    s = ctx.event(s, t, "stick_on_bridge",
+    s = ctx.event(s, t, EventKind.STICK_ON_BRIDGE,
                   f"placement {index + 1}: a stick lost in the carry lies on the built "
                   f"towers, {where}; it cannot be picked off"
                   + (f" ({tries} tries)" if tries else
                      " (not seen whole, or no move lifts it clear)")
-                  + ": the build stops", index)
+                  + ": the build stops", index, stick_xy=(d.x, d.y), tries=tries)
     return Done(ctx.stop(s, t, "a dropped stick lies on the built towers"))
 
 
@@ -197,36 +206,44 @@ def plan_placement(ctx: PlanningContext, s: TaskState, detections: Detections, i
         return ctx.stop(s, t, "built")
     target = ctx.completion(s, index)
     if target.collapse_predicted:
-        s = ctx.event(s, t, "predicted_collapse",
+        s = ctx.event(s, t, EventKind.PREDICTED_COLLAPSE,
                       f"placement {index + 1}: the analysis predicts the build falls with "
                       f"every completion searched (best margin "
-                      f"{target.margin_mm:.2f} mm); the build stops", index)
+                      f"{target.margin_mm:.2f} mm); the build stops", index,
+                      margin_mm=target.margin_mm)
         return ctx.stop(s, t, "predicted collapse")
-    if not target.robust and (ctx.cfg.loop == "closed" or index == 0):
-        s = ctx.say_once(s, t, "no_robust_completion",
+    if not target.robust and (ctx.cfg.loop == Loop.CLOSED or index == 0):
+        s = ctx.say_once(s, t, EventKind.NO_ROBUST_COMPLETION,
                          f"placement {index + 1}: no completion keeps the required "
                          f"{target.required_margin_mm:.2f} mm margin in every stage; the best "
                          f"found keeps {target.margin_mm:.2f} mm (the design's offsets "
-                         f"{target.design_margin_mm:.2f} mm); placing into it", index)
+                         f"{target.design_margin_mm:.2f} mm); placing into it", index,
+                         required_margin_mm=target.required_margin_mm,
+                         margin_mm=target.margin_mm,
+                         design_margin_mm=target.design_margin_mm)
     shift = target.shift_mm(ctx.design)
     moved = [round(p.y_mm - ctx.design.placements[j].y_mm, 1) for p, j in
              zip(target.placements[1:], target.indices[1:])]
     if abs(shift) > 1e-9 or any(moved):
-        s = ctx.say_once(s, t, "replanned",
+        s = ctx.say_once(s, t, EventKind.REPLANNED,
                          f"placement {index + 1}: {shift:+.1f} mm from its design offset, "
                          f"{target.margin_mm:.2f} mm margin (design offsets: "
                          f"{target.design_margin_mm:.2f} mm); the later ones moved "
-                         f"{max(map(abs, moved), default=0.0):.1f} mm at most", index)
+                         f"{max(map(abs, moved), default=0.0):.1f} mm at most", index,
+                         shift_mm=shift, margin_mm=target.margin_mm,
+                         design_margin_mm=target.design_margin_mm,
+                         later_moved_mm=max(map(abs, moved), default=0.0))
     attempt = plan_next(ctx, s, detections.sticks, target, index, q, t)
     if isinstance(attempt, Planned):
         return attempt.state
-    s = ctx.event(attempt.state, t, "no_stick",
+    s = ctx.event(attempt.state, t, EventKind.NO_STICK,
                   f"placement {index + 1}: no detected stick can be picked and placed there",
-                  index)
+                  index, sticks_seen=len(detections.sticks))
     return ctx.stop(s, t, f"no stick left for placement {index + 1}")
 
 
-def rebuild(ctx: PlanningContext, s: TaskState, detections, lost, t: float, what: str):
+def rebuild(ctx: PlanningContext, s: TaskState, detections, lost, t: float, what: str,
+            fell: dict):
     """After a fall, what still stands verified (belief.unverified): every built stick the
     fall took (`lost`, belief.fallen_sticks) is forgotten, and the build goes on from the
     first of them; the sticks still standing keep their places and are skipped (the
@@ -241,10 +258,11 @@ def rebuild(ctx: PlanningContext, s: TaskState, detections, lost, t: float, what
                     if x0 <= d.x <= x1 and y0 <= d.y <= y1
                     and not is_built(ctx.view, d, s.built))
     s = dataclasses.replace(s, dropped_at=s.dropped_at + on_site)
-    s = ctx.event(s, t, "bridge_fell",
+    s = ctx.event(s, t, EventKind.BRIDGE_FELL,
                   what + f"; built sticks {', '.join(str(m.placement + 1) for m in lost)} "
                   f"are gone, the rest stand: the build goes on from placement {first + 1}, "
-                  "around the sticks that still stand", first)
+                  "around the sticks that still stand", first,
+                  **fell, gone=[m.placement + 1 for m in lost], from_placement=first + 1)
     return s, first
 
 
@@ -262,7 +280,7 @@ def plan_next(ctx: PlanningContext, s: TaskState, sticks, target: Completion, in
     the regrasp spot is placed from there (with the cup turning REGRASP_TURN_DEG); with
     none there, one is put down there first. Without a spot, or when nothing plans that
     way, a stick is placed as it lies."""
-    if ctx.cfg.regrasp and ctx.cfg.loop == "closed" and not s.regrasp_xy:
+    if ctx.cfg.regrasp and ctx.cfg.loop == Loop.CLOSED and not s.regrasp_xy:
         s = choose_regrasp_spot(ctx, s, sticks, t)
     if not s.regrasp_xy:
         return plan_from(ctx, s, sticks, sticks, target, index, q, t, PickMode.DIRECT)
@@ -290,8 +308,9 @@ def plan_next(ctx: PlanningContext, s: TaskState, sticks, target: Completion, in
             s = attempt.state
     why = ("the stick at the regrasp spot cannot be placed from there" if at_spot else
            "no stick can be put down at the regrasp spot")
-    s = ctx.say_once(s, t, "regrasp_skipped",
-                     f"placement {index + 1}: {why}; one is placed as it lies", index)
+    s = ctx.say_once(s, t, EventKind.REGRASP_SKIPPED,
+                     f"placement {index + 1}: {why}; one is placed as it lies", index,
+                     sticks_at_spot=len(at_spot))
     return plan_from(ctx, s, [d for d in sticks if all(d is not a for a in at_spot)], sticks,
                      target, index, q, t, PickMode.DIRECT)
 
@@ -301,7 +320,7 @@ def carry_turned_yaw(ctx: PlanningContext, s: TaskState, detections: Detections,
     """After a turn of a stick whose yaw was known (Cycle.yaw_known), the stick seen again
     where it was turned, without a yaw the method trusts, at the yaw it was turned to."""
     c = s.cycle
-    if c is None or c.aborted or c.kind != "turn" or not c.yaw_known:
+    if c is None or c.aborted or c.kind != CycleKind.TURN or not c.yaw_known:
         return s, detections
     sticks = list(detections.sticks)
     for k, d in enumerate(sticks):
@@ -311,10 +330,12 @@ def carry_turned_yaw(ctx: PlanningContext, s: TaskState, detections: Detections,
         if not d.resolved and d.reason != ARCSIN_NO_YAW:
             continue   # not seen whole: not read, and not to be picked as if it were
         read = f"reads {d.yaw_deg:.0f} deg" if d.resolved else "has no yaw"
-        s = ctx.event(s, t, "carried_yaw",
+        s = ctx.event(s, t, EventKind.CARRIED_YAW,
                       f"placement {c.placement + 1}: the stick turned at ({d.x:.3f}, "
                       f"{d.y:.3f}) m {read} by the perception; it is taken at the "
-                      f"{c.yaw_after_deg:.0f} deg it was turned to", c.placement)
+                      f"{c.yaw_after_deg:.0f} deg it was turned to", c.placement,
+                      stick_xy=(d.x, d.y), read_yaw_deg=d.yaw_deg if d.resolved else None,
+                      yaw_deg=c.yaw_after_deg)
         sticks[k] = dataclasses.replace(d, yaw_deg=c.yaw_after_deg, resolved=True,
                                         reason=CARRIED_YAW)
         return s, dataclasses.replace(detections, sticks=tuple(sticks))
@@ -395,18 +416,20 @@ def pools(ctx: PlanningContext, s: TaskState, sticks, target: Completion, t: flo
         if any(same_stick(xy, a) for a in s.avoid):
             continue
         if not d.resolved:
-            if d.reason == ARCSIN_NO_YAW and ctx.cfg.loop == "closed":
-                s = ctx.report_once(s, t, "unresolved_stick", xy,
+            if d.reason == ARCSIN_NO_YAW and ctx.cfg.loop == Loop.CLOSED:
+                s = ctx.report_once(s, t, EventKind.UNRESOLVED_STICK, xy,
                                     f"stick at ({d.x:.3f}, {d.y:.3f}) m not resolved by "
                                     f"perception ({d.reason}); turned where it lies to be "
-                                    "seen again if no other stick is left")
+                                    "seen again if no other stick is left",
+                                    stick_xy=xy, reason=d.reason, turned=True)
                 unyawed.append(d)
                 continue
-            s = ctx.report_once(s, t, "unresolved_stick", xy,
+            s = ctx.report_once(s, t, EventKind.UNRESOLVED_STICK, xy,
                                 f"stick at ({d.x:.3f}, {d.y:.3f}) m not resolved by "
-                                f"perception ({d.reason}); not picked")
+                                f"perception ({d.reason}); not picked",
+                                stick_xy=xy, reason=d.reason, turned=False)
             continue
-        if ctx.cfg.loop == "closed" and not yaw_trusted(d, ctx.cfg.yaw_trusted_deg):
+        if ctx.cfg.loop == Loop.CLOSED and not yaw_trusted(d, ctx.cfg.yaw_trusted_deg):
             untrusted.append(d)
             continue
         trusted.append(d)

@@ -12,11 +12,13 @@ from drake_bridge import lab
 from drake_bridge.design.bridge import BridgeDesign
 from drake_bridge.motion.placement import PlacementPlanner
 from drake_bridge.motion.primitives import PlannedMove, Waypoint
+from drake_bridge.options import Loop
 from drake_bridge.scenario import Scenario
 from drake_bridge.task.belief import BeliefView, bridge_site
+from drake_bridge.task.events import Event, EventKind
 from drake_bridge.task.receding import Completion, measured_placements, reoptimize
 from drake_bridge.task.state import (
-    Event,
+    CycleKind,
     Phase,
     PlannerConfig,
     SentMove,
@@ -25,6 +27,19 @@ from drake_bridge.task.state import (
 )
 
 COMPLETIONS_KEPT = 32
+
+
+def _plain(value):
+    """An event's fields as JSON writes them: numbers as floats, tuples as lists."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (tuple, list)):
+        return [_plain(v) for v in value]
+    if isinstance(value, (bool, str)) or value is None:
+        return value
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    return float(value)
 
 
 class PlanningContext:
@@ -66,7 +81,7 @@ class PlanningContext:
         if key not in self._completions:
             self._completions[key] = reoptimize(
                 self.design, list(s.built), index, self.cfg.friction,
-                self.cfg.required_margin_mm(), search=self.cfg.loop == "closed",
+                self.cfg.required_margin_mm(), search=self.cfg.loop == Loop.CLOSED,
                 deadband_mm=self.cfg.replan_deadband_mm())
             while len(self._completions) > COMPLETIONS_KEPT:
                 self._completions.popitem(last=False)
@@ -77,12 +92,15 @@ class PlanningContext:
         if self.progress is not None:
             self.progress(text)
 
-    def event(self, s: TaskState, t: float, kind: str, detail: str,
-              placement: int | None = None) -> TaskState:
+    def event(self, s: TaskState, t: float, kind: EventKind, detail: str,
+              placement: int | None = None, **data) -> TaskState:
+        """`s` with the event added (and said): its text for people, its fields (`data`,
+        events.Event) for programs."""
         self.say(f"t = {t:6.1f} s  {kind}: {detail}")
-        return dataclasses.replace(s, events=s.events + (Event(t, kind, detail, placement),))
+        return dataclasses.replace(s, events=s.events + (
+            Event(t, EventKind(kind), detail, placement, _plain(data)),))
 
-    def send(self, s: TaskState, t: float, kind: str, placement: int, move: PlannedMove,
+    def send(self, s: TaskState, t: float, kind: CycleKind, placement: int, move: PlannedMove,
              trajectory, home_end: float) -> TaskState:
         """Record a trajectory sent to the arm: `move`'s waypoints and suction, then home."""
         waypoints = list(move.waypoints) + [
@@ -91,20 +109,22 @@ class PlanningContext:
             f"{kind}_{placement}", move.kind, trajectory, waypoints, list(move.suction)))
         return dataclasses.replace(s, sent=s.sent + (sent,))
 
-    def say_once(self, s: TaskState, t: float, kind: str, detail: str,
-                 placement: int | None) -> TaskState:
+    def say_once(self, s: TaskState, t: float, kind: EventKind, detail: str,
+                 placement: int | None, **data) -> TaskState:
         """An event said once per placement (None: once per build): a retry of the same
         placement (another stick, a stick turned first) plans from the same completion and
         would repeat the re-plan's word; every frame carries the same marker check."""
         if any(e.kind == kind and e.placement == placement for e in s.events):
             return s
-        return self.event(s, t, kind, detail, placement)
+        return self.event(s, t, kind, detail, placement, **data)
 
-    def report_once(self, s: TaskState, t, kind, xy, detail, placement=None) -> TaskState:
+    def report_once(self, s: TaskState, t: float, kind: EventKind, xy, detail: str,
+                    placement: int | None = None, **data) -> TaskState:
+        """An event said once per stick (where it was seen) and kind."""
         if any(k == kind and same_stick(xy, where) for k, where in s.reported):
             return s
         s = dataclasses.replace(s, reported=s.reported + ((kind, tuple(xy)),))
-        return self.event(s, t, kind, detail, placement)
+        return self.event(s, t, kind, detail, placement, **data)
 
     def stop(self, s: TaskState, t: float, reason: str) -> TaskState:
         """Into the settling window: from now (the arm home, after the last release) for

@@ -22,6 +22,7 @@ DetectionOffsetSpec(...), ...)).
 from __future__ import annotations
 
 import dataclasses
+import enum
 import math
 from dataclasses import dataclass
 
@@ -30,9 +31,17 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_bridge.errors import UsageError
 from drake_bridge.motion.primitives import SUCTION_DWELL
+from drake_bridge.options import one_of
 from drake_bridge.perception.system import Detections
+from drake_bridge.task.state import CycleKind
 
-FAULT_KINDS = ("no_seal", "lost_mid_carry", "lost_over_target")
+
+class VacuumFaultKind(enum.StrEnum):
+    """When a vacuum fault takes the vacuum away (the module docstring)."""
+
+    NO_SEAL = "no_seal"
+    LOST_MID_CARRY = "lost_mid_carry"
+    LOST_OVER_TARGET = "lost_over_target"
 
 
 @dataclass(frozen=True)
@@ -40,14 +49,12 @@ class VacuumFaultSpec:
     """A vacuum fault on the first `count` pick-place cycles of the placement whose index
     in the build order is `placement` (from 0: report.json's placement 1 is index 0)."""
 
-    kind: str
+    kind: VacuumFaultKind
     placement: int
     count: int = 1
 
     def __post_init__(self):
-        if self.kind not in FAULT_KINDS:
-            raise UsageError(f"fault kind must be one of {', '.join(FAULT_KINDS)}, got "
-                             f"{self.kind!r}")
+        object.__setattr__(self, "kind", one_of(VacuumFaultKind, self.kind, "fault kind"))
         if self.placement < 0 or self.count < 1:
             raise UsageError(f"fault placement must be >= 0 and count >= 1, got "
                              f"{self.placement} and {self.count}")
@@ -63,7 +70,7 @@ class Spoiled:
 def choose_cycle(faults, spoiled: Spoiled, cycle) -> Spoiled:
     """The faults' choice once the planner has started `cycle`: a place cycle not seen
     before is taken by the first fault of its placement with picks left."""
-    if cycle is None or cycle.kind != "place" or \
+    if cycle is None or cycle.kind != CycleKind.PLACE or \
             any(key == cycle.grip_check_time for _, key in spoiled.cycles):
         return spoiled
     for i, f in enumerate(faults):
@@ -76,12 +83,12 @@ def choose_cycle(faults, spoiled: Spoiled, cycle) -> Spoiled:
 def vacuum_off_from(fault: VacuumFaultSpec, status) -> float:
     """When `fault` takes the vacuum away in the planner's current cycle (s)."""
     c = status.cycle
-    if fault.kind == "no_seal":
+    if fault.kind is VacuumFaultKind.NO_SEAL:
         return c.grip_check_time - SUCTION_DWELL    # when it would have come on
-    if fault.kind == "lost_mid_carry":
+    if fault.kind is VacuumFaultKind.LOST_MID_CARRY:
         return 0.5 * (c.grip_check_time + c.release_time)
     # The place move of this cycle (an abort may have been sent since).
-    move = next(m.move for m in reversed(status.sent) if m.kind == "place")
+    move = next(m.move for m in reversed(status.sent) if m.kind == CycleKind.PLACE)
     return next(w.time for w in move.waypoints if w.label == "above_place")
 
 

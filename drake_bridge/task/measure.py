@@ -12,6 +12,7 @@ from drake_bridge import lab
 from drake_bridge.perception.system import Detections
 from drake_bridge.task.belief import at_height, built_seen, seen_off
 from drake_bridge.task.context import PlanningContext
+from drake_bridge.task.events import EventKind
 from drake_bridge.task.receding import MeasuredStick, remaining_indices
 from drake_bridge.task.state import (
     BUILT_SEEN,
@@ -68,23 +69,25 @@ def measure_last(ctx: PlanningContext, s: TaskState, detections: Detections,
                  math.dist(at_height(view, d, top_z), (x, y)) < 0.03 and
                  built_seen(view, d, s.built) < BUILT_SEEN]
         if below and c.placement not in s.fell_retried:
-            s = ctx.event(s, t, "placement_fell",
+            s = ctx.event(s, t, EventKind.PLACEMENT_FELL,
                             f"placement {c.placement + 1}: no stick seen within "
                             f"{1000 * gate:.0f} mm of its release (nearest "
                             f"{1000 * nearest:.0f} mm), and the stick below is seen whole "
                             "where it was built: the new one fell off; the placement is "
-                            "tried again", c.placement)
+                            "tried again", c.placement, gate_mm=1000 * gate,
+                            nearest_mm=1000 * nearest)
             return dataclasses.replace(s, records=s.records[:-1], cycle=None,
                                        fell_retried=s.fell_retried + (c.placement,))
         unresolved = [d.reason for d in detections.sticks if not d.resolved and
                       math.dist(at_height(view, d, top_z), (x, y)) < 0.03]
-        s = ctx.event(s, t, "placement_not_seen",
+        s = ctx.event(s, t, EventKind.PLACEMENT_NOT_SEEN,
                         f"placement {c.placement + 1}: no stick seen within "
                         f"{1000 * gate:.0f} mm of where it was released "
                         f"(nearest {1000 * nearest:.0f} mm; frame at "
                         f"t = {detections.time:.2f} s"
                         + (f"; unresolved there: {unresolved[0]}" if unresolved else "")
-                        + ")", c.placement)
+                        + ")", c.placement, gate_mm=1000 * gate, nearest_mm=1000 * nearest,
+                        frame_time=detections.time, unresolved=unresolved[:1])
         return ctx.stop(s, t, f"placement {c.placement + 1} was not where it was put")
     _, (mx, my), yaw = best
     m = MeasuredStick(c.placement, record.level, mx, my, yaw, aimed_y=y)

@@ -16,11 +16,14 @@ import numpy as np
 
 from drake_bridge import lab
 from drake_bridge.design.bridge import BridgeDesign
+from drake_bridge.motion.placement import NoPlacement, PlacementRequest
+from drake_bridge.motion.primitives import MoveKind
 from drake_bridge.perception.detection import axis_from_x_deg
 from drake_bridge.robot import MIN_PICK_RADIUS, base_radius
 from drake_bridge.scenario import StickPose, footprint_gap, stick_fits
 from drake_bridge.task.belief import at_height, resting_level, yaw_trusted
 from drake_bridge.task.context import PlanningContext
+from drake_bridge.task.events import EventKind
 from drake_bridge.task.put_down import (
     NoPutDown,
     clear_to_turn,
@@ -36,6 +39,7 @@ from drake_bridge.task.state import (
     REGRASP_YAW_DEG,
     TURN_CLEARANCE,
     TURN_STEPS_DEG,
+    CycleKind,
     Phase,
     PlacementRecord,
     TaskState,
@@ -75,10 +79,11 @@ def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: Completion, index:
     attempt = ctx.attempts(s, (d.x, d.y)) + 1
     r = base_radius(ctx.kin, d.x, d.y)
     if r < MIN_PICK_RADIUS:
-        s = ctx.report_once(s, t, "unreachable_stick", (d.x, d.y),
-                              f"stick at ({d.x:.3f}, {d.y:.3f}) m is {r:.3f} m from the "
-                              f"arm's base axis (< {MIN_PICK_RADIUS} m: a top-down pick "
-                              "there folds the arm onto its base)")
+        s = ctx.report_once(s, t, EventKind.UNREACHABLE_STICK, (d.x, d.y),
+                            f"stick at ({d.x:.3f}, {d.y:.3f}) m is {r:.3f} m from the "
+                            f"arm's base axis (< {MIN_PICK_RADIUS} m: a top-down pick "
+                            "there folds the arm onto its base)",
+                            stick_xy=(d.x, d.y), base_radius=r)
         return Declined(dataclasses.replace(s, avoid=s.avoid + ((d.x, d.y),)),
                         "too near the arm's base axis")
     splits = ctx.splits(d, (x, y, top_z), math.degrees(yaw))
@@ -86,9 +91,10 @@ def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: Completion, index:
         abs((p.turn_deg - turn_deg + 180.0) % 360.0 - 180.0) <= 45.0  # noqa: E731
     splits.sort(key=lambda p: not turns_by(p))   # stable: the rule's order otherwise
     if not splits:
-        s = ctx.report_once(s, t, "unreachable_stick", (d.x, d.y),
-                              f"stick at ({d.x:.3f}, {d.y:.3f}) m: no pick/place split "
-                              "turns it onto the placement within the joint limits")
+        s = ctx.report_once(s, t, EventKind.UNREACHABLE_STICK, (d.x, d.y),
+                            f"stick at ({d.x:.3f}, {d.y:.3f}) m: no pick/place split "
+                            "turns it onto the placement within the joint limits",
+                            stick_xy=(d.x, d.y), splits=0)
         s = dataclasses.replace(s, avoid=s.avoid + ((d.x, d.y),))
         return Declined(s, "no split turns it onto the placement")
     pick = (d.x, d.y)
@@ -96,34 +102,43 @@ def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: Completion, index:
                                 ctx.built_placements(s)
                                 + [target.next],
                                 ctx.design.centre_xy)
-    found, errors = ctx.placements.plan(stick, pick, splits, (x, y, top_z), built_design,
-                                        index, q, t)
-    if found is None:
-        s = ctx.report_once(s, t, "plan_failed", (d.x, d.y),
-                              f"placement {index + 1} with the stick at ({d.x:.3f}, {d.y:.3f})"
-                              f" m: {'; '.join(errors)}", index)
+    found = ctx.placements.plan(PlacementRequest(
+        stick=stick, pick_xy=pick, place_xyz=(x, y, top_z), built_design=built_design,
+        index=index, q=q, t=t), splits)
+    if isinstance(found, NoPlacement):
+        s = ctx.report_once(s, t, EventKind.PLAN_FAILED, (d.x, d.y),
+                            f"placement {index + 1} with the stick at ({d.x:.3f}, {d.y:.3f})"
+                            f" m: {'; '.join(f.describe() for f in found.failures)}", index,
+                            stick_xy=(d.x, d.y), failures=[f.to_json() for f in found.failures])
         return Declined(s, "no split plans")
     move, home, trajectory = found.move, found.home, found.trajectory
     kind, note, split = found.kind, found.note, found.split
-    if errors:   # splits tried first that did not plan (TOPPRA's own log line is kept quiet)
-        s = ctx.event(s, t, "split_retried",
-                      f"placement {index + 1}: {'; '.join(errors)}; planned with the split "
-                      f"turning {split.turn_deg:+.0f} deg instead", index)
+    if found.failed_first:   # splits tried first that did not plan (TOPPRA's own log line
+        #                      is kept quiet)
+        s = ctx.event(s, t, EventKind.SPLIT_RETRIED,
+                      f"placement {index + 1}: "
+                      f"{'; '.join(f.describe() for f in found.failed_first)}; planned with "
+                      f"the split turning {split.turn_deg:+.0f} deg instead", index,
+                      failures=[f.to_json() for f in found.failed_first], turn_deg=split.turn_deg)
     if note:
-        s = ctx.event(s, t, "slide_in" if kind == "slide_in" else "slide_in_fallback",
-                        note, index)
+        s = ctx.event(s, t, EventKind.SLIDE_IN if kind == MoveKind.SLIDE_IN else
+                      EventKind.SLIDE_IN_FALLBACK, f"placement {index + 1}: {note}", index,
+                      descent_clearance_mm=1000 * found.descent_clearance)
     cycle = make_cycle(index, (d.x, d.y), pick, move, home)
     suction = tuple(move.suction)
     design_pose = ctx.targets[index]
-    record = PlacementRecord(index, target.next.level, tuple(design_pose),
-                             (x, y, z, yaw), target.shift_mm(ctx.design), target.margin_mm,
-                             None, kind, completion=target, regrasped=turns_by(split))
+    record = PlacementRecord(placement=index, level=target.next.level,
+                             design_xyz_yaw_rad=tuple(design_pose),
+                             target_xyz_yaw_rad=(x, y, z, yaw),
+                             shift_mm=target.shift_mm(ctx.design),
+                             predicted_margin_mm=target.margin_mm, kind=kind,
+                             completion=target, regrasped=turns_by(split))
     ctx.say(f"t = {t:6.1f} s  placement {index + 1} of {len(ctx.targets)}: stick at "
               f"({d.x:.3f}, {d.y:.3f}) m, turn {split.turn_deg:+.0f} deg, {kind}"
               + (f" (attempt {attempt})" if attempt > 1 else ""))
     attempts = tuple((k, n) for k, n in s.attempts if not same_stick(k, (d.x, d.y))) + \
         (((d.x, d.y), attempt),)
-    sent = ctx.send(s, t, "place", index, move, trajectory, home.end_time())
+    sent = ctx.send(s, t, CycleKind.PLACE, index, move, trajectory, home.end_time())
     return Planned(dataclasses.replace(sent, phase=Phase.EXECUTE, trajectory=trajectory,
                                        suction=suction, cycle=cycle,
                                        records=s.records + (record,), attempts=attempts))
@@ -142,35 +157,40 @@ def plan_turn(ctx: PlanningContext, s: TaskState, d, target: Completion, index: 
         turned = dataclasses.replace(d, yaw_deg=d.yaw_deg + delta)
         if not clear_to_turn(ctx, s, d, [StickPose(d.x, d.y, turned.yaw_deg)], others):
             continue
-        if ctx.placements.plan(StickPose(d.x, d.y, turned.yaw_deg), (d.x, d.y),
-                               ctx.splits(turned, place_xyz, math.degrees(yaw)), place_xyz,
-                               ctx.design, 0, q, t, slide_in=False, built=built)[0] is None:
+        placed = ctx.placements.plan(PlacementRequest(
+            stick=StickPose(d.x, d.y, turned.yaw_deg), pick_xy=(d.x, d.y),
+            place_xyz=place_xyz, built_design=ctx.design, index=0, q=q, t=t, slide_in=False,
+            built=built), ctx.splits(turned, place_xyz, math.degrees(yaw)))
+        if isinstance(placed, NoPlacement):
             continue
-        found, _ = ctx.placements.plan(StickPose(d.x, d.y, d.yaw_deg), (d.x, d.y),
-                                       turn_splits(ctx, here, d.yaw_deg, turned.yaw_deg),
-                                       here, ctx.design, 0, q, t, slide_in=False, built=built)
-        if found is None:
+        found = ctx.placements.plan(PlacementRequest(
+            stick=StickPose(d.x, d.y, d.yaw_deg), pick_xy=(d.x, d.y), place_xyz=here,
+            built_design=ctx.design, index=0, q=q, t=t, slide_in=False, built=built),
+            turn_splits(ctx, here, d.yaw_deg, turned.yaw_deg))
+        if isinstance(found, NoPlacement):
             continue
-        s = ctx.event(s, t, "turned_stick",
-                        f"placement {index + 1}: no split places the stick at ({d.x:.3f}, "
-                        f"{d.y:.3f}) m from its yaw {d.yaw_deg:.0f} deg; it is turned "
-                        f"{delta:+.0f} deg where it lies first", index)
+        s = ctx.event(s, t, EventKind.TURNED_STICK,
+                      f"placement {index + 1}: no split places the stick at ({d.x:.3f}, "
+                      f"{d.y:.3f}) m from its yaw {d.yaw_deg:.0f} deg; it is turned "
+                      f"{delta:+.0f} deg where it lies first", index,
+                      stick_xy=(d.x, d.y), yaw_deg=d.yaw_deg, turn_deg=delta,
+                      put_xy=(d.x, d.y))
         turning = start_turn(ctx, s, t, index, d, found, turned.yaw_deg,
                              yaw_known=yaw_trusted(d, ctx.cfg.yaw_trusted_deg))
         # A failed plan from the new yaw is news: report it again.
         here = (d.x, d.y)
         return Planned(dataclasses.replace(turning, reported=tuple(
             (k, w) for k, w in turning.reported
-            if not (k == "plan_failed" and same_stick(w, here)))))
+            if not (k == EventKind.PLAN_FAILED and same_stick(w, here)))))
     return Declined(s, "no turn where it lies makes the placement plan")
 
 
 def start_turn(ctx: PlanningContext, s: TaskState, t: float, index: int, d, found,
-               yaw_after_deg: float = math.nan, put_xy=None, kind: str = "turn",
-               yaw_known: bool = False) -> TaskState:
+               yaw_after_deg: float = math.nan, put_xy=None,
+               kind: CycleKind = CycleKind.TURN, yaw_known: bool = False) -> TaskState:
     """The state that executes a planned turn of stick `d` where it lies (its pick and its
     put-down both at d; or put down at put_xy), the stick remembered as turned once more
-    (where it lay and where it is put). kind "regrasp": put down at the regrasp spot, a
+    (where it lay and where it is put). CycleKind.REGRASP: put down at the regrasp spot, a
     new stick there (nothing is remembered). `yaw_known`: d's yaw was read where the
     method is trusted, so the stick lies at yaw_after_deg (CARRIED_YAW)."""
     put_xy = (d.x, d.y) if put_xy is None else tuple(put_xy)
@@ -179,7 +199,7 @@ def start_turn(ctx: PlanningContext, s: TaskState, t: float, index: int, d, foun
         make_cycle(index, (d.x, d.y), (d.x, d.y), move, home, kind=kind),
         yaw_after_deg=yaw_after_deg, yaw_known=yaw_known)
     s = ctx.send(s, t, kind, index, move, trajectory, home.end_time())
-    turned = () if kind == "regrasp" else \
+    turned = () if kind == CycleKind.REGRASP else \
         (((d.x, d.y),) + ((put_xy,) if put_xy != (d.x, d.y) else ()),)
     return dataclasses.replace(
         s, phase=Phase.EXECUTE, trajectory=trajectory, suction=tuple(move.suction),
@@ -212,12 +232,13 @@ def plan_align(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float,
     found, (sx, sy) = put.plan, put.spot
     where = ("where it lies" if (sx, sy) == (d.x, d.y) else
              f"and put down at ({sx:.3f}, {sy:.3f}) m, too near others where it lies,")
-    s = ctx.event(s, t, "aligned_stick",
+    s = ctx.event(s, t, EventKind.ALIGNED_STICK,
                   f"placement {index + 1}: the stick at ({d.x:.3f}, {d.y:.3f}) m reads "
                   f"{d.yaw_deg:.0f} deg, {abs(delta):.0f} deg from the x axis, where the "
                   f"perception's yaw is biased (trusted within "
                   f"{ctx.cfg.yaw_trusted_deg:.0f} deg); it is turned {delta:+.0f} deg "
-                  f"{where} to be seen again", index)
+                  f"{where} to be seen again", index,
+                  stick_xy=(d.x, d.y), yaw_deg=d.yaw_deg, turn_deg=delta, put_xy=(sx, sy))
     return Planned(start_turn(ctx, s, t, index, d, found, after, put_xy=(sx, sy)))
 
 
@@ -250,10 +271,11 @@ def plan_blind_turn(ctx: PlanningContext, s: TaskState, d, index: int, q, t: flo
     how = (f"is turned {turn_deg:.0f} deg where it lies" if (sx, sy) == (d.x, d.y) else
            f"lies too near others to be turned there: carried to ({sx:.3f}, {sy:.3f}) m "
            f"and put down turned {turn_deg:.0f} deg,")
-    s = ctx.event(s, t, "turned_stick",
+    s = ctx.event(s, t, EventKind.TURNED_STICK,
                   f"placement {index + 1}: no stick with a yaw is left; the stick at "
                   f"({d.x:.3f}, {d.y:.3f}) m, which the report's arcsin gives no yaw, "
-                  f"{how} to be seen again", index)
+                  f"{how} to be seen again", index,
+                  stick_xy=(d.x, d.y), yaw_deg=None, turn_deg=turn_deg, put_xy=(sx, sy))
     return Planned(start_turn(ctx, s, t, index, d, found, put_xy=(sx, sy)))
 
 
@@ -276,11 +298,12 @@ def plan_regrasp(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float,
         turned=tuple(turn for turn in s.turned if not any(near(w) for w in turn)),
         avoid=tuple(w for w in s.avoid if not near(w)),
         reported=tuple(r for r in s.reported if not near(r[1])))
-    s = ctx.event(s, t, "regrasp",
+    s = ctx.event(s, t, EventKind.REGRASP,
                   f"placement {index + 1}: the stick at ({d.x:.3f}, {d.y:.3f}) m is put down "
-                  f"at the regrasp spot ({sx:.3f}, {sy:.3f}) m, to be picked from there", index)
+                  f"at the regrasp spot ({sx:.3f}, {sy:.3f}) m, to be picked from there", index,
+                  stick_xy=(d.x, d.y), put_xy=(sx, sy))
     return Planned(start_turn(ctx, s, t, index, d, found, yaw_to, put_xy=(sx, sy),
-                              kind="regrasp"))
+                              kind=CycleKind.REGRASP))
 
 
 def plan_clear(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, others,
@@ -301,22 +324,24 @@ def plan_clear(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, o
             continue
         place_xyz = (float(sx), float(sy), lab.STICK_HEIGHT)
         splits = ctx.splits(d, place_xyz, d.yaw_deg, pick_z=top_z)
-        found, _ = ctx.placements.plan(StickPose(px, py, d.yaw_deg), (px, py), splits,
-                                       place_xyz, ctx.design, 0, q, t, slide_in=False,
-                                       built=built, pick_top_z=top_z)
+        found = ctx.placements.plan(PlacementRequest(
+            stick=StickPose(px, py, d.yaw_deg), pick_xy=(px, py), place_xyz=place_xyz,
+            built_design=ctx.design, index=0, q=q, t=t, slide_in=False, built=built,
+            pick_top_z=top_z), splits)
         tried += 1
-        if found is None:
+        if isinstance(found, NoPlacement):
             if tried >= 8:
                 break
             continue
         move, home, trajectory = found.move, found.home, found.trajectory
-        cycle = make_cycle(index, (d.x, d.y), (px, py), move, home, kind="clear")
-        s = ctx.event(s, t, "stick_off_bridge",
-                        f"placement {index + 1}: a stick lost in the carry lies on the built "
-                        f"towers ({where}, resting at level {level}); it is picked off "
-                        f"and put down at ({sx:.3f}, {sy:.3f}) m", index)
+        cycle = make_cycle(index, (d.x, d.y), (px, py), move, home, kind=CycleKind.CLEAR)
+        s = ctx.event(s, t, EventKind.STICK_OFF_BRIDGE,
+                      f"placement {index + 1}: a stick lost in the carry lies on the built "
+                      f"towers ({where}, resting at level {level}); it is picked off "
+                      f"and put down at ({sx:.3f}, {sy:.3f}) m", index,
+                      stick_xy=(d.x, d.y), level=level, put_xy=(float(sx), float(sy)))
         s = dataclasses.replace(s, clear_tries=s.clear_tries + 1)
-        s = ctx.send(s, t, "clear", index, move, trajectory, home.end_time())
+        s = ctx.send(s, t, CycleKind.CLEAR, index, move, trajectory, home.end_time())
         return Planned(dataclasses.replace(s, phase=Phase.EXECUTE, trajectory=trajectory,
                                            suction=tuple(move.suction), cycle=cycle))
     return Declined(s, "no free table spot plans")

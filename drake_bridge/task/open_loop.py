@@ -11,7 +11,7 @@ import math
 from drake_bridge.perception.system import Detections
 from drake_bridge.task.context import PlanningContext
 from drake_bridge.task.receding import MeasuredStick
-from drake_bridge.task.state import TaskState, same_stick
+from drake_bridge.task.state import CycleKind, TaskState, same_stick
 
 
 def open_loop_view(ctx: PlanningContext, s: TaskState,
@@ -25,7 +25,7 @@ def open_loop_view(ctx: PlanningContext, s: TaskState,
     c = s.cycle
     if c is None:
         return s, s.frame
-    if c.kind == "place" and not c.aborted:
+    if c.kind == CycleKind.PLACE and not c.aborted:
         record = s.records[-1]
         x, y, _, yaw = record.target_xyz_yaw_rad
         built = MeasuredStick(c.placement, record.level, x, y, math.degrees(yaw))
@@ -33,7 +33,7 @@ def open_loop_view(ctx: PlanningContext, s: TaskState,
                 "loop: taken to be where it was planned)")
         s = dataclasses.replace(s, built=s.built + (built,), next_placement=c.placement + 1,
                                 avoid=s.avoid + (c.stick_xy,))
-    elif c.kind == "turn" and not c.aborted:
+    elif c.kind == CycleKind.TURN and not c.aborted:
         sticks = tuple(dataclasses.replace(d, yaw_deg=c.yaw_after_deg)
                        if same_stick((d.x, d.y), c.stick_xy) else d
                        for d in s.frame.sticks)

@@ -11,17 +11,23 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
-import re
 from dataclasses import dataclass
 
 import numpy as np
 
 from drake_bridge import lab
+from drake_bridge.motion.placement import (
+    FailureKind,
+    PlacementRequest,
+    PlannedPlacement,
+    SplitFailure,
+)
 from drake_bridge.motion.primitives import PlanningError
 from drake_bridge.motion.rotation import RotationError, plan_rotation
 from drake_bridge.robot import MIN_PICK_RADIUS, base_radius
 from drake_bridge.scenario import Random, StickPose, footprint_gap, stick_fits
 from drake_bridge.task.context import PlanningContext
+from drake_bridge.task.events import EventKind
 from drake_bridge.task.state import (
     CLEAR_GRID,
     FALL_ZONE,
@@ -35,17 +41,17 @@ from drake_bridge.task.state import (
 
 @dataclass(frozen=True)
 class PutDownFailure:
-    """A put-down spot whose every split failed, with what each said."""
+    """A put-down spot whose every split failed, with each one's failure."""
 
     spot: tuple[float, float]
-    errors: tuple[str, ...]
+    failures: tuple[SplitFailure, ...]
 
 
 @dataclass(frozen=True)
 class PutDown:
     """A pick, turn and put-down that plans: the placement planner's plan and its spot."""
 
-    plan: object
+    plan: PlannedPlacement
     spot: tuple[float, float]
 
 
@@ -113,12 +119,12 @@ def choose_regrasp_spot(ctx: PlanningContext, s: TaskState, sticks, t: float) ->
             continue
         if all(spot_gap(ctx, (sx, sy), d.x, d.y, d.yaw_deg) >= 0.0 for d in sticks):
             s = dataclasses.replace(s, regrasp_xy=(sx, sy))
-            return ctx.event(s, t, "regrasp_spot",
+            return ctx.event(s, t, EventKind.REGRASP_SPOT,
                              f"every stick is put down at ({sx:.3f}, {sy:.3f}) m along the x "
                              "axis first and picked from there: the camera's error is the "
                              "same for every stick there, so each carries the same offset "
-                             "from the cup")
-    return ctx.say_once(s, t, "regrasp_skipped",
+                             "from the cup", regrasp_xy=(float(sx), float(sy)))
+    return ctx.say_once(s, t, EventKind.REGRASP_SKIPPED,
                      "no table spot on the arm's side of the bridge is clear of every stick "
                      "by the pipeline's error: sticks are placed as they lie until one is",
                      None)
@@ -177,14 +183,13 @@ def plan_put_down(ctx: PlanningContext, s: TaskState, d, q, t: float, spots,
     tried = []
     for sx, sy in spots:
         there = (sx, sy, lab.STICK_HEIGHT)
-        found, errors = ctx.placements.plan(StickPose(d.x, d.y, yaw_from_deg), (d.x, d.y),
-                                            turn_splits(ctx, here, yaw_from_deg, yaw_to_deg,
-                                                        there),
-                                            there, ctx.design, 0, q, t, slide_in=False,
-                                            built=built)
-        if found is not None:
+        found = ctx.placements.plan(PlacementRequest(
+            stick=StickPose(d.x, d.y, yaw_from_deg), pick_xy=(d.x, d.y), place_xyz=there,
+            built_design=ctx.design, index=0, q=q, t=t, slide_in=False, built=built),
+            turn_splits(ctx, here, yaw_from_deg, yaw_to_deg, there))
+        if isinstance(found, PlannedPlacement):
             return PutDown(found, (sx, sy))
-        tried.append(PutDownFailure((sx, sy), tuple(errors)))
+        tried.append(PutDownFailure((sx, sy), found.failures))
     return NoPutDown(tuple(tried))
 
 
@@ -195,16 +200,16 @@ def turn_failed(ctx: PlanningContext, s: TaskState, t: float, index: int, d,
     tried = failed.tried
     if not tried:
         return s
-    kinds: dict[str, str] = {}   # one split per kind of failure (the text after the split,
-    #                              digits aside)
-    for (x, y), errors in ((f.spot, f.errors) for f in tried):
+    kinds: dict[FailureKind, str] = {}   # the first split of each kind of failure
+    for (x, y), failures in ((f.spot, f.failures) for f in tried):
         where = "where it lies" if (x, y) == (d.x, d.y) else f"at ({x:.3f}, {y:.3f}) m"
-        for e in errors:
-            kinds.setdefault(re.sub(r"[-+]?\d[\d.]*", "#", e.partition("): ")[2]),
-                             f"{where}: {e}")
-    splits = sum(len(f.errors) for f in tried)
-    return ctx.report_once(s, t, "turn_failed", (d.x, d.y),
+        for f in failures:
+            kinds.setdefault(f.kind, f"{where}: {f.describe()}")
+    splits = sum(len(f.failures) for f in tried)
+    return ctx.report_once(s, t, EventKind.TURN_FAILED, (d.x, d.y),
                            f"placement {index + 1}: no turn of the stick at ({d.x:.3f}, "
                            f"{d.y:.3f}) m plans at {len(tried)} put-down spot(s), "
                            f"{splits} splits; {len(kinds)} kind(s) of failure: "
-                           f"{'; '.join(list(kinds.values())[:3]) or 'none'}", index)
+                           f"{'; '.join(list(kinds.values())[:3]) or 'none'}", index,
+                           stick_xy=(d.x, d.y), spots=len(tried), splits=splits,
+                           failure_kinds=[str(k) for k in kinds])

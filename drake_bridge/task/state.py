@@ -11,8 +11,10 @@ from dataclasses import dataclass, field
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_bridge import lab
-from drake_bridge.motion.primitives import SUCTION_DWELL, MotionLimits, PlannedMove
+from drake_bridge.motion.primitives import SUCTION_DWELL, MotionLimits, MoveKind, PlannedMove
 from drake_bridge.motion.slide_in import SlideInConfig
+from drake_bridge.options import Loop
+from drake_bridge.task.events import Event
 from drake_bridge.task.receding import REQUIRED_MARGIN_MM, Completion, MeasuredStick
 
 SAME_STICK = 0.015       # m: detections this close are the same stick
@@ -92,15 +94,17 @@ class Phase(enum.Enum):
     DONE = "done"
 
 
-@dataclass(frozen=True)
-class Event:
-    time: float
-    kind: str
-    detail: str
-    placement: int | None = None
+class CycleKind(enum.StrEnum):
+    """What a cycle (a pick and a put-down) is for; a sent move is one of these or an abort."""
+
+    PLACE = "place"       # onto its placement
+    TURN = "turn"         # put down turned, where it lay or at a free spot
+    REGRASP = "regrasp"   # put down at the regrasp spot
+    CLEAR = "clear"       # a stick lost on the towers, picked off and put down
+    ABORT = "abort"       # a sent move only: a cycle given up, straight home
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class PlacementRecord:
     """One placement as planned and as seen: design, re-solved target, where the arm held
     it at release (the arm's measured joints through the kinematics, the stick centred
@@ -113,7 +117,7 @@ class PlacementRecord:
     shift_mm: float
     predicted_margin_mm: float
     measured: MeasuredStick | None = None
-    kind: str = "top_down"
+    kind: MoveKind = MoveKind.TOP_DOWN
     released_xyz_yaw_deg: tuple[float, float, float, float] | None = None
     completion: Completion | None = None   # the re-optimized rest it was committed from
     regrasped: bool = False   # picked from the regrasp spot with the cup turning REGRASP_TURN_DEG
@@ -132,20 +136,19 @@ class Cycle:
     end_time: float            # back home
     aborted: bool = False
     grip_confirmed: bool = False
-    kind: str = "place"        # or "turn" (put down turned, where it lay or at a free
-    #                            spot), "regrasp" (put down at the regrasp spot) or "clear"
+    kind: CycleKind = CycleKind.PLACE
     yaw_after_deg: float = math.nan  # a turn's: the yaw the stick is put down at
     yaw_known: bool = False    # ... turned from a yaw read where the method is trusted
 
 
 @dataclass(frozen=True)
 class SentMove:
-    """A trajectory the planner sent to the arm: when, for what (a "place", "turn",
-    "regrasp" or "clear" cycle, or an "abort" straight home) and the move itself (its
-    waypoints, its suction switching; the trajectory includes the way home)."""
+    """A trajectory the planner sent to the arm: when, for what (its cycle's kind, or an
+    abort straight home) and the move itself (its waypoints, its suction switching; the
+    trajectory includes the way home)."""
 
     time: float
-    kind: str
+    kind: CycleKind
     placement: int
     move: PlannedMove
 
@@ -202,9 +205,9 @@ class PlannerConfig:
     # m: how far the perception pipeline may see a stick from where it is; the build sets
     # it from its calibration and method (perception.calibration.expected_position_error).
     position_error: float = 0.0
-    # "closed": every placement measured and the rest re-planned on what was built;
-    # "open": the lab's way, one frame at the start and every placement taken as planned.
-    loop: str = "closed"
+    # closed: every placement measured and the rest re-planned on what was built;
+    # open: the lab's way, one frame at the start and every placement taken as planned.
+    loop: Loop = Loop.CLOSED
     # deg from the x axis within which the perception method's yaw is trusted (the build
     # sets it from the method: perception.detection.YAW_TRUSTED_DEG); the closed loop
     # first turns a stick read farther out so that it reads within it.
@@ -246,7 +249,8 @@ class PlannerConfig:
         return RELEASE_GATE + 2 * self.position_error
 
 
-def make_cycle(placement: int, stick_xy, pick_xy, move, home, kind: str = "place") -> Cycle:
+def make_cycle(placement: int, stick_xy, pick_xy, move, home,
+               kind: CycleKind = CycleKind.PLACE) -> Cycle:
     """The cycle of a planned move: the grip is checked after the suction's dwell at the
     pick, the release is when it switches off, the cycle ends back home."""
     on_time = next(when for when, on in move.suction if on)
