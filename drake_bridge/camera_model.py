@@ -4,11 +4,13 @@ the checks that such a camera can see the table."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
+from drake_bridge import lab
 from drake_bridge.errors import InputError
 
 
@@ -100,3 +102,57 @@ class CameraModel:
         px, _ = cv2.projectPoints(np.asarray(p_W, np.float64).reshape(-1, 1, 3), rvec,
                                   X_CW[:3, 3], self.K, np.asarray(self.distortion, np.float64))
         return px.reshape(-1, 2)
+
+
+# The scenario's camera (scenario.Camera: pose, width, height, horizontal_fov_rad, far) as
+# an ideal pinhole: what the scenario's checks and the station's lens start from.
+
+def rotation_from_rpy_deg(rpy_deg) -> np.ndarray:
+    r, p, y = (math.radians(v) for v in rpy_deg)
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), \
+        math.cos(y), math.sin(y)
+    Rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    Ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    Rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    return Rz @ Ry @ Rx
+
+
+def camera_fx(camera) -> float:
+    """Focal length (px) from the horizontal field of view."""
+    return camera.width / 2 / math.tan(camera.horizontal_fov_rad / 2)
+
+
+def camera_fov_y(camera) -> float:
+    return 2 * math.atan(camera.height / 2 / camera_fx(camera))
+
+
+def camera_pixel(camera, p_W) -> tuple[float, float]:
+    """Where the undistorted pinhole of the scenario's camera images the world point p_W
+    (px; inf if it is behind the camera)."""
+    R_WC = rotation_from_rpy_deg(camera.pose.rpy_deg)
+    p_C = R_WC.T @ (np.asarray(p_W, dtype=float) - np.array(camera.pose.translation, float))
+    if p_C[2] <= 1e-9:
+        return math.inf, math.inf
+    fx = camera_fx(camera)
+    return (camera.width / 2 + fx * p_C[0] / p_C[2], camera.height / 2 + fx * p_C[1] / p_C[2])
+
+
+def camera_table_fraction(camera, n: int = 17) -> float:
+    """Fraction of an n x n grid of image rays that hit the table top."""
+    R_WC = rotation_from_rpy_deg(camera.pose.rpy_deg)
+    p_WC = np.array(camera.pose.translation, dtype=float)
+    fx = camera_fx(camera)
+    us = np.linspace(0, camera.width, n)
+    vs = np.linspace(0, camera.height, n)
+    u, v = np.meshgrid(us, vs)
+    rays_C = np.stack([(u - camera.width / 2) / fx, (v - camera.height / 2) / fx,
+                       np.ones_like(u)], axis=-1).reshape(-1, 3)
+    rays_W = rays_C @ R_WC.T
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = -p_WC[2] / rays_W[:, 2]
+    hits = p_WC + t[:, None] * rays_W
+    ok = (t > 0) & (t * np.linalg.norm(rays_W, axis=1) <= camera.far) & np.isfinite(t)
+    x0, x1, y0, y1 = lab.TABLE_BOUNDS
+    ok &= (hits[:, 0] >= x0) & (hits[:, 0] <= x1) & (hits[:, 1] >= y0) & (hits[:, 1] <= y1)
+    return float(ok.mean())
+

@@ -9,22 +9,17 @@ import numpy as np
 
 from drake_bridge import lab
 from drake_bridge.errors import ScenarioError
-from drake_bridge.kinematics import top_down_pose
-from drake_bridge.robot import MIN_PICK_RADIUS, base_radius, robot_kinematics
-from drake_bridge.scenario import (
+from drake_bridge.geometry import (
     MARKER_CLEARANCE,
-    Explicit,
-    Random,
-    Scenario,
-    StickPose,
-    check_sticks_on_table,
     footprint_gap,
     inside_box,
-    load_scenario,
     marker_box,
     overlaps_box,
     stick_corners,
 )
+from drake_bridge.kinematics import top_down_pose
+from drake_bridge.robot import MIN_PICK_RADIUS, base_radius, robot_kinematics
+from drake_bridge.scenario import Explicit, Random, Scenario, StickPose, check_sticks_on_table, load_scenario
 
 
 def stick_poses(scenario: Scenario) -> list[StickPose]:

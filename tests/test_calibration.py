@@ -126,8 +126,8 @@ def test_a_pipelines_expected_error_covers_what_it_measures(default_scenario, tm
 def test_the_lab_models_camera_centre_carries_a_stack_to_its_height(default_scenario,
                                                                      lab_calibration):
     from drake_bridge import lab
+    from drake_bridge.camera_model import camera_fx
     from drake_bridge.perception.calibration import LAB_FIT_HEIGHT, camera_centre
-    from drake_bridge.scenario import camera_fx
 
     truth = true_camera_model(default_scenario.camera)
     c = camera_centre(lab_calibration, camera_fx(default_scenario.camera))

@@ -342,9 +342,9 @@ def test_a_bad_calibration_file_is_refused_naming_file_and_field(tmp_path, chang
 
 def test_a_bad_calibration_cache_entry_is_recomputed(default_scenario):
     from drake_bridge.paths import cache_dir
-    from drake_bridge.sessions.calibration import _scenario_key, calibration_for
+    from drake_bridge.sessions.calibration import calibration_cache_key, calibration_for
     calibration_for(default_scenario, kind="lab")
-    path = cache_dir() / f"calibration-{_scenario_key(default_scenario, 'lab')}.json"
+    path = cache_dir() / f"calibration-{calibration_cache_key(default_scenario, 'lab')}.json"
     good = json.loads(path.read_text())
     path.write_text(json.dumps(dict(good, beta=float("nan"))))   # Python writes NaN
     again = calibration_for(default_scenario, kind="lab")
@@ -359,14 +359,14 @@ def test_the_calibration_cache_is_keyed_by_the_camera_not_the_noise_seed(default
     on: camera, lens and markers."""
     import dataclasses
 
-    from drake_bridge.sessions.calibration import _scenario_key
+    from drake_bridge.sessions.calibration import calibration_cache_key
     from drake_bridge.sessions.perceive import with_seed
-    keys = {_scenario_key(with_seed(default_scenario, k), "full") for k in range(3)}
-    assert keys == {_scenario_key(default_scenario, "full")}
+    keys = {calibration_cache_key(with_seed(default_scenario, k), "full") for k in range(3)}
+    assert keys == {calibration_cache_key(default_scenario, "full")}
     tilted = dataclasses.replace(default_scenario, camera=dataclasses.replace(
         default_scenario.camera, lens=dataclasses.replace(default_scenario.camera.lens,
                                                           tilt_deg=[1.0, 0.0])))
-    assert _scenario_key(tilted, "full") != _scenario_key(default_scenario, "full")
+    assert calibration_cache_key(tilted, "full") != calibration_cache_key(default_scenario, "full")
 
 
 def test_a_camera_model_refuses_a_camera_looking_away(default_scenario):

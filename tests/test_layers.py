@@ -17,10 +17,11 @@ PACKAGE = Path(drake_bridge.__file__).parent
 
 # Lowest first. A unit is a top-level module or subpackage of drake_bridge.
 LAYERS = (
-    # lab, geometry, files, the options' allowed values
-    ("lab", "geometry", "paths", "errors", "options", "jsonio", "outputs", "data_files"),
+    # lab, table and camera geometry, files, the options' allowed values
+    ("lab", "geometry", "camera_model", "paths", "errors", "options", "jsonio", "outputs",
+     "data_files", "cache"),
     ("scenario",),                                             # what exists, as data
-    ("kinematics", "robot", "camera_model", "layout", "gripper"),  # robot and camera models
+    ("kinematics", "robot", "layout", "gripper"),                  # robot and where sticks lie
     ("station", "perception", "design", "visualization"),      # each on its own
     ("motion", "sessions"),       # planning; the station's own jobs (calibrate, perceive)
     ("task", "snapshot"),

@@ -510,7 +510,8 @@ def test_a_biased_stick_too_near_another_to_turn_is_turned_at_a_free_spot(defaul
     assert lay == (0.121, 0.348) and put != lay
     assert event.data["put_xy"] == list(put)
     # Where it is put, every yaw it may have after the turn keeps clear of the other.
-    from drake_bridge.scenario import StickPose, footprint_gap
+    from drake_bridge.geometry import footprint_gap
+    from drake_bridge.scenario import StickPose
     from drake_bridge.task.state import TURN_CLEARANCE
     assert min(footprint_gap(StickPose(*put, a), StickPose(0.079, 0.329, -35.9))
                for a in (-20.0, -10.0, 0.0, 10.0, 20.0)) >= TURN_CLEARANCE

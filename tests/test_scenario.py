@@ -6,16 +6,15 @@ import numpy as np
 import pytest
 
 from drake_bridge import lab
+from drake_bridge.camera_model import camera_fx, camera_table_fraction
+from drake_bridge.errors import ScenarioError
+from drake_bridge.geometry import footprint_gap
 from drake_bridge.layout import stick_poses
 from drake_bridge.scenario import (
     Explicit,
     Random,
     Scenario,
-    ScenarioError,
     StickPose,
-    camera_fx,
-    camera_table_fraction,
-    footprint_gap,
     load_scenario,
     load_scenario_text,
 )
@@ -152,7 +151,8 @@ def test_lab_numbers():
 
 
 def test_stick_fits_where_the_scenario_checks_allow_a_stick(default_scenario):
-    from drake_bridge.scenario import StickPose, stick_fits
+    from drake_bridge.geometry import stick_fits
+    from drake_bridge.scenario import StickPose
 
     markers = default_scenario.markers
     assert stick_fits(StickPose(0.20, 0.10, 30.0), markers)

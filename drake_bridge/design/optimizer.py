@@ -16,12 +16,12 @@ whole build is verified stage by stage.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from drake_bridge.cache import cache_file, cache_key, cached
 from drake_bridge.design.bridge import (
     STICK_MM,
     BridgeDesign,
@@ -34,7 +34,6 @@ from drake_bridge.design.stability import _feasible, build_margin, find_contacts
 from drake_bridge.errors import DesignError, OverlapError
 from drake_bridge.jsonio import dumps
 from drake_bridge.outputs import write_text
-from drake_bridge.paths import cache_dir
 
 TOPOLOGIES = ("touching", "separated")
 
@@ -190,14 +189,14 @@ def _smallest_robust(robust, probability, start, tol):
     return design, p
 
 
-def _cache_file(params: dict, kind: str = "optimal", extra=()) -> Path:
-    """A per-user cache file for a searched design, keyed by its parameters and by the code
-    that computes it (a change to the analysis invalidates every cached design)."""
+def design_cache_file(params: dict, kind: str = "optimal", extra=()) -> Path:
+    """The per-user cache file (cache.py) of a searched design, keyed by its parameters and
+    by the code that computes it (a change to the analysis invalidates every cached
+    design)."""
     here = Path(__file__).parent
-    code = b"".join((here / f).read_bytes() for f in
-                    ("bridge.py", "stability.py", "robustness.py", "optimizer.py", *extra))
-    key = hashlib.sha256(json.dumps(params, sort_keys=True).encode() + code).hexdigest()[:20]
-    return cache_dir() / f"{kind}-{key}.json"
+    return cache_file(kind, cache_key(params, [
+        here / f for f in ("bridge.py", "stability.py", "robustness.py", "optimizer.py",
+                           *extra)]))
 
 
 def _load_cached(path: Path, n_sticks: int, friction: float) -> OptimalResult | None:
@@ -225,25 +224,11 @@ def _load_cached(path: Path, n_sticks: int, friction: float) -> OptimalResult | 
 
 def cached_search(kind: str, params: dict, compute, load, dump, use_cache: bool = True,
                   extra=()):
-    """compute(), remembered per user in a file keyed by `params` and the code (_cache_file):
-    load(path) gives the cached result or None (checked, corrupt: recomputed), dump(result)
-    its text. No cache (unwritable), no harm."""
-    path = _cache_file(params, kind, extra)
-    if use_cache and path.is_file():
-        try:
-            cached = load(path)
-        except OSError:
-            cached = None
-        if cached is not None:
-            return cached
-    result = compute()
-    if use_cache:
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            write_text(path, dump(result))
-        except OSError:
-            pass
-    return result
+    """compute(), remembered per user (cache.py) in a file keyed by `params` and the code
+    (design_cache_file): load(path) gives the cached result or None (checked, corrupt:
+    recomputed), dump(result) its text."""
+    return cached(design_cache_file(params, kind, extra), compute, load,
+                  lambda result, path: write_text(path, dump(result)), use_cache=use_cache)
 
 
 def optimal_design_cached(*, n_sticks: int = 11, friction: float = 0.0, error_mm: float = 2.0,

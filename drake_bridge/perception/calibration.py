@@ -212,8 +212,8 @@ def marker_points(scenario: Scenario) -> np.ndarray:
 def nominal_camera(scenario: Scenario, K: np.ndarray | None = None) -> CameraModel:
     """The camera as mounted on paper (the scenario's nominal pose, no tilt, no lens): the
     rough guess used only to tell which marker is which."""
+    from drake_bridge.camera_model import camera_fx
     from drake_bridge.geometry import pose_to_transform
-    from drake_bridge.scenario import camera_fx
 
     c = scenario.camera
     if K is None:

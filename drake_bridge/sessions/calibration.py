@@ -8,8 +8,6 @@ all the calibration sees.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 from dataclasses import asdict
 from pathlib import Path
@@ -20,8 +18,9 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
+from drake_bridge.cache import cache_file, cache_key, cached
 from drake_bridge.errors import CalibrationError
-from drake_bridge.paths import cache_dir, model_file
+from drake_bridge.paths import model_file
 from drake_bridge.perception.calibration import (
     BOARD_CORNERS,
     BOARD_MARGIN,
@@ -138,17 +137,14 @@ def calibrate(scenario: Scenario, *, kind: str = "full") -> Calibration:
     return Calibration(camera, CalibrationReport("full", views, len(boards), rms_i, used, rms_e))
 
 
-def _scenario_key(scenario: Scenario, kind: str) -> str:
+def calibration_cache_key(scenario: Scenario, kind: str) -> str:
+    """What the calibration depends on: the camera and its lens, the markers, the code; not
+    the run's random_seed (a calibration is made once and used for every run after it, as
+    in the lab; its session draws its own noise, CALIBRATION_NOISE_SEED)."""
     import drake_bridge.perception.calibration as model
 
-    code = Path(model.__file__).read_bytes() + Path(__file__).read_bytes()
-    # What the calibration depends on: the camera and its lens, the markers; not the run's
-    # random_seed (a calibration is made once and used for every run after it, as in the
-    # lab; its session draws its own noise, CALIBRATION_NOISE_SEED).
-    camera = asdict(scenario.camera)
-    setup = json.dumps({"camera": camera, "markers": scenario.markers, "kind": kind},
-                       sort_keys=True)
-    return hashlib.sha256(setup.encode() + code).hexdigest()[:20]
+    return cache_key({"camera": asdict(scenario.camera), "markers": scenario.markers,
+                      "kind": kind}, [model.__file__, __file__])
 
 
 def calibration_for(scenario: Scenario, *, kind: str = "full", use_cache: bool = True) -> Calibration:
@@ -156,18 +152,15 @@ def calibration_for(scenario: Scenario, *, kind: str = "full", use_cache: bool =
     before with this code, else calibrated now (a second or two) and cached. Always of
     the undisturbed camera: the disturbances are what happens after the calibration."""
     scenario = undisturbed(scenario)
-    path = cache_dir() / f"calibration-{_scenario_key(scenario, kind)}.json"
-    if use_cache and path.is_file():
+
+    def load(path: Path) -> Calibration | None:
         try:
-            cached = load_calibration(path)
-            if cached.camera.image_size == (scenario.camera.width, scenario.camera.height):
-                return cached
+            found = load_calibration(path)
         except CalibrationError:
-            pass  # an unreadable or implausible cache entry is recomputed
-    result = calibrate(scenario, kind=kind)
-    if use_cache:
-        try:
-            save_calibration(result, path)
-        except OSError:
-            pass  # no cache, no harm
-    return result
+            return None   # an unreadable or implausible cache entry is recomputed
+        size = (scenario.camera.width, scenario.camera.height)
+        return found if found.camera.image_size == size else None
+
+    return cached(cache_file("calibration", calibration_cache_key(scenario, kind)),
+                  lambda: calibrate(scenario, kind=kind), load, save_calibration,
+                  use_cache=use_cache)

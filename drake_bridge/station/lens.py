@@ -19,9 +19,9 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
-from drake_bridge.camera_model import undistort_normalized
+from drake_bridge.camera_model import camera_fx, undistort_normalized
 from drake_bridge.geometry import pose_to_transform
-from drake_bridge.scenario import Camera, camera_fx
+from drake_bridge.scenario import Camera
 
 
 def true_camera_pose(camera: Camera) -> RigidTransform:

@@ -23,9 +23,11 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 
 from drake_bridge import lab
+from drake_bridge.camera_model import camera_fx
 from drake_bridge.design import get_design
 from drake_bridge.design.bridge import BridgeDesign
 from drake_bridge.errors import DesignError, ScenarioError, UsageError
+from drake_bridge.geometry import overlaps_box, stick_corners
 from drake_bridge.layout import stick_poses
 from drake_bridge.motion.trajectory_io import save_moves
 from drake_bridge.options import CalibrationKind, Loop, PerceptionMethod, Regrasp, one_of
@@ -38,15 +40,7 @@ from drake_bridge.perception.calibration import (
 from drake_bridge.perception.detection import YAW_TRUSTED_DEG
 from drake_bridge.perception.system import PerceptionSystem
 from drake_bridge.robot import robot_kinematics
-from drake_bridge.scenario import (
-    Explicit,
-    Scenario,
-    camera_fx,
-    overlaps_box,
-    stick_corners,
-    stick_lengths,
-    stick_mass_factors,
-)
+from drake_bridge.scenario import Explicit, Scenario, stick_lengths, stick_mass_factors
 from drake_bridge.sessions.calibration import calibration_for
 from drake_bridge.station import add_station, set_stick_masses
 from drake_bridge.task.events import EventKind

@@ -16,11 +16,12 @@ import numpy as np
 
 from drake_bridge import lab
 from drake_bridge.design.bridge import BridgeDesign
+from drake_bridge.geometry import footprint_gap, stick_fits
 from drake_bridge.motion.placement import NoPlacement, PlacementRequest
 from drake_bridge.motion.primitives import MoveKind
 from drake_bridge.perception.detection import axis_from_x_deg
 from drake_bridge.robot import MIN_PICK_RADIUS, base_radius
-from drake_bridge.scenario import StickPose, footprint_gap, stick_fits
+from drake_bridge.scenario import StickPose
 from drake_bridge.task.belief import at_height, resting_level, yaw_trusted
 from drake_bridge.task.context import PlanningContext
 from drake_bridge.task.events import EventKind

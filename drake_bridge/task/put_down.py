@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from drake_bridge import lab
+from drake_bridge.geometry import footprint_gap, stick_fits
 from drake_bridge.motion.placement import (
     FailureKind,
     PlacementRequest,
@@ -25,7 +26,7 @@ from drake_bridge.motion.placement import (
 from drake_bridge.motion.primitives import PlanningError
 from drake_bridge.motion.rotation import RotationError, plan_rotation
 from drake_bridge.robot import MIN_PICK_RADIUS, base_radius
-from drake_bridge.scenario import Random, StickPose, footprint_gap, stick_fits
+from drake_bridge.scenario import Random, StickPose
 from drake_bridge.task.context import PlanningContext
 from drake_bridge.task.events import EventKind
 from drake_bridge.task.state import (
