@@ -27,9 +27,11 @@ demo: $(INSTALLED)
 test: $(INSTALLED)
 	$(PY) -m pytest -q -n auto
 
-# Lint (ruff, configured in pyproject.toml): the package, its tests and benchmarks.
+# Lint (ruff, configured in pyproject.toml) of the package, its tests and benchmarks, and the
+# type check (mypy, configured there too) of the package.
 lint: $(INSTALLED)
 	$(VENV)/bin/ruff check drake_bridge tests benchmarks
+	$(VENV)/bin/mypy drake_bridge
 
 # Long end-to-end runs (@pytest.mark.slow); exit 5 ("no tests collected") is not a failure.
 test-slow: $(INSTALLED)

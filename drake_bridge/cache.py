@@ -19,7 +19,7 @@ from drake_bridge.paths import cache_dir
 T = TypeVar("T")
 
 
-def cache_key(params: dict, code_files: Iterable[str | Path]) -> str:
+def cache_key(params: dict[str, object], code_files: Iterable[str | Path]) -> str:
     """20 hex digits of the sha256 of `params` (as sorted JSON) and the code's bytes."""
     code = b"".join(Path(f).read_bytes() for f in code_files)
     return hashlib.sha256(json.dumps(params, sort_keys=True).encode() + code).hexdigest()[:20]

@@ -333,10 +333,11 @@ def _campaign(args) -> int:
                    loops=loops)
     else:
         m = None
-    trials = args.trials if args.trials is not None else (m.trials if args.matrix else None)
+    trials = args.trials if args.trials is not None else (
+        m.trials if m is not None and args.matrix else None)
     if trials is None:
         raise UsageError("--trials is required (seeds per design), unless --matrix gives it")
-    first_seed = m.first_seed if args.matrix and args.first_seed is None else \
+    first_seed = m.first_seed if m is not None and args.matrix and args.first_seed is None else \
         (args.first_seed or 0)
     designs = list(dict.fromkeys(_design_name(d) for d in (args.design or ["lab"])))
     method, calibration, loop = args.method, args.calibration, loops[0]

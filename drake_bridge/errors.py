@@ -53,7 +53,7 @@ class CalibrationError(InputError):
     cannot be used; the message names the file and field."""
 
 
-def excerpt(value, limit: int = 60) -> str:
+def excerpt(value: object, limit: int = 60) -> str:
     """repr(value), cut to `limit` characters: messages never quote a whole input."""
     text = repr(value)
     return text if len(text) <= limit else text[: limit - 5] + " ...)"

@@ -9,6 +9,7 @@ as it, and is written to JSON as it, so files and messages read as before.
 from __future__ import annotations
 
 import enum
+from typing import TypeVar
 
 from drake_bridge.errors import UsageError
 
@@ -42,6 +43,9 @@ class Regrasp(enum.StrEnum):
     OFF = "off"
 
 
+E = TypeVar("E", bound=enum.StrEnum)
+
+
 class ExportFormat(enum.StrEnum):
     """What `drake-bridge export` writes (motion.urscript)."""
 
@@ -61,16 +65,16 @@ def values(kind: type[enum.StrEnum]) -> tuple[str, ...]:
     return tuple(m.value for m in kind)
 
 
-def one_of(kind: type[enum.StrEnum], value, where: str):
+def one_of(kind: type[E], value: object, where: str) -> E:
     """`value` as a member of `kind`; a UsageError naming `where` and the allowed values."""
     try:
-        return kind(value)
+        return kind(value)  # type: ignore[arg-type]  # a value of any type: refused by name
     except ValueError:
         raise UsageError(f"{where} must be one of {', '.join(values(kind))}; "
                          f"got {value!r}") from None
 
 
-def split_pipeline(text, where: str = "pipeline") -> tuple[PerceptionMethod, CalibrationKind]:
+def split_pipeline(text: object, where: str = "pipeline") -> tuple[PerceptionMethod, CalibrationKind]:
     """'lab+full' -> (PerceptionMethod.LAB, CalibrationKind.FULL); a UsageError names the allowed
     values."""
     parts = str(text).split("+")

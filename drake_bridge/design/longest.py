@@ -36,6 +36,7 @@ import functools
 import json
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 from drake_bridge.design.bridge import STICK_MM, BridgeDesign, Placement, _check_sticks
 from drake_bridge.design.layer_program import TowerProfile, longest_offsets
@@ -185,7 +186,8 @@ def build_profile(p: Profile, deltas_top_down, friction: float = 0.0, stages: bo
     design = BridgeDesign(p.name, _placements(p, tower, w, stack))
     design.notes.update(profile=p.name, tower_offsets_mm=list(reversed(tower)),
                         top_counterweight_mm=w,
-                        stacked_counterweight_mm=w + stack if p.stacked else None,
+                        stacked_counterweight_mm=w + stack if p.stacked and w is not None
+                        else None,
                         friction=friction)
     return design
 
@@ -308,7 +310,8 @@ def _profile_results(p, spine, friction, error_mm, probability, samples, seed, t
     when finished if there is one, each with the profile's span limits."""
     if not p.top_counterweights and not p.side_level and not p.bridged:
         c = spine.candidates.get("separated" if p.separated else "touching")
-        return [ProfileResult(p.name, *(c[:3] if c else (None,) * 3), c is not None,
+        span, margin, p_stand = c[:3] if c else (None, None, None)
+        return [ProfileResult(p.name, span, margin, p_stand, c is not None,
                               "" if c else "no design meets the requirement",
                               spine.design if c and c[0] == spine.span_mm else None, **limits)]
     units = unit_errors(BridgeDesign("", [Placement(1, 0.0)] * p.sticks()), samples, seed)
@@ -347,8 +350,8 @@ def longest_design(*, n_sticks: int = 11, friction: float = 0.0, error_mm: float
                                   probability=probability, samples=samples, seed=seed)
     results = []
     for p in profiles(n_sticks):
-        limits = dict(limit_mm=span_limit(p, friction),
-                      limit_finished_mm=span_limit(p, friction, stages=False))
+        limits: dict[str, Any] = dict(limit_mm=span_limit(p, friction),
+                                      limit_finished_mm=span_limit(p, friction, stages=False))
         if limits["limit_finished_mm"] is None:
             # Not even placed exactly: the Monte Carlo searches would find nothing.
             results.append(ProfileResult(p.name, None, None, None, False,
@@ -357,15 +360,20 @@ def longest_design(*, n_sticks: int = 11, friction: float = 0.0, error_mm: float
         results += _profile_results(p, spine, friction, error_mm, probability, samples, seed,
                                     tapers, delta_tol, limits)
     buildable = [r for r in results if r.buildable and r.span_mm is not None]
-    best = max(buildable, key=lambda r: r.span_mm)
+    best = max(buildable, key=_span)
     design = best.design if best.design is not None else spine.design
     design = BridgeDesign("longest", design.placements, design.centre_xy,
                           dict(design.notes, profile=best.profile))
-    better = [r for r in results if not r.buildable and r.span_mm is not None
-              and r.span_mm > best.span_mm]
-    unbuildable = max(better, key=lambda r: r.span_mm) if better else None
-    return LongestResult(design, best.span_mm, best.margin_mm, best.p_stand, results,
+    better = [r for r in results if not r.buildable and _span(r) > _span(best)]
+    unbuildable = max(better, key=_span) if better else None
+    assert best.margin_mm is not None and best.p_stand is not None   # buildable: measured
+    return LongestResult(design, _span(best), best.margin_mm, best.p_stand, results,
                          unbuildable)
+
+
+def _span(r: ProfileResult) -> float:
+    """A result's span (-inf where no design of its profile meets the requirement)."""
+    return -math.inf if r.span_mm is None else r.span_mm
 
 
 def _placement_list(rows) -> list[Placement]:

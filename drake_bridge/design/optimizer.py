@@ -136,7 +136,7 @@ def optimal_design(*, n_sticks: int = 11, friction: float = 0.0, error_mm: float
     _check(n_sticks, friction, error_mm, probability)
     levels = (n_sticks - 1) // 2
     units = unit_errors(two_tower_design("", [0.0] * levels), samples, seed)
-    candidates = {}
+    candidates: dict = {}
     best = None
     for topology in topologies:
         for taper in tapers if error_mm > 0 else (0.0,):

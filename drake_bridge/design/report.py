@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from drake_bridge.design import DESIGNS, get_design
 from drake_bridge.design.robustness import e95, p_stand
@@ -36,7 +37,7 @@ def design_report(name: str, *, n_sticks: int = 11, friction: float = 0.0, error
         design = get_design(name, n_sticks=n_sticks, friction=friction, error_mm=error_mm)
     analysis = analyze_build(design, friction)
     final = analysis.final
-    report = {
+    report: dict[str, Any] = {
         "design": design.name,
         "sticks": len(design.placements),
         "friction": friction,

@@ -1,10 +1,9 @@
 """Whether a planned arm motion keeps clear of the arm itself and of the fixed world.
 
 The kinematics' joint limits admit configurations where the folded arm runs into itself:
-near the base the wrist meets the upper arm (measured: a pick 0.243 m from the base axis
-stopped the elbow 0.04 rad short, the cup sealed 11 mm off the stick's centre and the
-stick fell off the tower it was placed on). The IK cannot see that; the planning plant's
-collision geometry can. A trajectory is checked at a fixed time step.
+near the base the wrist meets the upper arm (docs/case_histories.md). The IK cannot see
+that; the planning plant's collision geometry can. A trajectory is checked at a fixed
+time step.
 """
 
 from __future__ import annotations

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -80,7 +81,7 @@ class PlacementRequest:
     q: np.ndarray
     t: float
     slide_in: bool = True
-    built: tuple | list | None = None
+    built: Sequence[Sequence[float]] | None = None
     pick_top_z: float = lab.STICK_HEIGHT
     name: str | None = None
 
@@ -110,7 +111,7 @@ class SplitFailure:
                 f"{self.split.pick_yaw_deg:+.0f} -> {self.split.place_yaw_deg:+.0f} deg): "
                 f"{self.message}")
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, object]:
         return {"turn_deg": self.split.turn_deg, "pick_yaw_deg": self.split.pick_yaw_deg,
                 "place_yaw_deg": self.split.place_yaw_deg, "kind": str(self.kind),
                 "message": self.message}
@@ -162,12 +163,13 @@ class PlacementPlanner:
         self.limits, self.slide_in = limits, slide_in
         self.q_home = home_q(scenario)
 
-    def splits(self, stick_xy, stick_yaw_deg: float, place_xyz, target_yaw_deg: float,
+    def splits(self, stick_xy: Sequence[float], stick_yaw_deg: float,
+               place_xyz: Sequence[float], target_yaw_deg: float,
                pick_z: float = lab.STICK_HEIGHT) -> list[RotationSplit]:
         """Rotation splits to try: the report's rule (either end first), then each end
         first on its own (a sequence can fail on an IK branch the other avoids)."""
         pick_xyz = (stick_xy[0], stick_xy[1], pick_z)
-        out = []
+        out: list[RotationSplit] = []
         for yaw, symmetric in ((target_yaw_deg, True), (target_yaw_deg, False),
                                (target_yaw_deg + 180.0, False)):
             try:
@@ -180,7 +182,7 @@ class PlacementPlanner:
                 out.append(split)
         return out
 
-    def plan(self, request: PlacementRequest, splits) -> PlacementPlan:
+    def plan(self, request: PlacementRequest, splits: Iterable[RotationSplit]) -> PlacementPlan:
         """The first of `splits` whose move (top-down, or the slide-in where a straight
         descent passes too close to what is built) and way home plan and keep the arm
         clear (PlannedPlacement, with the failures of the splits before it), or
@@ -233,7 +235,8 @@ class PlacementPlanner:
                 if hit is not None:
                     raise PlanningError(hit.describe())
             stage = FailureKind.BUILT_CONTACT
-            contact = self.built_contact(move, trajectory, r.built)
+            contact = self.built_contact(move, trajectory,
+                                         r.built if r.built is not None else [])
             if contact:
                 raise PlanningError(contact)
             return PlannedPlacement(move=move, home=home, trajectory=trajectory, kind=kind,
@@ -242,8 +245,8 @@ class PlacementPlanner:
             return SplitFailure(split, stage, str(e),
                                 None if stage is FailureKind.MOVE else kind)
 
-    def built_contact(self, move: PlannedMove, trajectory, built,
-                      step: float = CHECK_STEP) -> str:
+    def built_contact(self, move: PlannedMove, trajectory: PiecewisePolynomial,
+                      built: Sequence[Sequence[float]], step: float = CHECK_STEP) -> str:
         """Where the arm comes closer to a built stick (`built`: (x, y, z, yaw) centres)
         than BUILT_CLEARANCE along the trajectory (move, then home), said in one line; ""
         where it keeps clear. The cup's body counts only while it holds nothing and is not
@@ -272,7 +275,7 @@ class PlacementPlanner:
                             f" (needs {1000 * BUILT_CLEARANCE:.0f} mm)")
         return ""
 
-    def way_home(self, q_from, t0: float) -> PiecewisePolynomial:
+    def way_home(self, q_from: np.ndarray, t0: float) -> PiecewisePolynomial:
         """Up to CARRY_UP, then in joint space to home (out of the camera's view)."""
         X = self.kin.fk(q_from)
         pieces = []

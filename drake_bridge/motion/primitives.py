@@ -101,10 +101,10 @@ def _interpolate_poses(X_a: np.ndarray, X_b: np.ndarray, n: int) -> list[np.ndar
     yaw_a = math.atan2(X_a[1, 0], X_a[0, 0])
     yaw_b = math.atan2(X_b[1, 0], X_b[0, 0])
     dyaw = (yaw_b - yaw_a + math.pi) % (2 * math.pi) - math.pi
-    out = []
+    out: list[np.ndarray] = []
     for s in np.linspace(0.0, 1.0, n):
         p = (1 - s) * X_a[:3, 3] + s * X_b[:3, 3]
-        out.append(top_down_pose(*p, yaw_a + s * dyaw))
+        out.append(top_down_pose(p[0], p[1], p[2], yaw_a + s * dyaw))
     return out
 
 
@@ -118,7 +118,7 @@ def cartesian_segment(kin: UR3Kinematics, X_a: np.ndarray, X_b: np.ndarray, q_st
     length = np.linalg.norm(X_b[:3, 3] - X_a[:3, 3]) + 0.05 * turn
     n = max(2, int(math.ceil(length / step)) + 1)
     q_prev = np.asarray(q_start, dtype=float)
-    samples = []
+    samples: list[np.ndarray] = []
     for X in _interpolate_poses(X_a, X_b, n):
         solutions = kin.ik(X, q_prev)
         if not solutions:
@@ -171,10 +171,8 @@ MAX_PATH_DURATION_S = 60.0
 
 
 def check_timing(duration_s: float) -> None:
-    """PlanningError for a timing no move of the lab has. Measured: lab seed 44's path
-    stalled at a knot (an infinite duration); in the ablation, optimal seed 9 with the lab's
-    pipeline got a finite one so long that sampling it every 20 ms took 17 GB and the
-    worker was killed for memory."""
+    """PlanningError for a timing no move of the lab has: infinite (a path stalled at a
+    knot) or longer than MAX_PATH_DURATION_S (sampled, it would fill the memory)."""
     if not math.isfinite(duration_s) or duration_s > MAX_PATH_DURATION_S:
         raise PlanningError(f"TOPPRA's timing takes {duration_s:.3g} s (more than "
                             f"{MAX_PATH_DURATION_S:.0f} s): the path stalls")
@@ -233,9 +231,8 @@ def time_parameterize(plant: MultibodyPlant, Q: np.ndarray, limits: MotionLimits
     Returned as a cubic Hermite spline sampled every dt (what is executed is what is stored
     and compared). TOPPRA's acceleration is bang-bang, which the spline rounds off with
     some overshoot: where the spline (checked exactly) goes over a limit, its time is
-    stretched uniformly until it keeps 98 % of it. Measured on the 66 paths of the default
-    build: as short in total (75.2 s) as re-running TOPPRA with the limits lowered by the
-    overshoot (75.3 s, 2.5 solves per path), for one solve."""
+    stretched uniformly until it keeps 98 % of it (as short as re-running TOPPRA with
+    lowered limits, for one solve: docs/case_histories.md)."""
     if len(Q) < 2 or np.ptp(Q, axis=0).max() < 1e-9:
         return hold(Q[0], t0, dt)
     # Path parameter: cumulative joint-space arc length, so TOPPRA's grid is even.
@@ -364,7 +361,7 @@ def pick_and_carry(builder: MoveBuilder, pick_xy, pick_top_z: float, split: Rota
     in the first direction whose climb keeps the held stick CARRY_CLEARANCE above every
     built stick (`built`: (x, y, z, yaw rad) centres); the whole carry is checked so."""
     kin = builder.kin
-    X_above_pick = tip_pose(*pick_xy, pick_top_z + HOVER + APPROACH_HEIGHT, split.pick_yaw_deg)
+    X_above_pick = tip_pose(pick_xy[0], pick_xy[1], pick_top_z + HOVER + APPROACH_HEIGHT, split.pick_yaw_deg)
     solutions = kin.ik(X_above_pick, builder.q)
     if not solutions:
         raise PlanningError(f"the pick at ({pick_xy[0]:.3f}, {pick_xy[1]:.3f}) m is out of reach")
@@ -376,10 +373,10 @@ def pick_and_carry(builder: MoveBuilder, pick_xy, pick_top_z: float, split: Rota
         _transit_over_built(builder, pick_xy, carry_z, split, X_above_pick, approach_xy)
     else:
         builder.path(np.linspace(builder.q, solutions[0], 20), "above_pick", X_above_pick)
-    builder.line(tip_pose(*pick_xy, pick_top_z + HOVER, split.pick_yaw_deg), "pick")
+    builder.line(tip_pose(pick_xy[0], pick_xy[1], pick_top_z + HOVER, split.pick_yaw_deg), "pick")
     builder.switch_suction(True)
-    X_lifted = tip_pose(*pick_xy, carry_z, split.pick_yaw_deg)
-    X_above_place = tip_pose(*approach_xy, carry_z, split.place_yaw_deg)
+    X_lifted = tip_pose(pick_xy[0], pick_xy[1], carry_z, split.pick_yaw_deg)
+    X_above_place = tip_pose(approach_xy[0], approach_xy[1], carry_z, split.place_yaw_deg)
     try:
         lift = cartesian_segment(kin, builder.kin.fk(builder.q), X_lifted, builder.q)
     except PlanningError:
@@ -400,7 +397,8 @@ def _in_reach_at(kin: UR3Kinematics, pick_xy, u, z: float, yaw_deg: float, q,
     reach; None if nowhere."""
     runs = np.arange(step, max_run + 1e-9, step) if np.any(u) else (0.0,)
     for run in runs:
-        X = tip_pose(*(np.asarray(pick_xy) + run * np.asarray(u)), z, yaw_deg)
+        x, y = np.asarray(pick_xy) + run * np.asarray(u)
+        X = tip_pose(x, y, z, yaw_deg)
         solutions = kin.ik(X, q)
         if solutions:
             return X, solutions
@@ -410,8 +408,7 @@ def _in_reach_at(kin: UR3Kinematics, pick_xy, u, z: float, yaw_deg: float, q,
 def _transit_over_built(builder: MoveBuilder, pick_xy, carry_z: float, split: RotationSplit,
                         X_above_pick, approach_xy) -> None:
     """The transit to X_above_pick for where the joint-space one passes too low over what
-    is built (optimal seed 10's top stick: the empty cup within 7 mm of a level-5 stick on
-    its way from home to a pick beyond the bridge): in joint space to the carry height,
+    is built (a pick beyond the bridge): in joint space to the carry height,
     over the pick or (a far pick) at the nearest point in reach toward the placement or the
     base, then straight down to X_above_pick."""
     kin = builder.kin
@@ -471,9 +468,9 @@ def rotate_and_move(kin: UR3Kinematics, plant: MultibodyPlant, q_start, pick_xy,
     `over_built`: the transit to the pick goes over them at the carry height."""
     builder = MoveBuilder(kin, plant, limits, q_start, t0)
     pick_and_carry(builder, pick_xy, pick_top_z, split,
-                   tip_pose(*place_xy, place_top_z + HOVER, split.place_yaw_deg), "place",
+                   tip_pose(place_xy[0], place_xy[1], place_top_z + HOVER, split.place_yaw_deg), "place",
                    built, over_built)
     builder.switch_suction(False)
-    builder.line(tip_pose(*place_xy, place_top_z + HOVER + APPROACH_HEIGHT, split.place_yaw_deg),
-                 "above_placed")
+    builder.line(tip_pose(place_xy[0], place_xy[1], place_top_z + HOVER + APPROACH_HEIGHT,
+                          split.place_yaw_deg), "above_placed")
     return builder.build(name, MoveKind.TOP_DOWN)

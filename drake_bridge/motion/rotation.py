@@ -61,7 +61,7 @@ def rotation_split(start_yaw_deg: float, target_yaw_deg: float,
 
 
 def _reachable_yaw(kin: UR3Kinematics, xyz, yaw_deg: float, q_ref=None) -> bool:
-    return bool(kin.ik(top_down_pose(*xyz, math.radians(yaw_deg)), q_ref))
+    return bool(kin.ik(top_down_pose(xyz[0], xyz[1], xyz[2], math.radians(yaw_deg)), q_ref))
 
 
 def plan_rotation(kin: UR3Kinematics, pick_xyz, place_xyz, start_yaw_deg: float,

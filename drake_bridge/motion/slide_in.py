@@ -176,9 +176,8 @@ def solve_slide_in_with_restarts(world: PlanningWorld, q_start, q_end, start, en
     """solve_slide_in, restarted with a longer final contact approach and then from the
     other seed when the solver fails (trajectory optimization with distance constraints is
     sensitive to its start). The IK seed with a longer approach is tried before the
-    joint-space seed: measured on the default build (with a 1 mm shorter approach), the IK
-    seed 1 mm longer solved in 0.14 s where the joint-space seed ran 2.5 s into SNOPT's
-    iteration limit. Raises the last PlanningError when every restart fails."""
+    joint-space seed (the faster to solve: docs/case_histories.md). Raises the last
+    PlanningError when every restart fails."""
     error = None
     for seed in ((guess_path, None) if guess_path is not None else (None,)):
         for extra in (0.0, 0.001, 0.002):
@@ -193,6 +192,7 @@ def solve_slide_in_with_restarts(world: PlanningWorld, q_start, q_end, start, en
                 return trajectory, clearance, note
             except PlanningError as e:
                 error = e
+    assert error is not None   # the loops ran at least once
     raise error
 
 
@@ -253,11 +253,11 @@ def slide_in_move(world: PlanningWorld, kin, arm_plant, q_start, stick, split: R
     side = slide_in_side(design, index)
     start, end = _diagonal_poses((x, y), top_z, side, split.place_yaw_deg, cfg)
     builder = MoveBuilder(kin, arm_plant, limits, q_start, t0)
-    X_place = top_down_pose(*end, math.radians(split.place_yaw_deg))
+    X_place = top_down_pose(end[0], end[1], end[2], math.radians(split.place_yaw_deg))
     try:
         world.set(targets[:index], grasp_of(stick, split.pick_yaw_deg))
         pick_and_carry(builder, (stick.x, stick.y), lab.STICK_HEIGHT, split,
-                       top_down_pose(*start, math.radians(split.place_yaw_deg)),
+                       top_down_pose(start[0], start[1], start[2], math.radians(split.place_yaw_deg)),
                        "diagonal_start", targets[:index])
         diagonal = cartesian_segment(kin, builder.kin.fk(builder.q), X_place, builder.q)
         bspline, clearance, note = solve_slide_in_with_restarts(

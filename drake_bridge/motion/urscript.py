@@ -131,7 +131,7 @@ def check_samples(moves, times, q, rate_hz: float = CONTROLLER_RATE_HZ, limits=N
             break
         rate = np.abs(np.diff(q, n=order, axis=0)) * rate_hz ** order
         ratio = rate / np.asarray(limit, dtype=float)
-        k, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+        k, j = (int(i) for i in np.unravel_index(int(np.argmax(ratio)), ratio.shape))
         if ratio[k, j] > 1.0 + tol:
             refuse(int(k) + 1, int(j), f"{name} {rate[k, j]:.4g} {unit} from one servoj to "
                    f"the next, over the limit {limit[j]:.4g} {unit} (MotionLimits: half the "

@@ -269,7 +269,7 @@ def calibrate_lab(marker_image: np.ndarray, scenario: Scenario) -> tuple[LabCali
 class Calibration:
     """A calibrated camera (`camera`: CameraModel or LabCalibration) and its report."""
 
-    camera: object
+    camera: CameraModel | LabCalibration
     report: CalibrationReport = field(default_factory=lambda: CalibrationReport("full"))
 
 
@@ -330,7 +330,7 @@ def _report_from(data, kind: str) -> CalibrationReport:
             raise CalibrationError(f"field 'report.{key}' must be a number >= 0, got "
                                    f"{value!r}")
         values[key] = _REPORT_FIELDS[key](value)
-    return CalibrationReport(kind, **values)
+    return CalibrationReport(kind, **values)  # type: ignore[arg-type]  # each field's own type (_REPORT_FIELDS)
 
 
 # The top-level fields of each kind of calibration file (save_calibration writes them).
@@ -420,7 +420,7 @@ def load_calibration(path: str | Path) -> Calibration:
         if size is not None:
             size = tuple(int(v) for v in _numbers(size, "image_size", (2,)))
         if kind == "lab":
-            camera = LabCalibration(float(_numbers(data["beta"], "beta", ())),
+            camera: CameraModel | LabCalibration = LabCalibration(float(_numbers(data["beta"], "beta", ())),
                                     float(_numbers(data["theta"], "theta", ())),
                                     tuple(_numbers(data["t"], "t", (2,))),
                                     tuple(_numbers(data["centre"], "centre", (2,))), size)
@@ -472,7 +472,8 @@ def marker_shift(rgb: np.ndarray, calibration: Calibration, markers_xy) -> Marke
     if len(observed) == 0 or len(known) == 0:
         return None
     camera = calibration.camera
-    pairs = _match(observed, np.asarray(camera.project(known), float).reshape(-1, 2), 40.0)
+    pairs = _match(observed, np.asarray(camera.project(known), dtype=np.float64).reshape(-1, 2),
+                   40.0)
     if len(pairs) < 2:
         return None
     seen = np.asarray(camera.back_project(observed[[o for o, _ in pairs]], lab.BLOCK))[:, :2]
@@ -491,7 +492,7 @@ def metres_per_pixel(calibration: Calibration) -> float:
 
     cam = calibration.camera
     p = np.asarray(cam.project(np.array([[*lab.BRIDGE_CENTRE_XY, lab.BLOCK]])),
-                   dtype=float).reshape(-1, 2)[0]
+                   dtype=np.float64).reshape(-1, 2)[0]
     steps = cam.back_project(np.array([p, p + [1.0, 0.0], p + [0.0, 1.0]]), lab.BLOCK)
     steps = np.asarray(steps)[:, :2]
     return float((np.linalg.norm(steps[1] - steps[0]) + np.linalg.norm(steps[2] - steps[0])) / 2)
@@ -519,9 +520,8 @@ def camera_centre(calibration: Calibration, fx_px: float) -> np.ndarray:
 def expected_position_error(calibration: Calibration, method: str) -> float:
     """How far (m) this pipeline may see a stick from where it is: three times the
     calibration's own residual on its markers (in metres at the table), plus the detection
-    method's own error (METHOD_POSITION_ERROR). Measured for comparison (the README's
-    perception table, p95 / max): robust + full 0.45 / 0.75 mm, robust + lab 7.63 / 8.31
-    mm, lab + full 3.94 / 4.83 mm."""
+    method's own error (METHOD_POSITION_ERROR); the errors measured against it are in
+    the README's perception table."""
     rms_px = calibration.report.markers_rms_px
     calibration_part = 3.0 * rms_px * metres_per_pixel(calibration) \
         if math.isfinite(rms_px) else 0.0

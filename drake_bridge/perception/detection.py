@@ -132,16 +132,16 @@ def measure_blobs(masks: list[np.ndarray], value: np.ndarray, min_area: int = 30
         except cv2.error:
             k, lab_image = cv2.connectedComponentsWithAlgorithm(mask, 8, cv2.CV_32S,
                                                                 cv2.CCL_SPAGHETTI)
-        pts = cv2.findNonZero(mask)  # much faster than np.nonzero
-        if pts is not None:
-            pts = pts.reshape(-1, 2)
-            points.append(pts)
-            labels.append(lab_image[pts[:, 1], pts[:, 0]].astype(np.int64) + (n - 1))
+        found = cv2.findNonZero(mask)  # much faster than np.nonzero
+        if found is not None:
+            xy: np.ndarray = np.asarray(found).reshape(-1, 2)
+            points.append(xy)
+            labels.append(np.asarray(lab_image)[xy[:, 1], xy[:, 0]].astype(np.int64) + (n - 1))
         ranges.append((n, n + k - 1))
         n += k - 1
     if not points:
         return [Blobs(np.zeros(0), np.zeros((0, 2)), []) for _ in masks]
-    pts = np.concatenate(points)
+    pts: np.ndarray = np.concatenate(points)
     lab_ = np.concatenate(labels)
     xs, ys = pts[:, 0].astype(np.float64), pts[:, 1].astype(np.float64)
     v = value[pts[:, 1], pts[:, 0]].astype(np.float64)
@@ -260,7 +260,7 @@ def assemble_lab(blocks: list[Block], top_z: float = lab.STICK_HEIGHT) -> list[D
         if y is not None and NEIGHBOUR_MM[0] <= dy <= NEIGHBOUR_MM[1]:
             Y = blocks[y]
             yaw = arcsin_deg(P.xy[1] - Y.xy[1], P.xy[0] - Y.xy[0])
-            used = (y, p)
+            used: tuple[int, ...] = (y, p)
         elif g is not None and NEIGHBOUR_MM[0] <= dg <= NEIGHBOUR_MM[1]:
             G = blocks[g]
             yaw = arcsin_deg(G.xy[1] - P.xy[1], G.xy[0] - P.xy[0])
@@ -304,12 +304,12 @@ def _axes_from_top_faces(sticks_faces: list[list[TopFace]], camera, top_z: float
         cov = sum(k * (f.cov + np.outer(m - mean, m - mean)) for k, f, m in zip(n, faces, m_i))
         means.append(mean)
         covs.append(cov / n.sum())
-    means = np.array(means)
-    probe = np.concatenate([means, means + [1.0, 0.0], means + [0.0, 1.0]])
-    pts = camera.back_project(probe, top_z)[:, :2].reshape(3, len(means), 2)
+    mean_rows = np.array(means)
+    probe = np.concatenate([mean_rows, mean_rows + [1.0, 0.0], mean_rows + [0.0, 1.0]])
+    pts = camera.back_project(probe, top_z)[:, :2].reshape(3, len(mean_rows), 2)
     J = np.stack([pts[1] - pts[0], pts[2] - pts[0]], axis=2)  # d(xy)/d(u, v), K x 2 x 2
     w, v = np.linalg.eigh(J @ np.array(covs) @ J.transpose(0, 2, 1))
-    return v[np.arange(len(means)), :, np.argmax(w, axis=1)]
+    return v[np.arange(len(mean_rows)), :, np.argmax(w, axis=1)]
 
 
 AXIS_AGREEMENT_DEG = 10.0  # top-face axis vs centroid axis: more apart is not one stick
@@ -336,8 +336,9 @@ def assemble_robust(blocks: list[Block], top_z: float = lab.STICK_HEIGHT,
         if not {y, p, g} & used:
             used |= {y, p, g}
             chosen.append((cost, y, p, g))
-    faces = [[blocks[i].top for i in t[1:]] for t in chosen]
-    fitted = camera is not None and chosen and all(f is not None for fs in faces for f in fs)
+    tops = [[blocks[i].top for i in t[1:]] for t in chosen]
+    faces = [[f for f in fs if f is not None] for fs in tops]
+    fitted = camera is not None and chosen and all(len(fs) == 3 for fs in faces)
     if fitted:
         axes = _axes_from_top_faces(faces, camera, top_z)
     sticks = []

@@ -13,6 +13,7 @@ from pydrake.systems.sensors import ImageRgba8U
 from drake_bridge import lab
 from drake_bridge.errors import InputError
 from drake_bridge.options import PerceptionMethod, one_of
+from drake_bridge.perception.calibration import MarkerShift, marker_shift
 from drake_bridge.perception.detection import DetectedStick, detect_sticks
 
 
@@ -27,7 +28,7 @@ class Detections:
     # The table markers seen at the first frame against the calibration (MarkerShift;
     # None when not checked or not enough markers seen); when it says the camera moved,
     # every stick above is corrected by its shift.
-    marker_shift: object = None
+    marker_shift: MarkerShift | None = None
 
 
 class PerceptionSystem(LeafSystem):
@@ -74,7 +75,6 @@ class PerceptionSystem(LeafSystem):
         sticks = detect_sticks(rgb, self._camera, self.method, self._top_z)
         shift = previous.marker_shift
         if previous.frame == 0 and self._calibration is not None and self._markers_xy:
-            from drake_bridge.perception.calibration import marker_shift
             shift = marker_shift(rgb, self._calibration, self._markers_xy)
         if shift is not None and shift.moved:
             dx, dy = shift.shift

@@ -4,6 +4,7 @@ sees the table and every marker. Each failure is a ScenarioError naming the fiel
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -41,7 +42,7 @@ def _require(ok: bool, message: str) -> None:
         raise ScenarioError(message)
 
 
-def _check_vector(values, n: int, path: str) -> None:
+def _check_vector(values: Sequence[float], n: int, path: str) -> None:
     _require(len(values) == n, f"scenario field '{path}' needs {n} numbers, got {len(values)}")
     _require(all(math.isfinite(v) for v in values), f"scenario field '{path}' must be finite")
 
@@ -53,7 +54,7 @@ def _in_range(value: float, lo: float, hi: float, path: str, unit: str = "") -> 
 
 
 def check_sticks_on_table(poses: list[StickPose], path: str, min_gap: float = 0.0,
-                           markers=()) -> None:
+                          markers: Sequence[Sequence[float]] = ()) -> None:
     x0, x1, y0, y1 = lab.TABLE_BOUNDS
     for i, p in enumerate(poses):
         corners = stick_corners(p.x, p.y, math.radians(p.yaw_deg))
@@ -189,11 +190,11 @@ def validate(s: Scenario) -> None:
                      f"scenario field 'markers[{i}]' = {list(m)} overlaps markers[{j}] = "
                      f"{list(other)}: markers are {lab.BLOCK * 1000:.0f} mm cubes, each must "
                      "stand on its own")
-        u, v = camera_pixel(c, (m[0], m[1], lab.BLOCK))
-        _require(MARKER_EDGE_PX <= u <= c.width - MARKER_EDGE_PX and
-                 MARKER_EDGE_PX <= v <= c.height - MARKER_EDGE_PX,
+        px, py = camera_pixel(c, (m[0], m[1], lab.BLOCK))
+        _require(MARKER_EDGE_PX <= px <= c.width - MARKER_EDGE_PX and
+                 MARKER_EDGE_PX <= py <= c.height - MARKER_EDGE_PX,
                  f"scenario field 'markers[{i}]' = {list(m)} is out of the camera's view "
-                 f"(its top at pixel ({u:.0f}, {v:.0f}) of {c.width} x {c.height}); the "
+                 f"(its top at pixel ({px:.0f}, {py:.0f}) of {c.width} x {c.height}); the "
                  "calibration must see every marker")
 
     if isinstance(s.sticks, Explicit):

@@ -7,6 +7,7 @@ import dataclasses
 import re
 import typing
 from pathlib import Path
+from typing import Any
 
 import yaml
 from pydrake.common.yaml import yaml_load_typed
@@ -25,15 +26,15 @@ _FLOAT_RE = re.compile(r"^[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)([eE][-+]?[0-9]+)?$")
 
 
 class _Tagged:
-    def __init__(self, tag: str, value):
+    def __init__(self, tag: str, value: object):
         self.tag, self.value = tag, value
 
 
-class _TagKeepingLoader(yaml.SafeLoader):
+class _TagKeepingLoader(yaml.SafeLoader):  # type: ignore[misc]  # PyYAML is untyped
     pass
 
 
-def _construct_tagged(loader, tag_suffix, node):
+def _construct_tagged(loader: yaml.SafeLoader, tag_suffix: str, node: yaml.Node) -> _Tagged:
     if isinstance(node, yaml.MappingNode):
         value = loader.construct_mapping(node, deep=True)
     elif isinstance(node, yaml.SequenceNode):
@@ -46,11 +47,11 @@ def _construct_tagged(loader, tag_suffix, node):
 _TagKeepingLoader.add_multi_constructor("!", _construct_tagged)
 
 
-def _type_name(tp) -> str:
+def _type_name(tp: object) -> str:
     return getattr(tp, "__name__", str(tp))
 
 
-def _check(tp, value, path: str) -> None:
+def _check(tp: Any, value: object, path: str) -> None:
     """Raise ScenarioError if `value` (plain YAML data) does not fit type `tp`."""
     origin = typing.get_origin(tp)
     if origin is typing.Union:
@@ -134,8 +135,8 @@ def load_scenario_text(text: str) -> Scenario:
     if data is None:
         data = {}
     _check(Scenario, data, "")
-    physics = data.get("physics") if isinstance(data.get("physics"), dict) else {}
-    plant = physics.get("plant") if isinstance(physics.get("plant"), dict) else {}
+    physics: dict[str, Any] = data["physics"] if isinstance(data.get("physics"), dict) else {}
+    plant: dict[str, Any] = physics["plant"] if isinstance(physics.get("plant"), dict) else {}
     contact = physics.get("contact", Physics().contact)
     if "contact_model" in plant and plant["contact_model"] != CONTACT_MODELS.get(contact):
         raise ScenarioError("scenario field 'physics.plant.contact_model' follows "

@@ -150,9 +150,9 @@ class Physics:
 
     @property
     def time_step(self) -> float:
-        return self.plant.time_step
+        return float(self.plant.time_step)
 
-    def __eq__(self, other) -> bool:
+    def __eq__(self, other: object) -> bool:
         # MultibodyPlantConfig compares by identity: compare its fields.
         return isinstance(other, Physics) and self.contact == other.contact and all(
             getattr(self.plant, f.name) == getattr(other.plant, f.name)
@@ -236,7 +236,7 @@ PRESETS = {
 DISTURBANCE_FIELDS = tuple(PRESETS["none"])
 
 
-def disturbance_values(d: Disturbances) -> dict:
+def disturbance_values(d: Disturbances) -> dict[str, float]:
     """Every disturbance's value: the ones given, the preset's for the rest."""
     base = PRESETS[d.preset] if d.preset in PRESETS else PRESETS["none"]
     return {k: (getattr(d, k) if getattr(d, k) is not None else base[k])
@@ -274,7 +274,7 @@ def stick_lengths(scenario: "Scenario", n: int) -> np.ndarray:
     if not sigma:
         return np.full(n, lab.STICK_LENGTH)
     rng = np.random.default_rng([scenario.random_seed, 20261218])   # its own stream
-    return lab.STICK_LENGTH + sigma * np.clip(rng.standard_normal(n), -3.0, 3.0)
+    return np.asarray(lab.STICK_LENGTH + sigma * np.clip(rng.standard_normal(n), -3.0, 3.0))
 
 
 def stick_mass_factors(scenario: "Scenario", n: int) -> np.ndarray:
@@ -283,7 +283,7 @@ def stick_mass_factors(scenario: "Scenario", n: int) -> np.ndarray:
     if not sigma:
         return np.ones(n)
     rng = np.random.default_rng([scenario.random_seed, 20261217])
-    return np.clip(1.0 + sigma * rng.standard_normal(n), 0.5, 1.5)
+    return np.asarray(np.clip(1.0 + sigma * rng.standard_normal(n), 0.5, 1.5))
 
 
 @dataclass

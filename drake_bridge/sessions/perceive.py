@@ -11,6 +11,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -134,7 +135,7 @@ def run_perceive(scenario: Scenario, out_dir: str | Path, *, method: str = "robu
                      yaw_error_deg=result.yaw_deg[j])
         entries.append(e)
     p_pos, p_yaw = percentiles(result.position_mm), percentiles(result.yaw_deg)
-    summary = {
+    summary: dict[str, Any] = {
         "method": method, "calibration": calib.report.kind,
         "calibration_report": dataclasses.asdict(calib.report),
         "found": len(sticks), "resolved": sum(s.resolved for s in sticks),

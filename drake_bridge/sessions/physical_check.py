@@ -5,11 +5,9 @@ Two spawn orders. `built` (default): one stick at a time in the build order, eac
 down on the sticks under it where they have settled and left SETTLE_S before the next, as
 the arm sets them down (the suction's release lowers a stick onto its supports, it does not
 drop it); every stage of the build is judged, as the design requires. `together`: every
-stick at once at its nominal height, the finished structure alone. Spawned together, the
-whole bridge drops into its contact compliance at once (measured on the longest design: the
-top stick 0.9 mm down in 10 ms, then back up 0.3 mm), an impulse no build has, and at the
-default 3 ms step the towers then creep apart by 2-11 mm where one at a time they move
-0.02 mm (benchmarks/longest.py).
+stick at once at its nominal height, the finished structure alone: the whole bridge drops
+into its contact compliance at once, an impulse no build has, and the towers creep apart
+where, set down one at a time, they do not (docs/case_histories.md).
 """
 
 from __future__ import annotations

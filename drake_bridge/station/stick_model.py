@@ -33,7 +33,8 @@ def _box(text: str) -> re.Match:
 
 def box_size(text: str) -> tuple[float, float, float]:
     """The size (m) of a stick model's collision box named 'box'."""
-    return tuple(float(v) for v in _box(text).group(2).split())
+    x, y, z = (float(v) for v in _box(text).group(2).split())
+    return x, y, z
 
 
 def with_box_size(text: str, size) -> str:
@@ -47,7 +48,10 @@ def stick_model_text(text: str, length: float) -> str:
     if abs(length - lab.STICK_LENGTH) < 1e-12:
         return text
     scale = length / lab.STICK_LENGTH
-    mass = float(re.search(r"<mass>([^<]+)</mass>", text).group(1)) * scale
+    found = re.search(r"<mass>([^<]+)</mass>", text)
+    if found is None:
+        raise InternalError("the stick model has no <mass>")
+    mass = float(found.group(1)) * scale
     h = lab.BLOCK
     out = re.sub(r"<mass>[^<]+</mass>", f"<mass>{_fmt(mass)}</mass>", text, count=1)
     out = re.sub(r"<ixx>[^<]+</ixx><iyy>[^<]+</iyy><izz>[^<]+</izz>",

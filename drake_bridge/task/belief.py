@@ -10,12 +10,15 @@ since the last frame, and which.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from drake_bridge import lab
-from drake_bridge.perception.detection import axis_from_x_deg
+from drake_bridge.design.bridge import BridgeDesign
+from drake_bridge.perception.detection import DetectedStick, axis_from_x_deg
+from drake_bridge.task.receding import MeasuredStick
 from drake_bridge.task.state import (
     BRIDGE_SITE_MARGIN,
     BUILT_MATCH,
@@ -32,7 +35,7 @@ from drake_bridge.task.state import (
 Site = tuple[float, float, float, float]   # x_min, x_max, y_min, y_max (m)
 
 
-def bridge_site(design) -> Site:
+def bridge_site(design: BridgeDesign) -> Site:
     """The design's footprint on the table plus BRIDGE_SITE_MARGIN: where no stick is
     picked (what lies there is built, or lost on the site)."""
     ys = [t[1] for t in design.world_targets()]
@@ -53,13 +56,13 @@ class BeliefView:
     position_error: float = 0.0
 
 
-def yaw_trusted(d, trusted_deg: float) -> bool:
+def yaw_trusted(d: DetectedStick, trusted_deg: float) -> bool:
     """Whether detection d's yaw is one to place from: read where the method is trusted
     (within trusted_deg of the x axis), or carried from a turn (CARRIED_YAW)."""
     return d.reason == CARRIED_YAW or abs(axis_from_x_deg(d.yaw_deg)) <= trusted_deg + 1e-9
 
 
-def at_height(view: BeliefView, d, top_z: float) -> tuple[float, float]:
+def at_height(view: BeliefView, d: DetectedStick, top_z: float) -> tuple[float, float]:
     """A detection (seen on the block-top plane at table level) moved along its camera
     ray to the plane z = top_z: where a stick on a stack really is."""
     if view.camera_centre is None:
@@ -69,18 +72,18 @@ def at_height(view: BeliefView, d, top_z: float) -> tuple[float, float]:
     return c[0] + k * (d.x - c[0]), c[1] + k * (d.y - c[1])
 
 
-def seen_off(view: BeliefView, d, m) -> float:
+def seen_off(view: BeliefView, d: DetectedStick, m: MeasuredStick) -> float:
     """How far (m) a detection is from built stick m, carried along its camera ray to
     m's top."""
     return math.dist(at_height(view, d, m.level * lab.STICK_HEIGHT), (m.x, m.y))
 
 
-def built_seen(view: BeliefView, d, built) -> float:
+def built_seen(view: BeliefView, d: DetectedStick, built: Sequence[MeasuredStick]) -> float:
     """How far (m) a detection is from the nearest built stick (seen_off)."""
     return min((seen_off(view, d, m) for m in built), default=math.inf)
 
 
-def on_bridge(view: BeliefView, d, built) -> bool:
+def on_bridge(view: BeliefView, d: DetectedStick, built: Sequence[MeasuredStick]) -> bool:
     """Whether a detection is part of what is built: inside the bridge's footprint, or,
     carried along its camera ray to a built level's height, on a built stick (a stick
     on a stack is seen off the footprint on the table-level plane)."""
@@ -90,7 +93,7 @@ def on_bridge(view: BeliefView, d, built) -> bool:
     return built_seen(view, d, built) < BUILT_MATCH
 
 
-def is_built(view: BeliefView, d, built) -> bool:
+def is_built(view: BeliefView, d: DetectedStick, built: Sequence[MeasuredStick]) -> bool:
     """Whether a detection is one of the built sticks seen again: a stick seen whole
     within BUILT_SEEN of where one was measured (carried along its ray to that
     stick's level) with its axis; a stick not seen whole (a built one partly hidden
@@ -108,21 +111,23 @@ def is_built(view: BeliefView, d, built) -> bool:
     return False
 
 
-def resting_level(view: BeliefView, d, built) -> int:
+def resting_level(view: BeliefView, d: DetectedStick, built: Sequence[MeasuredStick]) -> int:
     """The level a stick lying on the towers rests at: one above the highest built
     stick it is seen over (carried along its ray to that stick's top)."""
     under = [m.level for m in built if seen_off(view, d, m) < lab.STICK_LENGTH / 2]
     return max(under, default=0) + 1
 
 
-def lost_on_site(view: BeliefView, d, built, dropped_at) -> bool:
+def lost_on_site(view: BeliefView, d: DetectedStick, built: Sequence[MeasuredStick],
+                 dropped_at: Sequence[tuple[float, float]]) -> bool:
     """Whether a detection on the bridge's site is a stick lost from the cup there, not a
     built one: it must be picked up (it lies where the bridge goes)."""
     return d.resolved and built_seen(view, d, built) > BUILT_MATCH and any(
         math.hypot(d.x - p[0], d.y - p[1]) < DROP_SEARCH for p in dropped_at)
 
 
-def dropped_on_towers(view: BeliefView, sticks, built, dropped_at) -> list:
+def dropped_on_towers(view: BeliefView, sticks: Sequence[DetectedStick], built: Sequence[MeasuredStick],
+                      dropped_at: Sequence[tuple[float, float]]) -> list[DetectedStick]:
     """Sticks lost in the carry that lie on the built towers: detections on the bridge,
     within DROP_SEARCH of where a stick was lost, that are not a built stick seen
     again and not lying on the table at the site (those are picked up)."""
@@ -134,7 +139,10 @@ def dropped_on_towers(view: BeliefView, sticks, built, dropped_at) -> list:
             and not is_built(view, d, built)]
 
 
-def fallen_from_towers(view: BeliefView, sticks, built, seen_before, dropped_at):
+def fallen_from_towers(view: BeliefView, sticks: Sequence[DetectedStick], built: Sequence[MeasuredStick],
+                       seen_before: Sequence[tuple[float, float]],
+                       dropped_at: Sequence[tuple[float, float]]
+                       ) -> tuple[MeasuredStick, DetectedStick] | None:
     """(a built stick not seen again, a stick that no built stick explains) when the
     towers have visibly lost a stick since the last frame, else None. Both must hold:
     an uncovered built stick (nothing built on it) seen nowhere near where it was
@@ -144,9 +152,7 @@ def fallen_from_towers(view: BeliefView, sticks, built, seen_before, dropped_at)
     are picked up or cleared). A detection is the uncovered stick seen only if it is
     within BUILT_SEEN of it or nearer to it than to every other built stick: the stick
     below, uncovered by the fall, is within the tolerance of the one that fell in a
-    tower planned nearly vertical (lab + lab seed 12: the +y tower's levels 4 and 5 fell
-    onto the table, its level 3, seen 6 mm from where level 5 was measured, passed for
-    it, and the build went on placing beside the fallen sticks until the rest fell)."""
+    tower planned nearly vertical (docs/case_histories.md)."""
     if not built or not seen_before:
         return None
     tol = BUILT_MATCH + view.position_error
@@ -163,11 +169,12 @@ def fallen_from_towers(view: BeliefView, sticks, built, seen_before, dropped_at)
     return (lost[0], stray[0]) if lost else None
 
 
-def fallen_sticks(view: BeliefView, sticks, built) -> list:
+def fallen_sticks(view: BeliefView, sticks: Sequence[DetectedStick],
+                  built: Sequence[MeasuredStick]) -> list[MeasuredStick]:
     """Every built stick a fall took (after fallen_from_towers found one): an uncovered
     stick not seen, then, with those gone, every stick they uncovered not seen, and so
     on down."""
-    lost: list = []
+    lost: list[MeasuredStick] = []
     while True:
         more = not_seen(view, sticks, [m for m in built if m not in lost])
         if not more:
@@ -175,18 +182,19 @@ def fallen_sticks(view: BeliefView, sticks, built) -> list:
         lost += more
 
 
-def unverified(view: BeliefView, sticks, built) -> list:
+def unverified(view: BeliefView, sticks: Sequence[DetectedStick],
+               built: Sequence[MeasuredStick]) -> list[MeasuredStick]:
     """The sticks of `built` with nothing of `built` on them that no detection sees
     within BUILT_SEEN of where they were measured (one seen whole is seen within
     ~0.6 mm of it): after a fall, the tolerance that keeps a fall from being claimed
     falsely cannot also tell a stick still standing from the one below it, or from
-    itself moved (lab + lab seed 12: the level 3 left standing, crept 10 mm, passed
-    for the fallen level 4)."""
+    itself moved (docs/case_histories.md)."""
     return [m for m in built if uncovered(m, built) and min(
         (seen_off(view, d, m) for d in sticks), default=math.inf) > BUILT_SEEN]
 
 
-def not_seen(view: BeliefView, sticks, built) -> list:
+def not_seen(view: BeliefView, sticks: Sequence[DetectedStick],
+             built: Sequence[MeasuredStick]) -> list[MeasuredStick]:
     """The sticks of `built` with nothing of `built` on them that no detection is (see
     fallen_from_towers)."""
     if not built:

@@ -20,7 +20,7 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder, EventStatus
+from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 
 from drake_bridge import lab
 from drake_bridge.camera_model import camera_fx
@@ -42,7 +42,7 @@ from drake_bridge.perception.system import PerceptionSystem
 from drake_bridge.robot import robot_kinematics
 from drake_bridge.scenario import Explicit, Scenario, stick_lengths, stick_mass_factors
 from drake_bridge.sessions.calibration import calibration_for
-from drake_bridge.station import add_station, set_stick_masses
+from drake_bridge.station import Station, add_station, set_stick_masses
 from drake_bridge.task.events import EventKind
 from drake_bridge.task.faults import (
     DetectionOffset,
@@ -124,12 +124,9 @@ def design_error_mm(scenario: Scenario, options: BuildOptions) -> float:
     pipeline's own expected error (perception.calibration.expected_position_error: 3x its
     calibration's marker residual plus its method's stated error), at least the +-2 mm
     default; or BuildOptions.design_error_mm. A bridge planned for the lab's calibration
-    carries more margin than one for the full calibration (robust + full 2, lab + full 5.3,
-    robust + lab 12.1, lab + lab 16.2 mm). Regrasped too: the regrasp's 2 mm scatter
-    (REGRASP_PLACEMENT_ERROR) is what the re-plan asks of a stage, but the +-2 mm design
-    built by lab + lab, regrasping, stood in 3 of 8 random layouts (at 623f304: the
-    towers slid inward at the top stick's release; spawned where the sticks were
-    released, it stands), where the +-16.2 mm one stood in 6 of 8 (at 38138f2)."""
+    carries more margin than one for the full calibration; so does a regrasped build,
+    though the regrasp's scatter (REGRASP_PLACEMENT_ERROR) is what the re-plan asks of a
+    stage (docs/case_histories.md)."""
     if options.design_error_mm is not None:
         return float(options.design_error_mm)
     calibration = calibration_for(scenario, kind=options.calibration)
@@ -161,8 +158,8 @@ def resolve_design(scenario: Scenario, design: BridgeDesign | str, options: Buil
 
 @dataclass
 class BuildHandles:
-    diagram: object
-    station: object
+    diagram: Diagram
+    station: Station
     perception: PerceptionSystem
     planner: BridgePlanner
     recorder: OutcomeRecorder

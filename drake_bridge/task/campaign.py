@@ -24,7 +24,14 @@ import numpy as np
 
 from drake_bridge.errors import UsageError, excerpt
 from drake_bridge.jsonio import dumps
-from drake_bridge.options import Backend, Loop, one_of, split_pipeline
+from drake_bridge.options import (
+    Backend,
+    CalibrationKind,
+    Loop,
+    PerceptionMethod,
+    one_of,
+    split_pipeline,
+)
 from drake_bridge.outputs import save_figure, write_text
 from drake_bridge.task.backends import (
     RAY_MISSING,
@@ -32,7 +39,7 @@ from drake_bridge.task.backends import (
     run_pool,
     run_ray,
 )
-from drake_bridge.task.events import EventKind
+from drake_bridge.task.events import FAULTS
 
 
 @dataclass(frozen=True)
@@ -171,7 +178,8 @@ def _trial(args: Job) -> dict:
             scenario = dataclasses.replace(scenario,
                                            disturbances=Disturbances(preset=disturbances))
         r = build(scenario, design, seed,
-                  options=BuildOptions(method=method, calibration=calibration, loop=loop))
+                  options=BuildOptions(method=PerceptionMethod(method),
+                                       calibration=CalibrationKind(calibration), loop=Loop(loop)))
     except Exception as e:  # a crash is a result too; the campaign goes on
         return dict(_crashed(args, f"{type(e).__name__}: {e}"),
                     wall_time_s=time.perf_counter() - t0, **_where())
@@ -198,7 +206,7 @@ def _failure_kind(report) -> str:
     if not report.stands and (report.sticks_placed == report.sticks_total or
                               report.stop_reason == "built"):
         return "fell"
-    faults = [e["kind"] for e in report.events if EventKind(e["kind"]).fault]
+    faults = [e["kind"] for e in report.events if e["kind"] in FAULTS]
     return faults[-1] if faults else ("fell" if not report.stands else "incomplete")
 
 

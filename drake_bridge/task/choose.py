@@ -11,11 +11,14 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
 
 from drake_bridge.options import Loop
-from drake_bridge.perception.detection import ARCSIN_NO_YAW
+from drake_bridge.perception.detection import ARCSIN_NO_YAW, DetectedStick
 from drake_bridge.perception.system import Detections
 from drake_bridge.task.belief import (
     built_seen,
@@ -44,7 +47,7 @@ from drake_bridge.task.moves import (
 )
 from drake_bridge.task.open_loop import open_loop_view
 from drake_bridge.task.put_down import choose_regrasp_spot
-from drake_bridge.task.receding import Completion, target_pose
+from drake_bridge.task.receding import Completion, MeasuredStick, target_pose
 from drake_bridge.task.state import (
     BLIND_TURNS_DEG,
     BUILT_SEEN,
@@ -85,7 +88,7 @@ class Next:
     index: int
 
 
-def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections, q,
+def observe_and_plan(ctx: PlanningContext, s: TaskState, detections: Detections, q: np.ndarray,
                      t: float) -> TaskState:
     """A frame in, the next move (or the stop) out: the camera's marker check, the last
     cycle taken in, a fall of the towers answered, a stick lost on them cleared, then the
@@ -173,7 +176,7 @@ def answer_a_fall(ctx: PlanningContext, s: TaskState, detections: Detections,
 
 
 def clear_the_towers(ctx: PlanningContext, s: TaskState, detections: Detections, index: int,
-                     q, t: float) -> TaskState | Done:
+                     q: np.ndarray, t: float) -> TaskState | Done:
     """A stick lost in the carry that lies on the built towers is picked off them (twice
     at most); one that cannot be stops the build."""
     foreign = dropped_on_towers(ctx.view, detections.sticks, s.built, s.dropped_at)
@@ -198,7 +201,7 @@ def clear_the_towers(ctx: PlanningContext, s: TaskState, detections: Detections,
 
 
 def plan_placement(ctx: PlanningContext, s: TaskState, detections: Detections, index: int,
-                   q, t: float) -> TaskState:
+                   q: np.ndarray, t: float) -> TaskState:
     """Placement `index` from its completion (re-planned on what is built): the build
     stops when everything is built, when every completion is predicted to fall, or when no
     stick plans; the re-plan's word is said once."""
@@ -242,8 +245,9 @@ def plan_placement(ctx: PlanningContext, s: TaskState, detections: Detections, i
     return ctx.stop(s, t, f"no stick left for placement {index + 1}")
 
 
-def rebuild(ctx: PlanningContext, s: TaskState, detections, lost, t: float, what: str,
-            fell: dict):
+def rebuild(ctx: PlanningContext, s: TaskState, detections: Detections,
+            lost: Sequence[MeasuredStick], t: float, what: str,
+            fell: dict[str, Any]) -> tuple[TaskState, int]:
     """After a fall, what still stands verified (belief.unverified): every built stick the
     fall took (`lost`, belief.fallen_sticks) is forgotten, and the build goes on from the
     first of them; the sticks still standing keep their places and are skipped (the
@@ -274,8 +278,9 @@ class PickMode(enum.Enum):
     FROM_SPOT = "from_spot"   # from the regrasp spot, the cup turning REGRASP_TURN_DEG
 
 
-def plan_next(ctx: PlanningContext, s: TaskState, sticks, target: Completion, index: int,
-              q, t: float) -> Attempt:
+def plan_next(ctx: PlanningContext, s: TaskState, sticks: Sequence[DetectedStick], target: Completion,
+              index: int,
+              q: np.ndarray, t: float) -> Attempt:
     """The next move for placement `index`. Regrasping (PlannerConfig.regrasp), a stick at
     the regrasp spot is placed from there (with the cup turning REGRASP_TURN_DEG); with
     none there, one is put down there first. Without a spot, or when nothing plans that
@@ -348,9 +353,9 @@ class Pools:
     place from), `untrusted` (read where the method's yaw is biased; closed loop), `unyawed`
     (the report's arcsin gave none; closed loop)."""
 
-    trusted: list
-    untrusted: list
-    unyawed: list
+    trusted: list[DetectedStick]
+    untrusted: list[DetectedStick]
+    unyawed: list[DetectedStick]
 
 
 @dataclass(frozen=True)
@@ -359,12 +364,13 @@ class Fallback:
     for, whether a stick may still be tried that way, and the plan."""
 
     name: str
-    sticks: Callable[[Pools, PickMode], list]
-    allowed: Callable[[TaskState, object], bool]
+    sticks: Callable[[Pools, PickMode], list[DetectedStick]]
+    allowed: Callable[[TaskState, DetectedStick], bool]
     plan: Callable[..., Attempt]
 
 
-def _place(ctx, s, d, target, index, q, t, others, mode: PickMode) -> Attempt:
+def _place(ctx: PlanningContext, s: TaskState, d: DetectedStick, target: Completion, index: int,
+           q: np.ndarray, t: float, others: Sequence[DetectedStick], mode: PickMode) -> Attempt:
     """As it lies, or (STAGE) to the regrasp spot first."""
     if mode is PickMode.STAGE:
         return plan_regrasp(ctx, s, d, index, q, t, others)
@@ -372,11 +378,11 @@ def _place(ctx, s, d, target, index, q, t, others, mode: PickMode) -> Attempt:
                       REGRASP_TURN_DEG if mode is PickMode.FROM_SPOT else None)
 
 
-def _turns_left(limit: int) -> Callable[[TaskState, object], bool]:
+def _turns_left(limit: int) -> Callable[[TaskState, DetectedStick], bool]:
     return lambda s, d: times_turned(s, (d.x, d.y)) < limit
 
 
-def _always(s: TaskState, d) -> bool:
+def _always(s: TaskState, d: DetectedStick) -> bool:
     return True
 
 
@@ -402,7 +408,7 @@ FALLBACKS = (
 )
 
 
-def pools(ctx: PlanningContext, s: TaskState, sticks, target: Completion, t: float,
+def pools(ctx: PlanningContext, s: TaskState, sticks: Sequence[DetectedStick], target: Completion, t: float,
           mode: PickMode) -> tuple[TaskState, Pools]:
     """The sticks a placement may use, sorted nearest the aim (nearest the target; STAGE:
     nearest the regrasp spot); a stick on the bridge, avoided or unresolved is left out
@@ -435,14 +441,15 @@ def pools(ctx: PlanningContext, s: TaskState, sticks, target: Completion, t: flo
         trusted.append(d)
     x, y = s.regrasp_xy if mode is PickMode.STAGE else target_pose(ctx.design, target.next)[:2]
 
-    def near(d) -> float:
+    def near(d: DetectedStick) -> float:
         return math.hypot(d.x - x, d.y - y)
     return s, Pools(sorted(trusted, key=near), sorted(untrusted, key=near),
                     sorted(unyawed, key=near))
 
 
-def plan_from(ctx: PlanningContext, s: TaskState, sticks, all_sticks, target: Completion,
-              index: int, q, t: float, mode: PickMode) -> Attempt:
+def plan_from(ctx: PlanningContext, s: TaskState, sticks: Sequence[DetectedStick],
+              all_sticks: Sequence[DetectedStick], target: Completion,
+              index: int, q: np.ndarray, t: float, mode: PickMode) -> Attempt:
     """The first stick and way that plans, in FALLBACKS' order, each way's sticks nearest
     first: placed as it lies (DIRECT), put down at the regrasp spot (STAGE), from the spot
     (FROM_SPOT); else aligned, turned, turned blind, or placed as read."""

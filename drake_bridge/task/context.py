@@ -5,18 +5,27 @@ from __future__ import annotations
 
 import dataclasses
 from collections import OrderedDict
+from collections.abc import Callable, Sequence
 
 import numpy as np
+from pydrake.trajectories import PiecewisePolynomial
 
 from drake_bridge import lab
-from drake_bridge.design.bridge import BridgeDesign
+from drake_bridge.design.bridge import BridgeDesign, Placement
 from drake_bridge.motion.placement import PlacementPlanner
 from drake_bridge.motion.primitives import PlannedMove, Waypoint
+from drake_bridge.motion.rotation import RotationSplit
 from drake_bridge.options import Loop
+from drake_bridge.perception.detection import DetectedStick
 from drake_bridge.scenario import Scenario
 from drake_bridge.task.belief import BeliefView, bridge_site
 from drake_bridge.task.events import Event, EventKind
-from drake_bridge.task.receding import Completion, measured_placements, reoptimize
+from drake_bridge.task.receding import (
+    Completion,
+    MeasuredStick,
+    measured_placements,
+    reoptimize,
+)
 from drake_bridge.task.state import (
     CycleKind,
     Phase,
@@ -29,7 +38,7 @@ from drake_bridge.task.state import (
 COMPLETIONS_KEPT = 32
 
 
-def _plain(value):
+def _plain(value: object) -> object:
     """An event's fields as JSON writes them: numbers as floats, tuples as lists."""
     if isinstance(value, dict):
         return {k: _plain(v) for k, v in value.items()}
@@ -39,7 +48,7 @@ def _plain(value):
         return value
     if isinstance(value, (int, np.integer)):
         return int(value)
-    return float(value)
+    return float(value)  # type: ignore[arg-type]  # a number (numpy's or Python's)
 
 
 class PlanningContext:
@@ -49,8 +58,8 @@ class PlanningContext:
     progress callback; and the state helpers every policy uses (events, faults said once,
     sent trajectories, stopping)."""
 
-    def __init__(self, scenario: Scenario, design: BridgeDesign, camera_centre=None,
-                 config: PlannerConfig | None = None, progress=None,
+    def __init__(self, scenario: Scenario, design: BridgeDesign, camera_centre: np.ndarray | None = None,
+                 config: PlannerConfig | None = None, progress: Callable[[str], None] | None = None,
                  placements: PlacementPlanner | None = None):
         self.cfg = config or PlannerConfig()
         # Plans every move (the open-loop plan's own path); made here unless given.
@@ -64,7 +73,8 @@ class PlanningContext:
         self.progress = progress
         # Completions by (placement, what is built): a retry or a turn plans again from the
         # same one. Bounded: only the current build's latest few are ever asked again.
-        self._completions: OrderedDict = OrderedDict()
+        self._completions: OrderedDict[tuple[int, tuple[MeasuredStick, ...]], Completion] = \
+            OrderedDict()
         self.targets = design.world_targets()
         self.site = bridge_site(design)
 
@@ -93,15 +103,15 @@ class PlanningContext:
             self.progress(text)
 
     def event(self, s: TaskState, t: float, kind: EventKind, detail: str,
-              placement: int | None = None, **data) -> TaskState:
+              placement: int | None = None, **data: object) -> TaskState:
         """`s` with the event added (and said): its text for people, its fields (`data`,
         events.Event) for programs."""
         self.say(f"t = {t:6.1f} s  {kind}: {detail}")
         return dataclasses.replace(s, events=s.events + (
-            Event(t, EventKind(kind), detail, placement, _plain(data)),))
+            Event(t, kind, detail, placement, {k: _plain(v) for k, v in data.items()}),))
 
     def send(self, s: TaskState, t: float, kind: CycleKind, placement: int, move: PlannedMove,
-             trajectory, home_end: float) -> TaskState:
+             trajectory: PiecewisePolynomial, home_end: float) -> TaskState:
         """Record a trajectory sent to the arm: `move`'s waypoints and suction, then home."""
         waypoints = list(move.waypoints) + [
             Waypoint("home", home_end, self.q_home, self.kin.fk(self.q_home))]
@@ -110,7 +120,7 @@ class PlanningContext:
         return dataclasses.replace(s, sent=s.sent + (sent,))
 
     def say_once(self, s: TaskState, t: float, kind: EventKind, detail: str,
-                 placement: int | None, **data) -> TaskState:
+                 placement: int | None, **data: object) -> TaskState:
         """An event said once per placement (None: once per build): a retry of the same
         placement (another stick, a stick turned first) plans from the same completion and
         would repeat the re-plan's word; every frame carries the same marker check."""
@@ -118,12 +128,12 @@ class PlanningContext:
             return s
         return self.event(s, t, kind, detail, placement, **data)
 
-    def report_once(self, s: TaskState, t: float, kind: EventKind, xy, detail: str,
-                    placement: int | None = None, **data) -> TaskState:
+    def report_once(self, s: TaskState, t: float, kind: EventKind, xy: tuple[float, float],
+                    detail: str, placement: int | None = None, **data: object) -> TaskState:
         """An event said once per stick (where it was seen) and kind."""
         if any(k == kind and same_stick(xy, where) for k, where in s.reported):
             return s
-        s = dataclasses.replace(s, reported=s.reported + ((kind, tuple(xy)),))
+        s = dataclasses.replace(s, reported=s.reported + ((str(kind), (xy[0], xy[1])),))
         return self.event(s, t, kind, detail, placement, **data)
 
     def stop(self, s: TaskState, t: float, reason: str) -> TaskState:
@@ -132,7 +142,7 @@ class PlanningContext:
         return dataclasses.replace(s, phase=Phase.SETTLE, settle_start=t, stop_reason=reason,
                                    done_time=t + self.cfg.settle_window, cycle=None)
 
-    def built_placements(self, s: TaskState) -> list:
+    def built_placements(self, s: TaskState) -> list[Placement]:
         """The built sticks as the re-plan takes them (task.receding.measured_placements,
         with the pipeline's deadband): what the analysis judges and the moves keep clear of.
         (Regrasping with the lab's calibration, the raw measurements put two sticks that
@@ -140,14 +150,15 @@ class PlanningContext:
         other's end and tipped it.)"""
         return measured_placements(self.design, list(s.built), self.cfg.replan_deadband_mm())
 
-    def built_centres(self, s: TaskState) -> list:
+    def built_centres(self, s: TaskState) -> list[tuple[float, float, float, float]]:
         """The built sticks (built_placements) as world (x, y, z, yaw) centres (what a carry
         clears)."""
         return BridgeDesign(self.design.name, self.built_placements(s),
                             self.design.centre_xy).world_targets()
 
-    def attempts(self, s: TaskState, xy) -> int:
+    def attempts(self, s: TaskState, xy: tuple[float, float]) -> int:
         return max([n for key, n in s.attempts if same_stick(key, xy)], default=0)
 
-    def splits(self, d, place_xyz, target_yaw_deg: float, pick_z: float = lab.STICK_HEIGHT):
+    def splits(self, d: DetectedStick, place_xyz: Sequence[float], target_yaw_deg: float,
+               pick_z: float = lab.STICK_HEIGHT) -> list[RotationSplit]:
         return self.placements.splits((d.x, d.y), d.yaw_deg, place_xyz, target_yaw_deg, pick_z)

@@ -20,7 +20,7 @@ class EventKind(enum.StrEnum):
     fault: bool
     meaning: str
 
-    def __new__(cls, value: str, fault: bool, meaning: str):
+    def __new__(cls, value: str, fault: bool, meaning: str) -> EventKind:
         member = str.__new__(cls, value)
         member._value_ = value
         member.fault = fault
@@ -78,6 +78,10 @@ class EventKind(enum.StrEnum):
     # The run
     SIMULATION_FAILED = ("simulation_failed", True, "the physics failed; what was built is kept")
     TIME_LIMIT = ("time_limit", True, "the simulated time ran out before the build ended")
+
+
+# The kinds that are faults, by name (report.json's events carry the name).
+FAULTS = frozenset(k.value for k in EventKind if k.fault)
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,7 @@ def watch_grip(ctx: PlanningContext, s: TaskState, sealed: bool, q, t: float) ->
     """During a cycle: check the grip after the pick (an empty pick, an off-centre seal)
     and through the carry (a drop), note where the arm held the stick at its release, and
     back home, look again. `sealed`: the cup's vacuum sensor; q: the arm's joints."""
-    c = s.cycle
+    c = s.in_cycle()
     holding = sealed
     if c.grip_check_time <= t < c.release_time:
         if holding and not c.grip_confirmed:
@@ -97,11 +97,12 @@ def abort(ctx: PlanningContext, s: TaskState, q, t: float) -> TaskState:
     except PlanningError:
         home = time_parameterize(ctx.arm_plant, np.linspace(q, ctx.q_home, 25),
                                  ctx.cfg.limits, t)
-    cycle = dataclasses.replace(s.cycle, aborted=True, end_time=home.end_time())
+    c = s.in_cycle()
+    cycle = dataclasses.replace(c, aborted=True, end_time=home.end_time())
     start = Waypoint("start", t, np.asarray(q, dtype=float), ctx.kin.fk(q))
-    s = ctx.send(s, t, CycleKind.ABORT, s.cycle.placement,
+    s = ctx.send(s, t, CycleKind.ABORT, c.placement,
                    PlannedMove("abort", MoveKind.WAY_HOME, home, [start]), home, home.end_time())
     return dataclasses.replace(
         s, trajectory=home, suction=((t, False),), cycle=cycle,
-        records=s.records[:-1] if s.cycle.kind == CycleKind.PLACE else s.records,
+        records=s.records[:-1] if c.kind == CycleKind.PLACE else s.records,
         phase=Phase.OBSERVE, ready_time=home.end_time() + ctx.cfg.settle_before_observe)

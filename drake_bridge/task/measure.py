@@ -33,7 +33,7 @@ def measure_last(ctx: PlanningContext, s: TaskState, detections: Detections,
     (Position alone cannot tell a stick from the one below it when the level's offset
     equals the camera's parallax over one level, ~8 mm at the default camera; the
     release pose decides: a stick seen where it was released is the new one.)"""
-    c = s.cycle
+    c = s.in_cycle()
     record = s.records[-1]
     x, y, z, _ = record.target_xyz_yaw_rad
     released = record.released_xyz_yaw_deg

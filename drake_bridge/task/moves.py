@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,9 +18,10 @@ import numpy as np
 from drake_bridge import lab
 from drake_bridge.design.bridge import BridgeDesign
 from drake_bridge.geometry import footprint_gap, stick_fits
-from drake_bridge.motion.placement import NoPlacement, PlacementRequest
+from drake_bridge.motion.placement import NoPlacement, PlacementRequest, PlannedPlacement
 from drake_bridge.motion.primitives import MoveKind
-from drake_bridge.perception.detection import axis_from_x_deg
+from drake_bridge.motion.rotation import RotationSplit
+from drake_bridge.perception.detection import DetectedStick, axis_from_x_deg
 from drake_bridge.robot import MIN_PICK_RADIUS, base_radius
 from drake_bridge.scenario import StickPose
 from drake_bridge.task.belief import at_height, resting_level, yaw_trusted
@@ -68,7 +70,8 @@ class Declined:
 Attempt = Planned | Declined
 
 
-def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: Completion, index: int, q,
+def plan_cycle(ctx: PlanningContext, s: TaskState, d: DetectedStick, target: Completion, index: int,
+               q: np.ndarray,
                t: float, turn_deg: float | None = None) -> Attempt:
     """Stick d picked where it lies and placed at the completion's next placement: Planned,
     or Declined (the stick then avoided, or its failure reported once). With `turn_deg`,
@@ -88,8 +91,9 @@ def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: Completion, index:
         return Declined(dataclasses.replace(s, avoid=s.avoid + ((d.x, d.y),)),
                         "too near the arm's base axis")
     splits = ctx.splits(d, (x, y, top_z), math.degrees(yaw))
-    turns_by = lambda p: turn_deg is not None and \
-        abs((p.turn_deg - turn_deg + 180.0) % 360.0 - 180.0) <= 45.0  # noqa: E731
+    def turns_by(p: RotationSplit) -> bool:
+        return turn_deg is not None and \
+            abs((p.turn_deg - turn_deg + 180.0) % 360.0 - 180.0) <= 45.0
     splits.sort(key=lambda p: not turns_by(p))   # stable: the rule's order otherwise
     if not splits:
         s = ctx.report_once(s, t, EventKind.UNREACHABLE_STICK, (d.x, d.y),
@@ -124,12 +128,13 @@ def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: Completion, index:
     if note:
         s = ctx.event(s, t, EventKind.SLIDE_IN if kind == MoveKind.SLIDE_IN else
                       EventKind.SLIDE_IN_FALLBACK, f"placement {index + 1}: {note}", index,
-                      descent_clearance_mm=1000 * found.descent_clearance)
+                      descent_clearance_mm=None if found.descent_clearance is None else
+                      1000 * found.descent_clearance)
     cycle = make_cycle(index, (d.x, d.y), pick, move, home)
     suction = tuple(move.suction)
-    design_pose = ctx.targets[index]
+    dx, dy, dz, dyaw = ctx.targets[index]
     record = PlacementRecord(placement=index, level=target.next.level,
-                             design_xyz_yaw_rad=tuple(design_pose),
+                             design_xyz_yaw_rad=(dx, dy, dz, dyaw),
                              target_xyz_yaw_rad=(x, y, z, yaw),
                              shift_mm=target.shift_mm(ctx.design),
                              predicted_margin_mm=target.margin_mm, kind=kind,
@@ -145,8 +150,9 @@ def plan_cycle(ctx: PlanningContext, s: TaskState, d, target: Completion, index:
                                        records=s.records + (record,), attempts=attempts))
 
 
-def plan_turn(ctx: PlanningContext, s: TaskState, d, target: Completion, index: int, q,
-              t: float, others) -> Attempt:
+def plan_turn(ctx: PlanningContext, s: TaskState, d: DetectedStick, target: Completion, index: int,
+              q: np.ndarray,
+              t: float, others: Sequence[DetectedStick]) -> Attempt:
     """Turn a stick no split can place where it lies (pick, turn by TURN_STEPS_DEG,
     put down), when the placement then plans from its new yaw and its turned footprint
     keeps clear of the other sticks: Planned or Declined."""
@@ -179,22 +185,22 @@ def plan_turn(ctx: PlanningContext, s: TaskState, d, target: Completion, index: 
         turning = start_turn(ctx, s, t, index, d, found, turned.yaw_deg,
                              yaw_known=yaw_trusted(d, ctx.cfg.yaw_trusted_deg))
         # A failed plan from the new yaw is news: report it again.
-        here = (d.x, d.y)
         return Planned(dataclasses.replace(turning, reported=tuple(
             (k, w) for k, w in turning.reported
-            if not (k == EventKind.PLAN_FAILED and same_stick(w, here)))))
+            if not (k == EventKind.PLAN_FAILED and same_stick(w, (d.x, d.y))))))
     return Declined(s, "no turn where it lies makes the placement plan")
 
 
-def start_turn(ctx: PlanningContext, s: TaskState, t: float, index: int, d, found,
-               yaw_after_deg: float = math.nan, put_xy=None,
+def start_turn(ctx: PlanningContext, s: TaskState, t: float, index: int, d: DetectedStick,
+               found: PlannedPlacement,
+               yaw_after_deg: float = math.nan, put_xy: tuple[float, float] | None = None,
                kind: CycleKind = CycleKind.TURN, yaw_known: bool = False) -> TaskState:
     """The state that executes a planned turn of stick `d` where it lies (its pick and its
     put-down both at d; or put down at put_xy), the stick remembered as turned once more
     (where it lay and where it is put). CycleKind.REGRASP: put down at the regrasp spot, a
     new stick there (nothing is remembered). `yaw_known`: d's yaw was read where the
     method is trusted, so the stick lies at yaw_after_deg (CARRIED_YAW)."""
-    put_xy = (d.x, d.y) if put_xy is None else tuple(put_xy)
+    put_xy = (d.x, d.y) if put_xy is None else (put_xy[0], put_xy[1])
     move, home, trajectory = found.move, found.home, found.trajectory
     cycle = dataclasses.replace(
         make_cycle(index, (d.x, d.y), (d.x, d.y), move, home, kind=kind),
@@ -207,21 +213,20 @@ def start_turn(ctx: PlanningContext, s: TaskState, t: float, index: int, d, foun
         cycle=cycle, turned=s.turned + turned)
 
 
-def plan_align(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float,
-               others) -> Attempt:
+def plan_align(ctx: PlanningContext, s: TaskState, d: DetectedStick, index: int, q: np.ndarray, t: float,
+               others: Sequence[DetectedStick]) -> Attempt:
     """Turn a stick whose yaw the perception method reads where it is biased (farther
     than `yaw_trusted_deg` from the x axis; the report's arcsin reads 57 deg for a stick at
     40) by minus its reading's angle from the x axis, to be seen again where the reading is
     true (a stick at 40 deg, read 57, is turned to -17 and read -18): where it lies if its
     turned footprint, over every yaw between its reading and the truth the reading allows,
     keeps clear of the others; else, once, carried to the nearest free spot on the table
-    and put down turned there (placed as read instead, it would land up to 20 deg off: lab
-    + lab seed 12's level-2 stick, 26 deg off, tipped the tower three placements later).
+    and put down turned there (placed as read instead, it would land up to 20 deg off).
     Planned or Declined."""
     delta = -axis_from_x_deg(d.yaw_deg)
     after = d.yaw_deg + delta
 
-    def may_lie(x, y):
+    def may_lie(x: float, y: float) -> list[StickPose]:
         return [StickPose(x, y, a) for a in np.linspace(after - 20.0, after + 20.0, 5)]
 
     spots = put_down_spots(
@@ -243,8 +248,8 @@ def plan_align(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float,
     return Planned(start_turn(ctx, s, t, index, d, found, after, put_xy=(sx, sy)))
 
 
-def plan_blind_turn(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float,
-                    others) -> Attempt:
+def plan_blind_turn(ctx: PlanningContext, s: TaskState, d: DetectedStick, index: int, q: np.ndarray, t: float,
+                    others: Sequence[DetectedStick]) -> Attempt:
     """Turn a stick the report's arcsin gave no yaw (its axis is within 45 deg of the world
     y axis, so turned by 90 deg it is within 45 deg of x, where the arcsin works; its n-th
     turn is BLIND_TURNS_DEG[n]): picked at its centre and put down where it lies, if every
@@ -255,7 +260,7 @@ def plan_blind_turn(ctx: PlanningContext, s: TaskState, d, index: int, q, t: flo
     turn_deg = BLIND_TURNS_DEG[times_turned(s, (d.x, d.y))]
     reach = math.hypot(lab.STICK_LENGTH, lab.STICK_WIDTH) / 2
 
-    def clear_of_unyawed(x, y):   # another of unknown yaw: the disc it may cover
+    def clear_of_unyawed(x: float, y: float) -> bool:   # another of unknown yaw: the disc it may cover
         return not any(o is not d and not math.isfinite(o.yaw_deg) and
                        math.hypot(o.x - x, o.y - y) < 2 * reach + TURN_CLEARANCE
                        for o in others)
@@ -280,8 +285,8 @@ def plan_blind_turn(ctx: PlanningContext, s: TaskState, d, index: int, q, t: flo
     return Planned(start_turn(ctx, s, t, index, d, found, put_xy=(sx, sy)))
 
 
-def plan_regrasp(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float,
-                 others) -> Attempt:
+def plan_regrasp(ctx: PlanningContext, s: TaskState, d: DetectedStick, index: int, q: np.ndarray, t: float,
+                 others: Sequence[DetectedStick]) -> Attempt:
     """Pick stick d where it lies and put it down at the regrasp spot along the x axis (the
     end nearer its reading's, the smaller turn): Planned or Declined. Whatever the planner
     remembered at the spot (attempts, turns) was of the sticks before it."""
@@ -293,7 +298,8 @@ def plan_regrasp(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float,
         return Declined(s, "it cannot be put down at the regrasp spot")
     found = put.plan
     gate = ctx.cfg.regrasp_gate()
-    near = lambda w: math.dist(w, (sx, sy)) < gate  # noqa: E731
+    def near(w: Sequence[float]) -> bool:
+        return math.dist(w, (sx, sy)) < gate
     s = dataclasses.replace(
         s, attempts=tuple(a for a in s.attempts if not near(a[0])),
         turned=tuple(turn for turn in s.turned if not any(near(w) for w in turn)),
@@ -307,7 +313,8 @@ def plan_regrasp(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float,
                               kind=CycleKind.REGRASP))
 
 
-def plan_clear(ctx: PlanningContext, s: TaskState, d, index: int, q, t: float, others,
+def plan_clear(ctx: PlanningContext, s: TaskState, d: DetectedStick, index: int, q: np.ndarray, t: float,
+               others: Sequence[DetectedStick],
                where: str) -> Attempt:
     """Pick a stick lying on the towers off them (its top at its resting level) and put
     it down on the table at the nearest free spot, out of the bridge's site and clear

@@ -20,11 +20,11 @@ def open_loop_view(ctx: PlanningContext, s: TaskState,
     finished placement built where it was planned and its stick not picked again; a
     turned stick where it lay at the yaw it was turned to; a stick lost in the carry not
     picked again."""
-    if s.frame is None:
-        s = dataclasses.replace(s, frame=detections)
+    frame = s.frame if s.frame is not None else detections
+    s = dataclasses.replace(s, frame=frame)
     c = s.cycle
     if c is None:
-        return s, s.frame
+        return s, frame
     if c.kind == CycleKind.PLACE and not c.aborted:
         record = s.records[-1]
         x, y, _, yaw = record.target_xyz_yaw_rad
@@ -36,8 +36,9 @@ def open_loop_view(ctx: PlanningContext, s: TaskState,
     elif c.kind == CycleKind.TURN and not c.aborted:
         sticks = tuple(dataclasses.replace(d, yaw_deg=c.yaw_after_deg)
                        if same_stick((d.x, d.y), c.stick_xy) else d
-                       for d in s.frame.sticks)
-        s = dataclasses.replace(s, frame=dataclasses.replace(s.frame, sticks=sticks))
+                       for d in frame.sticks)
+        frame = dataclasses.replace(frame, sticks=sticks)
+        s = dataclasses.replace(s, frame=frame)
     elif c.aborted and c.grip_confirmed:
         s = dataclasses.replace(s, avoid=s.avoid + (c.stick_xy,))   # lost in the carry
-    return dataclasses.replace(s, cycle=None), s.frame
+    return dataclasses.replace(s, cycle=None), frame

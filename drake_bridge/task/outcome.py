@@ -126,7 +126,8 @@ def _yaw_deg(X: RigidTransform) -> float:
 def measure_outcome(design: BridgeDesign, stick_poses: list[RigidTransform],
                     settling: Settling, friction: float = 0.0,
                     start_poses: list[RigidTransform] | None = None,
-                    lengths: list[float] | None = None, targets=None) -> Outcome:
+                    lengths: np.ndarray | list[float] | None = None,
+                    targets=None) -> Outcome:
     """The outcome from the sticks' final poses and the settling record (module docstring).
     `start_poses`: where each stick lay when the build began; one still there (within
     UNMOVED) was never touched and has not fallen, even inside the bridge's site.
@@ -150,18 +151,20 @@ def measure_outcome(design: BridgeDesign, stick_poses: list[RigidTransform],
     placements = []
     for i, (p, t, w) in enumerate(zip(design.placements, targets, designed)):
         d = (w[0], w[1], w[2], math.degrees(w[3]))
-        k = match.get(i)
-        if k is None:
+        found = match.get(i)
+        if found is None:
             placements.append(PlacementOutcome(i, p.level, d, None, None))
             continue
+        k = found
         X = stick_poses[k]
-        a = (*map(float, X.translation()), _yaw_deg(X))
+        ax, ay, az = (float(v) for v in X.translation())
+        a = (ax, ay, az, _yaw_deg(X))
         # a stick is symmetric end for end here
         yaw_err = abs((a[3] - math.degrees(t[3]) + 90) % 180 - 90)
         placements.append(PlacementOutcome(i, p.level, d, a, k,
                                            1000 * math.hypot(a[0] - t[0], a[1] - t[1]),
                                            1000 * (a[2] - t[2]), yaw_err))
-    placed = [po for po in placements if po.stick is not None]
+    placed = [po for po in placements if po.stick is not None and po.achieved is not None]
     # Sticks on the table at the bridge site that are not a bottom placement have fallen.
     bottom = {po.stick for po in placed if po.level == 1}
     ys = [t[1] for t in targets]
@@ -175,7 +178,7 @@ def measure_outcome(design: BridgeDesign, stick_poses: list[RigidTransform],
               and site[2] <= X.translation()[1] <= site[3]]
     moves = np.array(settling.max_move_m) if settling.max_move_m else np.zeros(0)
     placed_moves = [moves[po.stick] for po in placed] if len(moves) else []
-    max_move = 1000 * max(placed_moves, default=math.nan) if placed_moves else math.nan
+    max_move = float(1000 * max(placed_moves, default=math.nan)) if placed_moves else math.nan
     window_ok = bool(placed_moves) and bool(max_move <= MOVE_LIMIT_MM)
     placed_stand = bool(placed) and window_ok and not fallen
     stands = placed_stand and len(placed) == len(targets)
@@ -188,12 +191,13 @@ def measure_outcome(design: BridgeDesign, stick_poses: list[RigidTransform],
             break
     ends = []
     for po in placed:
+        assert po.stick is not None   # placed: matched to a stick
         X = stick_poses[po.stick]
         axis_y = X.rotation().matrix()[1, 0]
         ends += [X.translation()[1] + s * lengths[po.stick] / 2 * abs(axis_y) for s in (-1, 1)]
     span = 1000 * (max(ends) - min(ends)) if ends else 0.0
     achieved = [Placement(po.level, 1000 * (po.achieved[1] - design.centre_xy[1]))
-                for po in placed]
+                for po in placed if po.achieved is not None]
     try:
         achieved_margin = analyze(achieved, friction, binding=False).margin_mm if achieved \
             else math.nan

@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,7 +25,8 @@ from drake_bridge.motion.placement import (
     SplitFailure,
 )
 from drake_bridge.motion.primitives import PlanningError
-from drake_bridge.motion.rotation import RotationError, plan_rotation
+from drake_bridge.motion.rotation import RotationError, RotationSplit, plan_rotation
+from drake_bridge.perception.detection import DetectedStick
 from drake_bridge.robot import MIN_PICK_RADIUS, base_radius
 from drake_bridge.scenario import Random, StickPose
 from drake_bridge.task.context import PlanningContext
@@ -63,7 +65,8 @@ class NoPutDown:
     tried: tuple[PutDownFailure, ...]
 
 
-def table_spots(ctx: PlanningContext, x: float, y: float, s: TaskState | None = None):
+def table_spots(ctx: PlanningContext, x: float, y: float,
+                s: TaskState | None = None) -> Iterator[tuple[float, float]]:
     """Spots on the table where random layouts put sticks to pick, nearest (x, y) first,
     FALL_ZONE and more out of the bridge's site, where a top-down pick does not fold the arm
     onto its base, and where a stick of any yaw keeps off the regrasp spot (of s)."""
@@ -87,7 +90,8 @@ def table_spots(ctx: PlanningContext, x: float, y: float, s: TaskState | None = 
         yield sx, sy
 
 
-def spot_gap(ctx: PlanningContext, spot, x: float, y: float, yaw_deg: float) -> float:
+def spot_gap(ctx: PlanningContext, spot: Sequence[float], x: float, y: float,
+             yaw_deg: float) -> float:
     """How far (m) a stick at (x, y, yaw; nan: any yaw) keeps beyond what the regrasp spot
     needs clear (negative: too near): TURN_CLEARANCE around a stick put down there, which
     lands within RELEASE_GATE plus the pipeline's expected error of it (the cup held it as
@@ -101,14 +105,14 @@ def spot_gap(ctx: PlanningContext, spot, x: float, y: float, yaw_deg: float) -> 
     return footprint_gap(StickPose(sx, sy, REGRASP_YAW_DEG), StickPose(x, y, yaw_deg)) - room
 
 
-def choose_regrasp_spot(ctx: PlanningContext, s: TaskState, sticks, t: float) -> TaskState:
+def choose_regrasp_spot(ctx: PlanningContext, s: TaskState, sticks: Sequence[DetectedStick],
+                        t: float) -> TaskState:
     """The regrasp spot, chosen once, at the first frame where one is clear: the table spot
     nearest the bridge's centre on the arm's side of it (nearer the arm's base axis than
     any of the site: the carries to and from it never pass over the towers) where a stick
     put down along the x axis, anywhere within the regrasp gate, keeps TURN_CLEARANCE from
     every stick seen and fits beside the markers. None clear: sticks are placed as they
-    lie (said once) until the picks clear one (measured: a layout of 11 sticks left none
-    at the first frame, lab + lab seed 12, and the build stopped at its sixth)."""
+    lie (said once) until the picks clear one."""
     hx, hy = ctx.design.centre_xy
     x0, x1, y0, y1 = ctx.site
     edge = [(x, y) for x in np.linspace(x0, x1, 5) for y in np.linspace(y0, y1, 21)]
@@ -131,7 +135,8 @@ def choose_regrasp_spot(ctx: PlanningContext, s: TaskState, sticks, t: float) ->
                      None)
 
 
-def clear_to_turn(ctx: PlanningContext, s: TaskState, d, may_lie, others) -> bool:
+def clear_to_turn(ctx: PlanningContext, s: TaskState, d: DetectedStick, may_lie: Sequence[StickPose],
+                  others: Sequence[DetectedStick]) -> bool:
     """Whether every footprint the turned stick may cover keeps TURN_CLEARANCE from the
     other sticks seen with a yaw, fits beside the markers and (unless it lies at the regrasp
     spot) keeps off the regrasp spot."""
@@ -147,8 +152,9 @@ def clear_to_turn(ctx: PlanningContext, s: TaskState, d, may_lie, others) -> boo
     return all(stick_fits(p, ctx.scenario.markers) for p in may_lie)
 
 
-def turn_splits(ctx: PlanningContext, here, yaw_from_deg: float, yaw_to_deg: float,
-                there=None) -> list:
+def turn_splits(ctx: PlanningContext, here: tuple[float, float, float], yaw_from_deg: float,
+                yaw_to_deg: float,
+                there: tuple[float, float, float] | None = None) -> list[RotationSplit]:
     """The rotation splits that turn a stick lying at `here` from one yaw to another where
     it lies (or put down at `there`), one per bias: the rule's own split can turn the cup
     through a yaw out of reach."""
@@ -163,8 +169,8 @@ def turn_splits(ctx: PlanningContext, here, yaw_from_deg: float, yaw_to_deg: flo
     return splits
 
 
-def put_down_spots(ctx: PlanningContext, s: TaskState, d, clear_where_it_lies: bool,
-                    clear_at):
+def put_down_spots(ctx: PlanningContext, s: TaskState, d: DetectedStick, clear_where_it_lies: bool,
+                   clear_at: Callable[[float, float], bool]) -> Iterator[tuple[float, float]]:
     """Where stick d may be put down turned: where it lies (if its turn there is clear),
     else, if it was not turned before, up to 8 free table spots, nearest first, where
     clear_at(x, y)."""
@@ -175,7 +181,8 @@ def put_down_spots(ctx: PlanningContext, s: TaskState, d, clear_where_it_lies: b
     yield from itertools.islice((p for p in table_spots(ctx, d.x, d.y, s) if clear_at(*p)), 8)
 
 
-def plan_put_down(ctx: PlanningContext, s: TaskState, d, q, t: float, spots,
+def plan_put_down(ctx: PlanningContext, s: TaskState, d: DetectedStick, q: np.ndarray, t: float,
+                  spots: Iterable[tuple[float, float]],
                   yaw_from_deg: float, yaw_to_deg: float) -> PutDown | NoPutDown:
     """Stick d picked at yaw_from_deg and put down at yaw_to_deg at the first of `spots`
     where that plans (PutDown), else NoPutDown with every spot tried and its failures."""
@@ -194,7 +201,7 @@ def plan_put_down(ctx: PlanningContext, s: TaskState, d, q, t: float, spots,
     return NoPutDown(tuple(tried))
 
 
-def turn_failed(ctx: PlanningContext, s: TaskState, t: float, index: int, d,
+def turn_failed(ctx: PlanningContext, s: TaskState, t: float, index: int, d: DetectedStick,
                 failed: NoPutDown) -> TaskState:
     """The event (once per stick) that says why no turn of stick d plans: how many
     put-downs and splits were tried, and one split of each kind of failure over them all."""

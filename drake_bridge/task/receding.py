@@ -124,6 +124,7 @@ def next_target(design: BridgeDesign, built: list[MeasuredStick], index: int,
             best = (candidate, margin, shift)
         if margin >= required_margin_mm:
             return NextTarget(candidate, shift, margin, design_margin)
+    assert best is not None   # the loop tries the design's own offset at least
     return NextTarget(best[0], best[2], best[1], design_margin)
 
 

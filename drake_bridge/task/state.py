@@ -11,9 +11,11 @@ from dataclasses import dataclass, field
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_bridge import lab
+from drake_bridge.errors import InternalError
 from drake_bridge.motion.primitives import SUCTION_DWELL, MotionLimits, MoveKind, PlannedMove
 from drake_bridge.motion.slide_in import SlideInConfig
 from drake_bridge.options import Loop
+from drake_bridge.perception.system import Detections
 from drake_bridge.task.events import Event
 from drake_bridge.task.receding import REQUIRED_MARGIN_MM, Completion, MeasuredStick
 
@@ -183,7 +185,7 @@ class TaskState:
     done_time: float = math.nan
     stop_reason: str = ""
     last_release: float = math.nan
-    frame: object = None   # the open loop's one frame (Detections): seen once, at the start
+    frame: Detections | None = None   # the open loop's one frame: seen once, at the start
     sent: tuple[SentMove, ...] = ()   # every trajectory sent to the arm, in order
 
     def __deepcopy__(self, memo):
@@ -191,6 +193,13 @@ class TaskState:
         # copies Drake makes of the abstract state at every update can share it: deep-
         # copying the trajectory there cost ~9 % of a build's wall time.
         return self
+
+    def in_cycle(self) -> Cycle:
+        """The cycle in progress; InternalError where there is none (its callers run in
+        one)."""
+        if self.cycle is None:
+            raise InternalError("no pick-place cycle in progress")
+        return self.cycle
 
 
 @dataclass
@@ -273,9 +282,7 @@ def same_stick(a, b) -> bool:
 
 def times_turned(s: TaskState, xy) -> int:
     """How many turns the stick at xy has had: a turn counts once, whether the stick is seen
-    where it lay or where it was put (a short carry leaves both within SAME_STICK: lab +
-    lab seed 9's stick, carried 11 mm and still without a yaw, counted two turns and was
-    never turned again)."""
+    where it lay or where it was put (a short carry leaves both within SAME_STICK)."""
     return sum(any(same_stick(xy, w) for w in turn) for turn in s.turned)
 
 
