@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -22,7 +23,6 @@ def json_ready(value):
     if isinstance(value, np.bool_):
         return bool(value)
     if hasattr(value, "__dataclass_fields__"):
-        import dataclasses
         return json_ready(dataclasses.asdict(value))
     return value
 

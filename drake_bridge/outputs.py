@@ -7,7 +7,10 @@ name beside it and renamed into place, so an interrupted run never leaves half a
 
 from __future__ import annotations
 
+import io
 import os
+import shutil
+import signal
 import tempfile
 from pathlib import Path
 
@@ -98,7 +101,6 @@ def _umask() -> int:
 
 def save_figure(fig, path, **savefig_options) -> Path:
     """A matplotlib figure as a PNG written whole (rendered in memory, then write_bytes)."""
-    import io
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", **savefig_options)
     return write_bytes(path, buffer.getvalue())
@@ -118,7 +120,6 @@ class staged_outputs:
         self.stage: Path | None = None
 
     def __enter__(self) -> Path:
-        import shutil
         for old in self.out_dir.glob(".staging-*"):   # left by a run killed with -9
             pid = old.name.rsplit("-", 1)[-1]
             if pid.isdigit() and not Path(f"/proc/{pid}").exists():
@@ -128,8 +129,6 @@ class staged_outputs:
         return self.stage
 
     def __exit__(self, kind, value, tb):
-        import shutil
-        import signal
         assert self.stage is not None
         try:
             if kind is None:

@@ -5,9 +5,12 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
+import cv2
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatParams
 from pydrake.systems.sensors import ImageRgba8U
+
+from drake_bridge.outputs import write_bytes
 
 
 def start_meshcat() -> Meshcat:
@@ -31,9 +34,6 @@ def rgb_array(image: ImageRgba8U) -> np.ndarray:
 def write_png(path: str | Path, rgb: np.ndarray) -> Path:
     """The image as a PNG, encoded in memory and written whole through Python's own file
     I/O (cv2.imwrite takes a C string: a name that is not valid UTF-8 crashed it)."""
-    import cv2
-
-    from drake_bridge.outputs import write_bytes
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -76,7 +76,7 @@ def two_tower_design(name: str, offsets_mm) -> BridgeDesign:
 
 
 def harmonic_design(n_sticks: int = 11) -> BridgeDesign:
-    _check_sticks(n_sticks)
+    check_stick_count(n_sticks)
     return two_tower_design("harmonic", harmonic_offsets_mm((n_sticks - 1) // 2))
 
 
@@ -87,7 +87,7 @@ def lab_design(n_sticks: int = 11) -> BridgeDesign:
     return two_tower_design("lab", LAB_OFFSETS_MM)
 
 
-def _check_sticks(n_sticks: int) -> None:
+def check_stick_count(n_sticks: int) -> None:
     if n_sticks < 3:
         raise DesignError(f"a bridge needs at least 3 sticks (two towers and a top), got {n_sticks}")
     if n_sticks % 2 == 0:

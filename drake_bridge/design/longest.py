@@ -38,21 +38,21 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from drake_bridge.design.bridge import STICK_MM, BridgeDesign, Placement, _check_sticks
+from drake_bridge.design.bridge import STICK_MM, BridgeDesign, Placement, check_stick_count
 from drake_bridge.design.layer_program import TowerProfile, longest_offsets
 from drake_bridge.design.optimizer import (
-    _check,
-    _smallest_robust,
     cached_search,
+    check_search_options,
     margin_profile,
     optimal_design_cached,
+    smallest_robust,
 )
 from drake_bridge.design.robustness import p_stand, unit_errors
 from drake_bridge.design.stability import (
-    _feasible,
     analyze_build,
     build_margin,
     find_contacts,
+    stage_feasible,
 )
 from drake_bridge.errors import DesignError, OverlapError
 from drake_bridge.jsonio import dumps
@@ -91,7 +91,7 @@ class Profile:
 
 def profiles(n_sticks: int) -> list[Profile]:
     """Every profile of n_sticks this module builds."""
-    _check_sticks(n_sticks)
+    check_stick_count(n_sticks)
     n = (n_sticks - 1) // 2
     out = [Profile("spine-touching", n, separated=False), Profile("spine-separated", n)]
     if n >= 2:
@@ -129,7 +129,7 @@ def _placements(p: Profile, tower_top_down: list[float], w: float | None,
 def _stands(sticks: list[Placement], delta: float, friction: float, stages: bool) -> bool:
     sets = [sticks[: j + 1] for j in range(len(sticks))] if stages else [sticks]
     try:
-        return _feasible(sets, [find_contacts(s) for s in sets], delta, friction)
+        return stage_feasible(sets, [find_contacts(s) for s in sets], delta, friction)
     except OverlapError:  # two sticks of a level overlap
         return False
 
@@ -297,7 +297,7 @@ def _robust(p, friction, error_mm, probability, units, tapers, stages, delta_tol
                 return design, 1.0 if build_margin(design, friction) >= 0 else 0.0
             return design, p_stand(design, error_mm, friction=friction, units=units, stages=stages)
 
-        found = _smallest_robust(robust, probability, max(error_mm, 1.0), delta_tol)
+        found = smallest_robust(robust, probability, max(error_mm, 1.0), delta_tol)
         if found is not None and found[0] is not None and (
                 best is None or found[0].span_mm() > best[0].span_mm()):
             best = found
@@ -345,7 +345,7 @@ def longest_design(*, n_sticks: int = 11, friction: float = 0.0, error_mm: float
     """The longest buildable design over every profile meeting P(stand | +-error_mm) >=
     probability, each profile's best, and the longest structure that would meet it only
     once finished (when it is longer than every buildable one)."""
-    _check(n_sticks, friction, error_mm, probability)
+    check_search_options(n_sticks, friction, error_mm, probability)
     spine = optimal_design_cached(n_sticks=n_sticks, friction=friction, error_mm=error_mm,
                                   probability=probability, samples=samples, seed=seed)
     results = []

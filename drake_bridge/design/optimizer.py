@@ -26,11 +26,11 @@ from drake_bridge.design.bridge import (
     STICK_MM,
     BridgeDesign,
     Placement,
-    _check_sticks,
+    check_stick_count,
     two_tower_design,
 )
 from drake_bridge.design.robustness import p_stand, unit_errors
-from drake_bridge.design.stability import _feasible, build_margin, find_contacts
+from drake_bridge.design.stability import build_margin, find_contacts, stage_feasible
 from drake_bridge.errors import DesignError, OverlapError
 from drake_bridge.jsonio import dumps
 from drake_bridge.outputs import write_text
@@ -38,8 +38,9 @@ from drake_bridge.outputs import write_text
 TOPOLOGIES = ("touching", "separated")
 
 
-def _check(n_sticks: int, friction: float, error_mm: float, probability: float) -> None:
-    _check_sticks(n_sticks)
+def check_search_options(n_sticks: int, friction: float, error_mm: float,
+                         probability: float) -> None:
+    check_stick_count(n_sticks)
     if friction < 0 or not math.isfinite(friction):
         raise DesignError(f"friction must be >= 0, got {friction:g}")
     if error_mm < 0 or not math.isfinite(error_mm):
@@ -64,7 +65,7 @@ def _push_out(offsets_top_down, lo, hi, delta, friction, tol) -> float:
     def ok(c):  # margin >= delta  <=>  balanced with every interval shrunk by delta
         sticks = _structure_above(offsets_top_down + [c])
         try:
-            return _feasible([sticks], [find_contacts(sticks)], delta, friction)
+            return stage_feasible([sticks], [find_contacts(sticks)], delta, friction)
         except OverlapError:  # sticks of one level overlap
             return False
     if not ok(lo):
@@ -133,7 +134,7 @@ def optimal_design(*, n_sticks: int = 11, friction: float = 0.0, error_mm: float
     is found by bisection (the same random placement errors for every candidate, so the
     comparison is fair); the longest candidate wins.
     """
-    _check(n_sticks, friction, error_mm, probability)
+    check_search_options(n_sticks, friction, error_mm, probability)
     levels = (n_sticks - 1) // 2
     units = unit_errors(two_tower_design("", [0.0] * levels), samples, seed)
     candidates: dict = {}
@@ -147,7 +148,7 @@ def optimal_design(*, n_sticks: int = 11, friction: float = 0.0, error_mm: float
                     return design, 1.0 if build_margin(design, friction) >= 0 else 0.0
                 return design, p_stand(design, error_mm, friction=friction, units=units)
 
-            found = _smallest_robust(robust, probability, max(error_mm, 1.0), delta_tol)
+            found = smallest_robust(robust, probability, max(error_mm, 1.0), delta_tol)
             if found is None:
                 continue
             design, p = found
@@ -166,7 +167,7 @@ def optimal_design(*, n_sticks: int = 11, friction: float = 0.0, error_mm: float
     return OptimalResult(design, design.span_mm(), margin, p, candidates)
 
 
-def _smallest_robust(robust, probability, start, tol):
+def smallest_robust(robust, probability, start, tol):
     """Bisection for the smallest margin whose design meets the probability."""
     lo, hi = 0.0, start
     design, p = robust(lo)

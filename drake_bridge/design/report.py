@@ -6,6 +6,8 @@ import math
 from typing import Any
 
 from drake_bridge.design import DESIGNS, get_design
+from drake_bridge.design.files import is_design_file
+from drake_bridge.design.longest import longest_design_cached
 from drake_bridge.design.robustness import e95, p_stand
 from drake_bridge.design.stability import analyze_build
 from drake_bridge.errors import UsageError
@@ -15,8 +17,6 @@ def design_report(name: str, *, n_sticks: int = 11, friction: float = 0.0, error
                   samples: int = 200) -> dict:
     """Everything `drake-bridge design` prints, as plain data (sticks numbered from 1 in the
     build order, as the plot numbers them)."""
-    from drake_bridge.design.files import is_design_file
-
     if name not in DESIGNS and not is_design_file(name):
         raise UsageError(f"--design must be one of {', '.join(DESIGNS)}, got {name!r}")
     if n_sticks < 3 or n_sticks % 2 == 0:
@@ -30,7 +30,6 @@ def design_report(name: str, *, n_sticks: int = 11, friction: float = 0.0, error
         raise UsageError(f"--samples must be >= 10, got {samples}")
     searched = None
     if name == "longest":
-        from drake_bridge.design.longest import longest_design_cached
         searched = longest_design_cached(n_sticks=n_sticks, friction=friction, error_mm=error_mm)
         design = searched.design
     else:

@@ -229,7 +229,7 @@ class StabilityResult:
     sticks: list[Placement] = field(default_factory=list)
 
 
-def _feasible(stage_sticks, stage_contacts, delta, mu) -> bool:
+def stage_feasible(stage_sticks, stage_contacts, delta, mu) -> bool:
     blocks = [_equilibrium(s, c, delta, mu) for s, c in zip(stage_sticks, stage_contacts)]
     return _solve(blocks)[0]
 
@@ -237,17 +237,17 @@ def _feasible(stage_sticks, stage_contacts, delta, mu) -> bool:
 def _margin(sticks, contacts, mu, tol, hi=_HALF) -> float:
     """Largest delta <= hi (bisection to `tol` mm) at which the sticks balance; the lower end
     of the final bracket, so a reported margin is always one that balances."""
-    if _feasible([sticks], [contacts], 0.0, mu):
+    if stage_feasible([sticks], [contacts], 0.0, mu):
         lo = 0.0
     else:
         lo, hi = -_HALF, min(hi, 0.0)
-        if not _feasible([sticks], [contacts], lo, mu):
+        if not stage_feasible([sticks], [contacts], lo, mu):
             return -math.inf
-    if _feasible([sticks], [contacts], hi, mu):
+    if stage_feasible([sticks], [contacts], hi, mu):
         return hi
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
-        if _feasible([sticks], [contacts], mid, mu):
+        if stage_feasible([sticks], [contacts], mid, mu):
             lo = mid
         else:
             hi = mid
@@ -327,7 +327,7 @@ def build_margin(design_or_stages, friction: float = 0.0, tol: float = 1e-4) -> 
     for stage, stage_contacts in zip(stages[-2::-1], contacts[-2::-1]):
         if not math.isfinite(margin):
             break
-        if not _feasible([stage], [stage_contacts], margin, friction):
+        if not stage_feasible([stage], [stage_contacts], margin, friction):
             margin = _margin(stage, stage_contacts, friction, tol, hi=margin)
     return margin
 
@@ -336,7 +336,7 @@ def build_stands(stages, friction: float = 0.0, inset_mm: float = 0.0) -> bool:
     """Whether every stage balances (one program over all stages), every contact interval
     shrunk by inset_mm at both ends (a model whose contact points sit inside the edges)."""
     contacts = [find_contacts(stage) for stage in stages]
-    return _feasible(stages, contacts, inset_mm, friction)
+    return stage_feasible(stages, contacts, inset_mm, friction)
 
 
 def _check_inputs(sticks, friction) -> None:

@@ -11,6 +11,7 @@ from drake_bridge import lab
 from drake_bridge.kinematics import UR3Kinematics, top_down_pose
 from drake_bridge.layout import stick_poses
 from drake_bridge.motion.primitives import APPROACH_HEIGHT, HOVER
+from drake_bridge.motion.slide_in import slide_in_side
 from drake_bridge.robot import MIN_PICK_RADIUS, base_radius
 
 
@@ -95,8 +96,6 @@ class Placeability:
 def placeability(kin: UR3Kinematics, design) -> Placeability:
     """Top-down reach at each of the design's targets, and the side each stick placed
     against a neighbour of its level (end to end) slides in from (slide_in.py)."""
-    from drake_bridge.motion.slide_in import slide_in_side
-
     slide_ins = []
     for i, p in enumerate(design.placements):
         touching = [q for q in design.placements[:i] if q.level >= p.level and

@@ -26,6 +26,7 @@ import re
 import numpy as np
 
 from drake_bridge.errors import InputError
+from drake_bridge.motion.primitives import MotionLimits
 from drake_bridge.options import ExportFormat, values
 
 CONTROLLER_RATE_HZ = 125.0   # the UR3 CB3's control loop (an e-Series runs 500)
@@ -108,8 +109,6 @@ def check_samples(moves, times, q, rate_hz: float = CONTROLLER_RATE_HZ, limits=N
     (1 / rate_hz s apart on the robot's clock) is beyond `limits` (MotionLimits). A plan
     within the limits passes exactly: a difference quotient of a spline is a mean of its
     derivative over the samples it spans, so it never exceeds the derivative's peak."""
-    from drake_bridge.motion.primitives import MotionLimits
-
     limits = limits or MotionLimits()
     tol = 1e-9   # the float rounding of the differences, no more
 

@@ -27,8 +27,10 @@ import cv2
 import numpy as np
 
 from drake_bridge import lab
-from drake_bridge.camera_model import CameraModel, check_image_size
+from drake_bridge.camera_model import CameraModel, camera_fx, check_image_size
+from drake_bridge.data_files import load_json, read_text
 from drake_bridge.errors import CalibrationError, InputError, excerpt
+from drake_bridge.geometry import pose_to_transform
 from drake_bridge.jsonio import dumps
 from drake_bridge.options import CalibrationKind, values
 from drake_bridge.outputs import write_text
@@ -212,8 +214,6 @@ def marker_points(scenario: Scenario) -> np.ndarray:
 def nominal_camera(scenario: Scenario, K: np.ndarray | None = None) -> CameraModel:
     """The camera as mounted on paper (the scenario's nominal pose, no tilt, no lens): the
     rough guess used only to tell which marker is which."""
-    from drake_bridge.camera_model import camera_fx
-    from drake_bridge.geometry import pose_to_transform
 
     c = scenario.camera
     if K is None:
@@ -393,8 +393,6 @@ def load_calibration(path: str | Path) -> Calibration:
     fields and no others, numbers that are numbers, a proper and plausible K, a rigid pose
     of a camera above the table looking at it, plausible scales); CalibrationError naming
     the file and field."""
-    from drake_bridge.data_files import load_json, read_text
-
     path = Path(path)
     text = read_text(path, f"calibration file {path}", CalibrationError,
                      max_bytes=MAX_FILE_BYTES, size=f"{MAX_FILE_BYTES // 1000} kB",
@@ -488,8 +486,6 @@ def marker_shift(rgb: np.ndarray, calibration: Calibration, markers_xy) -> Marke
 
 def metres_per_pixel(calibration: Calibration) -> float:
     """The calibrated camera's scale on the table near the bridge (m per px)."""
-    from drake_bridge import lab
-
     cam = calibration.camera
     p = np.asarray(cam.project(np.array([[*lab.BRIDGE_CENTRE_XY, lab.BLOCK]])),
                    dtype=np.float64).reshape(-1, 2)[0]

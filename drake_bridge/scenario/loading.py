@@ -14,6 +14,7 @@ from pydrake.common.yaml import yaml_load_typed
 
 from drake_bridge.data_files import load_yaml, read_text
 from drake_bridge.errors import ScenarioError, excerpt
+from drake_bridge.paths import default_scenario_file
 from drake_bridge.scenario.checks import validate
 from drake_bridge.scenario.schema import CONTACT_MODELS, Physics, Scenario
 
@@ -151,7 +152,6 @@ def load_scenario_text(text: str) -> Scenario:
 def load_scenario(path: str | Path | None = None) -> Scenario:
     """Load a scenario file (default: the shipped models/scenarios/default.yaml); at most
     MAX_FILE_BYTES, UTF-8 text."""
-    from drake_bridge.paths import default_scenario_file
     path = Path(path) if path is not None else Path(default_scenario_file())
     text = read_text(path, f"scenario file {path}", ScenarioError, max_bytes=MAX_FILE_BYTES,
                      size=f"{MAX_FILE_BYTES // 1024} KiB", typical="a scenario is a few KB of YAML")

@@ -18,6 +18,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
+import drake_bridge.perception.calibration as calibration_model
 from drake_bridge.cache import cache_file, cache_key, cached
 from drake_bridge.errors import CalibrationError
 from drake_bridge.paths import model_file
@@ -124,8 +125,6 @@ def calibration_images(scenario: Scenario, with_boards: bool = True):
 
 def calibrate(scenario: Scenario, *, kind: str = "full") -> Calibration:
     """Calibrate the scenario's camera from simulated images of its targets."""
-    from drake_bridge.sessions.calibration import calibration_images
-
     if kind not in KINDS:
         raise CalibrationError(f"calibration must be one of {', '.join(KINDS)}; got {kind!r}")
     boards, marker_image = calibration_images(scenario, with_boards=(kind == "full"))
@@ -141,10 +140,8 @@ def calibration_cache_key(scenario: Scenario, kind: str) -> str:
     """What the calibration depends on: the camera and its lens, the markers, the code; not
     the run's random_seed (a calibration is made once and used for every run after it, as
     in the lab; its session draws its own noise, CALIBRATION_NOISE_SEED)."""
-    import drake_bridge.perception.calibration as model
-
     return cache_key({"camera": asdict(scenario.camera), "markers": scenario.markers,
-                      "kind": kind}, [model.__file__, __file__])
+                      "kind": kind}, [calibration_model.__file__, __file__])
 
 
 def calibration_for(scenario: Scenario, *, kind: str = "full", use_cache: bool = True) -> Calibration:

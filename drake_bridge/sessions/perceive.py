@@ -17,13 +17,22 @@ import cv2
 import numpy as np
 
 from drake_bridge import lab
+from drake_bridge.errors import CalibrationError
 from drake_bridge.jsonio import dumps
 from drake_bridge.outputs import staged_outputs, write_text
-from drake_bridge.perception.calibration import Calibration, load_calibration
+from drake_bridge.perception.calibration import (
+    Calibration,
+    expected_position_error,
+    load_calibration,
+    marker_shift,
+)
 from drake_bridge.perception.detection import DetectedStick, detect_sticks
 from drake_bridge.perception.evaluation import percentiles, score
 from drake_bridge.scenario import Random, Scenario, validate
 from drake_bridge.sessions.calibration import calibration_for
+from drake_bridge.station import resting_station
+from drake_bridge.station.placement import stick_xy_yaw
+from drake_bridge.visualization import rgb_array, write_png
 
 
 def with_seed(scenario: Scenario, seed: int) -> Scenario:
@@ -37,9 +46,6 @@ def with_seed(scenario: Scenario, seed: int) -> Scenario:
 
 def settled_frame(scenario: Scenario, *, settle_s: float = 0.3):
     """(rgb, true stick poses [(x, y, yaw deg)]) after the sticks settle, arm at home."""
-    from drake_bridge.station import resting_station
-    from drake_bridge.station.placement import stick_xy_yaw
-    from drake_bridge.visualization import rgb_array
 
     diagram, station, simulator = resting_station(scenario)
     simulator.AdvanceTo(settle_s)
@@ -80,8 +86,6 @@ def check_fits_the_frame(calib: Calibration, rgb: np.ndarray, scenario: Scenario
     lie where the scenario has them, to within what the pipeline's stated error and the
     calibration's own marker residual allow (a file of another camera, or of this one
     moved, misplaces every stick)."""
-    from drake_bridge.errors import CalibrationError
-    from drake_bridge.perception.calibration import expected_position_error, marker_shift
 
     shift = marker_shift(rgb, calib, scenario.markers)
     if shift is None:
@@ -144,7 +148,6 @@ def run_perceive(scenario: Scenario, out_dir: str | Path, *, method: str = "robu
         "yaw_error_deg": {"p50": p_yaw[0], "p95": p_yaw[1], "max": p_yaw[2],
                           "over": "360 deg" if method == "robust" else "180 deg (axis)"},
     }
-    from drake_bridge.visualization import write_png
     # Both files one run's: staged, then moved in together (detections.json last).
     with staged_outputs(out_dir, ("detections.json", "overlay.png"), "detections.json") as stage:
         write_png(stage / "overlay.png", draw_overlay(rgb, sticks, calib.camera))

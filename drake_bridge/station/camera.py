@@ -23,6 +23,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
+from drake_bridge.camera_model import CameraModel
 from drake_bridge.scenario import Camera
 from drake_bridge.station.lens import (
     LensStage,
@@ -79,7 +80,5 @@ def true_camera_model(camera: Camera):
     """The simulator's real camera (tilted pose, output intrinsics, lens distortion) as a
     CameraModel. For tests and as the 'perfect calibration' reference; perception proper
     calibrates instead."""
-    from drake_bridge.camera_model import CameraModel
-
     return CameraModel(output_intrinsics(camera), np.array(camera.lens.distortion, float),
                        true_camera_pose(camera).GetAsMatrix4(), (camera.width, camera.height))

@@ -30,19 +30,21 @@ from pydrake.multibody.plant import (
     MultibodyPlant,
     MultibodyPlantConfig,
 )
+from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 from pydrake.systems.sensors import RgbdSensor
 
 from drake_bridge.gripper.suction import SuctionCup
 from drake_bridge.kinematics import JOINT_NAMES
+from drake_bridge.robot import home_q
 from drake_bridge.scenario import (
     CONTACT_MODELS,
     Scenario,
     disturbance_values,
     disturbed_camera,
 )
-from drake_bridge.station.arm_controller import ArmController
+from drake_bridge.station.arm_controller import ArmController, hold_trajectory
 from drake_bridge.station.camera import add_camera
 from drake_bridge.station.lens import LensStage
 from drake_bridge.station.replay import ReplayRecorder
@@ -184,10 +186,6 @@ def resting_station(scenario: Scenario, meshcat: Meshcat | None = None):
     """The stand-alone station with the arm held at home and the suction off, in a
     Simulator: for scenes that only need the physics (snapshots, designs placed directly).
     Returns (diagram, station, simulator)."""
-    from pydrake.systems.analysis import Simulator
-
-    from drake_bridge.robot import home_q
-    from drake_bridge.station.arm_controller import hold_trajectory
 
     diagram, station = build_station(scenario, meshcat)
     simulator = Simulator(diagram)

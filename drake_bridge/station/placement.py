@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.math import SpatialVelocity
 
 from drake_bridge.errors import InternalError
 from drake_bridge.station.world import LabModels
@@ -42,7 +43,6 @@ def stick_positions(plant, plant_context, models: LabModels) -> np.ndarray:
 
 
 def _zero_velocity():
-    from pydrake.multibody.math import SpatialVelocity
     return SpatialVelocity(np.zeros(3), np.zeros(3))
 
 

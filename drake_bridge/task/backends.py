@@ -11,8 +11,12 @@ progress. Drake's and OpenMP's threads are pinned to one per worker (THREAD_ENV)
 from __future__ import annotations
 
 import concurrent.futures.process
+import ctypes
 import logging
 import os
+import signal
+import threading
+import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
@@ -30,7 +34,6 @@ def _worker_init() -> None:
     """Each pool worker: Ctrl-C is the main process's to handle (it stops the workers).
     The thread variables reach what the worker starts; pydrake, imported before the
     fork, may have latched its own thread count already (not measured here)."""
-    import signal
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     os.environ.update(THREAD_ENV)
@@ -41,9 +44,6 @@ def _end_with_parent(parent: int) -> None:
     """A worker ends when the campaign that started it does, even by kill -9 (which runs
     no clean-up): on Linux the kernel sends it SIGKILL (PR_SET_PDEATHSIG); elsewhere, and
     in case the parent died before that was set, a thread checks the parent every second."""
-    import ctypes
-    import threading
-    import time
     try:
         libc = ctypes.CDLL(None, use_errno=True)
         libc.prctl(1, 9, 0, 0, 0)   # PR_SET_PDEATHSIG, SIGKILL

@@ -18,7 +18,6 @@ import numpy as np
 from drake_bridge import lab
 from drake_bridge.design.bridge import BridgeDesign
 from drake_bridge.perception.detection import DetectedStick, axis_from_x_deg
-from drake_bridge.task.receding import MeasuredStick
 from drake_bridge.task.state import (
     BRIDGE_SITE_MARGIN,
     BUILT_MATCH,
@@ -27,6 +26,7 @@ from drake_bridge.task.state import (
     DROP_SEARCH,
     FALL_ZONE,
     FOREIGN_YAW_DEG,
+    MeasuredStick,
     same_stick,
     seen_whole,
     uncovered,

@@ -18,9 +18,11 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
+from pydrake.geometry import ClippingRange, ColorRenderCamera, DepthRange, DepthRenderCamera, RenderCameraCore
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
+from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
 from drake_bridge import lab
 from drake_bridge.camera_model import camera_fx
@@ -28,7 +30,9 @@ from drake_bridge.design import get_design
 from drake_bridge.design.bridge import BridgeDesign
 from drake_bridge.errors import DesignError, ScenarioError, UsageError
 from drake_bridge.geometry import overlaps_box, stick_corners
+from drake_bridge.jsonio import dumps
 from drake_bridge.layout import stick_poses
+from drake_bridge.motion.reachability import stick_reach, unreachable_placements
 from drake_bridge.motion.trajectory_io import save_moves
 from drake_bridge.options import CalibrationKind, Loop, PerceptionMethod, Regrasp, one_of
 from drake_bridge.outputs import prepare_out_dir, staged_outputs, write_text
@@ -40,9 +44,12 @@ from drake_bridge.perception.calibration import (
 from drake_bridge.perception.detection import YAW_TRUSTED_DEG
 from drake_bridge.perception.system import PerceptionSystem
 from drake_bridge.robot import robot_kinematics
-from drake_bridge.scenario import Explicit, Scenario, stick_lengths, stick_mass_factors
+from drake_bridge.scenario import Explicit, Scenario, load_scenario, stick_lengths, stick_mass_factors
 from drake_bridge.sessions.calibration import calibration_for
+from drake_bridge.sessions.perceive import with_seed
 from drake_bridge.station import Station, add_station, set_stick_masses
+from drake_bridge.station.camera import RENDERER
+from drake_bridge.station.placement import plant_stick_poses
 from drake_bridge.task.events import EventKind
 from drake_bridge.task.faults import (
     DetectionOffset,
@@ -50,10 +57,11 @@ from drake_bridge.task.faults import (
     VacuumFault,
     VacuumFaultSpec,
 )
+from drake_bridge.task.figures import write_figures
 from drake_bridge.task.outcome import OutcomeRecorder, measure_outcome
 from drake_bridge.task.planner import BridgePlanner
 from drake_bridge.task.state import Phase, PlannerConfig
-from drake_bridge.visualization import rgb_array
+from drake_bridge.visualization import rgb_array, start_meshcat
 
 PERCEPTION_RATE_HZ = 4.0  # while the planner looks; no frames otherwise
 MAX_SIM_TIME_S = 600.0
@@ -176,16 +184,7 @@ def side_camera_pose(design: BridgeDesign) -> RigidTransform:
 
 
 def _add_side_camera(builder, scene_graph, design):
-    from pydrake.geometry import (
-        ClippingRange,
-        ColorRenderCamera,
-        DepthRange,
-        DepthRenderCamera,
-        RenderCameraCore,
-    )
-    from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
-    from drake_bridge.station.camera import RENDERER
     info = CameraInfo(width=800, height=450, fov_y=0.55)
     core = RenderCameraCore(RENDERER, info, ClippingRange(0.05, 3.0), RigidTransform())
     sensor = builder.AddNamedSystem("side_camera", RgbdSensor(
@@ -295,7 +294,6 @@ class BuildReport:
                 f"{self.wall_time_s:.0f} s)")
 
     def to_json(self) -> str:
-        from drake_bridge.jsonio import dumps
         data = dataclasses.asdict(dataclasses.replace(self, moves=[]))
         data.pop("moves")
         return dumps(data)
@@ -321,8 +319,6 @@ def check_sticks_for(scenario: Scenario, design: BridgeDesign, progress=None) ->
     """Refuse up front a layout with fewer sticks than the design places, or with a stick
     lying in the bridge's site (ScenarioError), rather than find out at the placement; say
     so when fewer are in reach."""
-    from drake_bridge.motion.reachability import stick_reach, unreachable_placements
-
     need = len(design.placements)
     poses = stick_poses(scenario)
     if len(poses) < need:
@@ -366,7 +362,6 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
         prepare_out_dir(out_dir)
     meshcat = None
     if html:
-        from drake_bridge.visualization import start_meshcat
         meshcat = start_meshcat()
     h = build_diagram(scenario, design, options, meshcat=meshcat, progress=progress)
     simulator = Simulator(h.diagram)
@@ -387,7 +382,6 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
         first_frame = rgb_array(h.station.lens.GetOutputPort("image").Eval(
             h.station.lens.GetMyContextFromRoot(context)))
     simulator.Initialize()
-    from drake_bridge.station.placement import plant_stick_poses
     start_poses = plant_stick_poses(h.station.plant, h.station.plant.GetMyContextFromRoot(context),
                                     h.station.models)
     failure = None
@@ -457,7 +451,6 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
         placed_stand=outcome.placed_stand, loop=options.loop,
         regrasp=h.planner.context.cfg.regrasp, moves=[m.move for m in status.sent])
     if out_dir is not None:
-        from drake_bridge.task.figures import write_figures
         out = Path(out_dir)
         # Written as one run's whole: staged, then moved in, report.json last.
         with staged_outputs(out, BUILD_FILES, "report.json") as stage:
@@ -494,12 +487,9 @@ def build(scenario: Scenario | str | None = None, design: BridgeDesign | str = "
     """Build a bridge: `scenario` a Scenario, a YAML path or None (the default scenario);
     `design` a BridgeDesign or 'lab' | 'harmonic' | 'optimal'; `seed` a seeded random
     layout and lens noise (see drake_bridge.sessions.perceive.with_seed)."""
-    from drake_bridge.scenario import load_scenario
-
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     if seed is not None:
-        from drake_bridge.sessions.perceive import with_seed
         scenario = with_seed(scenario, seed)
     if html and out_dir is None:
         raise UsageError("html=True needs an out_dir to write replay.html to")

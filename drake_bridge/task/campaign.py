@@ -12,8 +12,16 @@ cell of designs x pipelines x loops for the same seeds; its results are per cell
 
 from __future__ import annotations
 
+import dataclasses
+import fcntl
+import hashlib
+import json
 import math
 import os
+import resource
+import signal
+import socket
+import subprocess
 import sys
 import time
 from dataclasses import dataclass, field, fields
@@ -22,6 +30,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from drake_bridge.data_files import load_yaml, read_text
+from drake_bridge.design import get_design
+from drake_bridge.design.files import is_design_file
 from drake_bridge.errors import UsageError, excerpt
 from drake_bridge.jsonio import dumps
 from drake_bridge.options import (
@@ -33,6 +44,9 @@ from drake_bridge.options import (
     split_pipeline,
 )
 from drake_bridge.outputs import save_figure, write_text
+from drake_bridge.paths import default_scenario_file
+from drake_bridge.scenario import PRESETS, Disturbances, load_scenario
+from drake_bridge.sessions.calibration import calibration_for
 from drake_bridge.task.backends import (
     RAY_MISSING,
     ray_available,
@@ -107,7 +121,6 @@ MAX_MATRIX_BYTES = 20_000
 
 def load_matrix(path) -> Matrix:
     """A matrix campaign file (YAML): its fields checked, each error a line naming it."""
-    from drake_bridge.data_files import load_yaml, read_text
     path = Path(path)
     text = read_text(path, f"--matrix {path}", UsageError, max_bytes=MAX_MATRIX_BYTES,
                      size=f"{MAX_MATRIX_BYTES} bytes", typical="a matrix file is a few hundred")
@@ -134,7 +147,6 @@ def load_matrix(path) -> Matrix:
                              f"got {value!r}")
     for p in m.pipelines:
         split_pipeline(p, f"--matrix {path}: pipelines")
-    from drake_bridge.scenario import PRESETS
     if not isinstance(m.extra, list) or not all(isinstance(e, dict) for e in m.extra):
         raise UsageError(f"--matrix {path}: extra must be a list of mappings of design, "
                          f"pipeline, loop, disturbances")
@@ -158,7 +170,6 @@ def load_matrix(path) -> Matrix:
 def _where() -> dict:
     """Which machine ran a trial: its host name and, in a Ray worker, its Ray node id (on
     a cluster, where a crash or a slow trial happened)."""
-    import socket
     ray = sys.modules.get("ray")    # never imported here: loaded in a Ray worker only
     node = ray.get_runtime_context().get_node_id() if ray and ray.is_initialized() else None
     return {"host": socket.gethostname(), "ray_node": node}
@@ -166,9 +177,7 @@ def _where() -> dict:
 
 def _trial(args: Job) -> dict:
     label, design, seed, scenario_path, method, calibration, loop, disturbances = args
-    import dataclasses
 
-    from drake_bridge.scenario import Disturbances, load_scenario
     from drake_bridge.task.build import BuildOptions, build
 
     t0 = time.perf_counter()
@@ -187,7 +196,6 @@ def _trial(args: Job) -> dict:
     errors = [p["error_mm"] for p in r.placements if math.isfinite(p.get("error_mm", math.nan))]
     yaw_errors = [abs(p["yaw_error_deg"]) for p in r.placements
                   if math.isfinite(p.get("yaw_error_deg", math.nan))]
-    import resource
     return {"cell": label, "design": design, "seed": seed, "perception": method,
             "calibration": calibration, "loop": loop, "disturbances": disturbances,
             # the worker's peak memory so far (this trial or one before it in the worker)
@@ -308,14 +316,12 @@ def _write(out_dir: Path, results: list[dict], trials: int, first_seed: int, des
 
 
 def _sha(path) -> str:
-    import hashlib
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
 
 
 def design_hashes(designs) -> dict:
     """{design: sha256 of its file} for the designs that are files (a built-in design is
     named by the code that makes it, which the run's commit pins)."""
-    from drake_bridge.design.files import is_design_file
     return {d: _sha(d) for d in designs if is_design_file(d) and Path(d).is_file()}
 
 
@@ -324,7 +330,6 @@ def _scenario_identity(scenario_path, method: str = "robust", calibration: str =
     """What a campaign's trials depend on besides design and seed: the scenario (its
     file's bytes; the default scenario by name), the design files' bytes, the perception
     pipeline and the loop."""
-    from drake_bridge.paths import default_scenario_file
     path = Path(scenario_path) if scenario_path else Path(default_scenario_file())
     return {"scenario": str(scenario_path) if scenario_path else "default",
             "scenario_sha256": _sha(path), "design_sha256": design_hashes(designs),
@@ -369,7 +374,6 @@ def _previous(out_dir: Path, resume: bool, force: bool, wanted, identity) -> tup
     --resume an existing campaign is never replaced unless --force; with it, a file that
     cannot be read, was run on another scenario, or holds trials this run would drop is
     refused (UsageError), never silently overwritten."""
-    import json
     path = out_dir / "campaign.json"
     if not path.exists() or force:
         return [], []
@@ -421,7 +425,6 @@ def source_commit() -> str | None:
     """The commit of the drake_bridge checkout this run imports ("+modified" if its
     working tree differs from it), None outside a git checkout: a campaign resumed after a
     change says which trials ran on which code."""
-    import subprocess
     root = Path(__file__).resolve().parents[2]
     try:
         head = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
@@ -499,7 +502,6 @@ class campaign_lock:
         self.fd: int | None = None
 
     def __enter__(self):
-        import fcntl
         self.fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
         try:
             fcntl.lockf(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -515,7 +517,6 @@ class campaign_lock:
         return self
 
     def __exit__(self, *exc):
-        import fcntl
         if self.fd is not None:
             os.ftruncate(self.fd, 0)
             fcntl.lockf(self.fd, fcntl.LOCK_UN)
@@ -527,8 +528,6 @@ class campaign_lock:
 def _run_campaign(trials, designs, workers, out_dir, scenario_path, first_seed, stream,
                   resume, force, method, calibration, loop, cells, backend, address) -> dict:
     """run_campaign's work, with the folder's lock held."""
-    import signal
-
     from drake_bridge.task.build import BuildOptions
     one_of(Backend, backend, "--backend")
     if backend == "ray" and not ray_available():
@@ -554,9 +553,6 @@ def _run_campaign(trials, designs, workers, out_dir, scenario_path, first_seed, 
     if note:
         stream.write(f"campaign: {note}\n")
     # The calibration and the optimal design are cached per user: do them once, here.
-    from drake_bridge.design import get_design
-    from drake_bridge.scenario import load_scenario
-    from drake_bridge.sessions.calibration import calibration_for
     for kind in dict.fromkeys(c.calibration for c in cells):
         calibration_for(load_scenario(scenario_path), kind=kind)
     for d in designs:

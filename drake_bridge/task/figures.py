@@ -5,18 +5,19 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from drake_bridge import lab
 from drake_bridge.design.bridge import BridgeDesign
 from drake_bridge.outputs import save_figure
+from drake_bridge.perception.detection import detect_sticks
+from drake_bridge.sessions.perceive import draw_overlay
+from drake_bridge.visualization import write_png
 
 
 def write_figures(out_dir: Path, handles, context, design: BridgeDesign, outcome,
                   first_frame, meshcat=None) -> dict:
-    from drake_bridge.perception.detection import detect_sticks
-    from drake_bridge.sessions.perceive import draw_overlay
-    from drake_bridge.visualization import write_png
 
     out_dir.mkdir(parents=True, exist_ok=True)
     files = {}
@@ -43,8 +44,6 @@ def write_figures(out_dir: Path, handles, context, design: BridgeDesign, outcome
 def _band(image: np.ndarray, lines: list[str], bar_px: float | None = None,
           bar_label: str = "") -> np.ndarray:
     """The image with a white band below it: the lines of text, and a scale bar."""
-    import cv2
-
     h, w = image.shape[:2]
     band = np.full((22 * len(lines) + 12, w, 3), 255, np.uint8)
     for i, line in enumerate(lines):

@@ -24,6 +24,7 @@ from drake_bridge.motion.build_plan import BuildPlan, plan_build
 from drake_bridge.motion.planning_world import PlanningWorld
 from drake_bridge.motion.slide_in import SlideInConfig, grasp_of
 from drake_bridge.motion.trajectory_io import load_moves, save_moves, scenario_hash
+from drake_bridge.robot import robot_kinematics
 from drake_bridge.scenario import Scenario, load_scenario
 
 GOLDEN_DIR = Path(__file__).resolve().parents[2] / "tests" / "golden"
@@ -95,8 +96,6 @@ def compare_moves(moves, golden, kin, what: str) -> list[str]:
 def compare_with_golden(directory: Path = GOLDEN_DIR, closed_loop: bool = True) -> list[str]:
     """Differences between a fresh open-loop plan (and, with `closed_loop`, a fresh default
     build's sent moves) and the golden files (empty: they agree)."""
-    from drake_bridge.robot import robot_kinematics
-
     golden, header = load_moves(Path(directory) / GOLDEN_FILE)
     scenario, plan = plan_default()
     kin = robot_kinematics(scenario)

@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from drake_bridge import lab
 from drake_bridge.design.bridge import STICK_MM, BridgeDesign, Placement
 from drake_bridge.design.stability import build_margin
 from drake_bridge.errors import OverlapError
@@ -227,6 +228,5 @@ def reoptimize(design: BridgeDesign, built: list[MeasuredStick], index: int,
 def target_pose(design: BridgeDesign, placement: Placement) -> tuple[float, float, float, float]:
     """(x, y, z, yaw rad) of a placement's stick centre in the world."""
     hx, hy = design.centre_xy
-    from drake_bridge import lab
     return (hx, hy + placement.y_mm / 1000, (placement.level - 0.5) * lab.STICK_HEIGHT,
             math.radians(placement.yaw_deg))
