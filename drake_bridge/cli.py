@@ -76,6 +76,8 @@ def _snapshot(args) -> int:
 def _design(args) -> int:
     from drake_bridge.design.report import design_report, format_report
 
+    if args.analyze:
+        return _analyze(args)
     _design_name(args.design)
     _bounded(args.sticks, 3, MAX_DESIGN_STICKS, "--sticks")
     if args.sticks % 2 == 0:
@@ -116,6 +118,19 @@ def _design(args) -> int:
           format_report(report) + "\n" + f"robot   {robot.describe()}")
     if plot and not args.json:
         print(f"plot    {plot}")
+    return 0
+
+
+def _analyze(args) -> int:
+    """design --analyze: a design file's every stage by the 3-D analysis."""
+    from drake_bridge.design.report import analysis_report, format_analysis
+    from drake_bridge.jsonio import dumps
+
+    _bounded(args.friction, 0.0, MAX_FRICTION, "--friction")
+    if args.plot:
+        raise UsageError("--plot draws the 2-D analysis; it does not go with --analyze")
+    report = analysis_report(args.design, friction=args.friction)
+    print(dumps(report) if args.json else format_analysis(report))
     return 0
 
 
@@ -508,6 +523,10 @@ def make_parser() -> argparse.ArgumentParser:
                      help="placement error bound for the robustness estimate (mm)")
     des.add_argument("--samples", type=int, default=200, help="Monte Carlo samples")
     des.add_argument("--json", action="store_true", help="print JSON")
+    des.add_argument("--analyze", action="store_true",
+                     help="with --design FILE: every stage by the 3-D analysis (sticks across "
+                          "the axis, x_mm, and turned off it allowed; a falling stage is "
+                          "reported, not refused)")
     des.add_argument("--plot", default=None, help="write a side view with contact forces (PNG)")
     des.add_argument("--force", action="store_true",
                      help="replace an existing --plot file that this command did not write")

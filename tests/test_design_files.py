@@ -47,7 +47,8 @@ def test_the_lab_design_written_to_a_file_is_the_lab_design(tmp_path, name):
     (lambda d: d["placements"][3].update(y_mm="far"),
      r"field 'placements\[3\].y_mm' must be a number in \[-1000, 1000\], got 'far'"),
     (lambda d: d["placements"][3].update(z_mm=1),
-     r"field 'placements\[3\]' needs 'level' and 'y_mm' \(optional 'yaw_deg'\); unknown 'z_mm'"),
+     r"field 'placements\[3\]' needs 'level' and 'y_mm' \(optional 'yaw_deg', 'x_mm'\); "
+     r"unknown 'z_mm'"),
     (lambda d: d.update(offsets=[1, 2]), r"unknown field 'offsets'"),
     (lambda d: d.update(placements=[]), r"field 'placements' must be a list of 1 to 40"),
     (lambda d: d.update(centre_xy=[0.27]), r"field 'centre_xy' must be \[x, y\] in m"),

@@ -31,6 +31,7 @@ class Placement:
     level: int
     y_mm: float
     yaw_deg: float = 90.0  # along world Y
+    x_mm: float = 0.0      # across the axis (world x); only the 3-D analysis sees it
 
 
 @dataclass
@@ -49,7 +50,7 @@ class BridgeDesign:
     def world_targets(self) -> list[tuple[float, float, float, float]]:
         """(x, y, z, yaw rad) of each stick centre in the world, in build order."""
         hx, hy = self.centre_xy
-        return [(hx, hy + p.y_mm / 1000, (p.level - 0.5) * lab.STICK_HEIGHT,
+        return [(hx + p.x_mm / 1000, hy + p.y_mm / 1000, (p.level - 0.5) * lab.STICK_HEIGHT,
                  math.radians(p.yaw_deg)) for p in self.placements]
 
     def span_mm(self) -> float:

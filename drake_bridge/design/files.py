@@ -6,11 +6,15 @@
       - {level: 1, y_mm: 80}   # level 1 lies on the table; y_mm along the bridge axis
       - {level: 1, y_mm: -80}
       - {level: 2, y_mm: 0, yaw_deg: 90}   # yaw_deg optional: 90 or -90 (along the axis)
+      - {level: 2, y_mm: 0, x_mm: 3}       # x_mm optional (across the axis, world x): 0,
+                                           # or any with `drake-bridge design --analyze`
 
 A file is checked like a built-in design before anything runs: its fields (one-line error
 naming the field), then every stage of its build order by the stability analysis (sticks of
 one level overlapping, a stick with nothing under it, a stage that falls: the error names
-the placement). Whether the robot can reach every placement is the build's check.
+the placement). Whether the robot can reach every placement is the build's check. Read for
+the 3-D analysis (`any_pose=True`: `drake-bridge design --analyze`), a file may turn sticks
+off the axis and move them across it, and its stages are reported, not refused.
 """
 
 from __future__ import annotations
@@ -29,7 +33,7 @@ from drake_bridge.errors import DesignError
 MAX_FILE_BYTES = 1 << 20
 MAX_PLACEMENTS = 40
 SUFFIXES = (".yaml", ".yml", ".json")
-_PLACEMENT_KEYS = ("level", "y_mm", "yaw_deg")
+_PLACEMENT_KEYS = ("level", "y_mm", "yaw_deg", "x_mm")
 # A stick within this of the bridge's axis is along it (the planner places to 0.5 deg).
 ALONG_AXIS_TOLERANCE_DEG = 0.5
 
@@ -47,8 +51,9 @@ def _number(value, field: str, lo: float, hi: float, where: str) -> float:
     return float(value)
 
 
-def design_from_data(data, where: str = "design") -> BridgeDesign:
-    """A BridgeDesign from parsed file data, its fields and its stages checked."""
+def design_from_data(data, where: str = "design", *, any_pose: bool = False) -> BridgeDesign:
+    """A BridgeDesign from parsed file data, its fields and its stages checked (any_pose:
+    its fields only, any yaw and any x_mm, for the 3-D analysis)."""
     if not isinstance(data, dict):
         raise DesignError(f"{where}: must be a mapping with 'placements' (and optional "
                           f"'name', 'centre_xy'), got {type(data).__name__}")
@@ -80,24 +85,31 @@ def design_from_data(data, where: str = "design") -> BridgeDesign:
         extra = sorted(set(p) - set(_PLACEMENT_KEYS))
         if extra or "level" not in p or "y_mm" not in p:
             raise DesignError(f"{where}: field '{at}' needs 'level' and 'y_mm' (optional "
-                              f"'yaw_deg')" + (f"; unknown {extra[0]!r}" if extra else ""))
+                              f"'yaw_deg', 'x_mm')" + (f"; unknown {extra[0]!r}" if extra else ""))
         level = p["level"]
         if isinstance(level, bool) or not isinstance(level, int) or \
                 not 1 <= level <= MAX_PLACEMENTS:
             raise DesignError(f"{where}: field '{at}.level' must be a whole number in "
                               f"[1, {MAX_PLACEMENTS}], got {level!r}")
         yaw_deg = _number(p.get("yaw_deg", 90.0), f"{at}.yaw_deg", -360, 360, where)
-        if abs(math.remainder(yaw_deg - 90.0, 180.0)) > ALONG_AXIS_TOLERANCE_DEG:
+        x_mm = _number(p.get("x_mm", 0.0), f"{at}.x_mm", -1000, 1000, where)
+        if not any_pose and x_mm != 0.0:
+            raise DesignError(f"{where}: field '{at}.x_mm' = {x_mm:g}: a stick across the "
+                              "bridge's axis can be judged only by the 3-D analysis "
+                              "(drake-bridge design --design FILE --analyze)")
+        if not any_pose and abs(math.remainder(yaw_deg - 90.0, 180.0)) > ALONG_AXIS_TOLERANCE_DEG:
             # The stability analysis is 2-D, in the plane of the bridge's axis: a stick
             # turned off the axis is a case it cannot judge (it reported one under a stick
             # along the axis as standing, and it fell when built).
             raise DesignError(f"{where}: field '{at}.yaw_deg' = {yaw_deg:g}: a stick must lie "
                               "along the bridge's axis (yaw_deg 90 or -90); the stability "
-                              "analysis is 2-D and cannot judge a stick turned off the axis")
+                              "analysis is 2-D and cannot judge a stick turned off the axis "
+                              "(the 3-D one can: drake-bridge design --design FILE --analyze)")
         placements.append(Placement(level, _number(p["y_mm"], f"{at}.y_mm", -1000, 1000, where),
-                                    yaw_deg))
+                                    yaw_deg, x_mm))
     design = BridgeDesign(name, placements, centre_xy, notes={"file": where})
-    check_stages(design, where)
+    if not any_pose:
+        check_stages(design, where)
     return design
 
 
@@ -120,8 +132,9 @@ def check_stages(design: BridgeDesign, where: str) -> None:
                               "analysis finds no balancing contact forces)")
 
 
-def load_design_file(path) -> BridgeDesign:
-    """The design in a YAML or JSON file (DesignError naming the file and the field)."""
+def load_design_file(path, *, any_pose: bool = False) -> BridgeDesign:
+    """The design in a YAML or JSON file (DesignError naming the file and the field); see
+    design_from_data for `any_pose`."""
     path = Path(path)
     what = f"design file {path}"
     text = read_text(path, what, DesignError, max_bytes=MAX_FILE_BYTES,
@@ -135,4 +148,4 @@ def load_design_file(path) -> BridgeDesign:
         raise DesignError(f"{what}: YAML aliases (*name) are not allowed in a design file")
     data = load_json(text, what, DesignError) if path.suffix.lower() == ".json" else \
         load_yaml(text, what, DesignError)
-    return design_from_data(data, str(path))
+    return design_from_data(data, str(path), any_pose=any_pose)

@@ -6,10 +6,11 @@ import math
 from typing import Any
 
 from drake_bridge.design import DESIGNS, get_design
-from drake_bridge.design.files import is_design_file
+from drake_bridge.design.files import is_design_file, load_design_file
 from drake_bridge.design.longest import longest_design_cached
 from drake_bridge.design.robustness import e95, p_stand
 from drake_bridge.design.stability import analyze_build
+from drake_bridge.design.stability3d import stage_margins
 from drake_bridge.errors import UsageError
 
 
@@ -114,4 +115,42 @@ def format_report(report: dict) -> str:
                 + ("" if built is None else
                    f";\n        with every stage standing {built['limit_mm']:.1f} mm "
                    f"({built['profile']})"))
+    return "\n".join(lines)
+
+
+def analysis_report(path: str, *, friction: float = 0.0) -> dict[str, Any]:
+    """`drake-bridge design --design FILE --analyze`: every stage of a design file by the
+    3-D analysis (design/stability3d.py), sticks across the axis (x_mm) and turned off it
+    included; a stage that falls is reported (its margin negative), not refused."""
+    if not is_design_file(path):
+        raise UsageError(f"--analyze needs --design FILE (.yaml, .yml, .json), got {path!r}")
+    if friction < 0 or not math.isfinite(friction):
+        raise UsageError(f"--friction must be >= 0, got {friction:g}")
+    design = load_design_file(path, any_pose=True)
+    margins = stage_margins(design, friction)
+    return {
+        "design": design.name, "analysis": "3-D", "sticks": len(design.placements),
+        "friction": friction, "span_mm": design.span_mm(), "margin_mm": min(margins),
+        "stands": min(margins) >= 0.0,
+        "placements": [{"stick": k + 1, "level": p.level, "x_mm": p.x_mm, "y_mm": p.y_mm,
+                        "yaw_deg": p.yaw_deg, "stage_margin_mm": m}
+                       for k, (p, m) in enumerate(zip(design.placements, margins))]}
+
+
+def format_analysis(report: dict[str, Any]) -> str:
+    """analysis_report's text: one line per stage, then the smallest margin."""
+    lines = [f"design {report['design']}: {report['sticks']} sticks, friction "
+             f"{report['friction']:g}, 3-D analysis",
+             f"{'stick':>5} {'level':>5} {'x (mm)':>8} {'y (mm)':>9} {'yaw (deg)':>9} "
+             f"{'stage margin (mm)':>18}"]
+    for p in report["placements"]:
+        m = p["stage_margin_mm"]
+        lines.append(f"{p['stick']:5d} {p['level']:5d} {p['x_mm']:8.2f} {p['y_mm']:9.2f} "
+                     f"{p['yaw_deg']:9.2f} "
+                     + (f"{m:18.3f}" if math.isfinite(m) else f"{'falls':>18}"))
+    m = report["margin_mm"]
+    lines.append(f"margin  {m:.3f} mm (smallest over the build's stages)" if math.isfinite(m)
+                 else "margin  - (a stage falls whatever the contacts)")
+    if not report["stands"]:
+        lines[-1] += "  -- A STAGE FALLS"
     return "\n".join(lines)
