@@ -26,6 +26,7 @@ from drake_bridge.options import (
     Loop,
     PerceptionMethod,
     Regrasp,
+    Replan,
     values,
 )
 from drake_bridge.outputs import (
@@ -308,7 +309,8 @@ def _build(args) -> int:
 
     design = _design_name(args.design)
     options = BuildOptions(method=args.method, calibration=args.calibration, loop=args.loop,
-                           design_error_mm=args.design_error_mm, regrasp=args.regrasp)
+                           design_error_mm=args.design_error_mm, regrasp=args.regrasp,
+                           replan=args.replan)
     if args.html and not args.out:
         raise UsageError("--html needs --out (the folder replay.html is written to)")
     scenario = _scenario_of(args)
@@ -335,9 +337,9 @@ def _campaign(args) -> int:
     loops = args.loop or ["closed"]
     pipelines = [split_pipeline(p, "--pipeline") for p in args.pipeline or []]
     if args.matrix is not None:
-        if args.pipeline or args.loop or args.design:
-            raise UsageError("--matrix FILE gives the designs, pipelines and loops; do not "
-                             "add --design, --pipeline or --loop")
+        if args.pipeline or args.loop or args.design or args.replan != "on":
+            raise UsageError("--matrix FILE gives the designs, pipelines, loops and replans; "
+                             "do not add --design, --pipeline, --loop or --replan")
         m = load_matrix(args.matrix)
         for d in m.designs:
             _design_name(d)
@@ -345,7 +347,7 @@ def _campaign(args) -> int:
         m = Matrix(designs=[_design_name(d) for d in args.design or ["lab"]],
                    pipelines=[f"{a}+{b}" for a, b in pipelines] or
                    [f"{args.method}+{args.calibration}"],
-                   loops=loops)
+                   loops=loops, replans=[args.replan])
     else:
         m = None
     trials = args.trials if args.trials is not None else (
@@ -370,7 +372,7 @@ def _campaign(args) -> int:
                         scenario_path=args.scenario, first_seed=first_seed,
                         resume=args.resume, force=args.force,
                         method=method, calibration=calibration, loop=loop, cells=cells,
-                        backend=backend, address=args.address)
+                        backend=backend, address=args.address, replan=args.replan)
     jobs = trials * (len(cells) if cells else len(designs))
     if not data["complete"]:
         print(f"campaign: incomplete: {data['trials_done']} of {jobs} trials")
@@ -564,6 +566,10 @@ def make_parser() -> argparse.ArgumentParser:
                           "from there, so that the camera's error is the same for every stick "
                           "(auto: where the pipeline's error could tip a stick off the one "
                           "below, closed loop only; default auto)")
+    bld.add_argument("--replan", default="on", choices=values(Replan),
+                     help="on | off: the closed loop re-plans the remaining placements on what "
+                          "it measured (off: it still looks, measures and answers faults, but "
+                          "every target stays the design's; default on)")
     bld.add_argument("--design-error-mm", type=float, default=None, metavar="MM",
                      help="the placement error (+-MM, uniform) the optimal or longest design is "
                           "made robust to at 95 %%, in [0.5, 30] (default: the pipeline's "
@@ -590,6 +596,9 @@ def make_parser() -> argparse.ArgumentParser:
                           "replaces --perception and --calibration)")
     cam.add_argument("--loop", action="append", default=None, choices=values(Loop),
                      help="closed | open (repeat for a matrix; default closed)")
+    cam.add_argument("--replan", default="on", choices=values(Replan),
+                     help="on | off: the closed loop's re-plan (see build --replan; a matrix "
+                          "gives it per cell: replans)")
     cam.add_argument("--backend", default="pool", choices=values(Backend),
                      help="pool (local processes, default) | ray (a Ray cluster; the "
                           "optional extra: pip install 'drake_bridge[ray]')")

@@ -46,6 +46,14 @@ class Regrasp(enum.StrEnum):
 E = TypeVar("E", bound=enum.StrEnum)
 
 
+class Replan(enum.StrEnum):
+    """Whether the closed loop re-plans the rest of the bridge on what it measured."""
+
+    ON = "on"     # every remaining target re-optimized after each placement (receding.py)
+    OFF = "off"   # it still looks, measures, picks lost sticks again and turns sticks, but
+    #               every target stays the design's: the re-plan's value, isolated
+
+
 class ExportFormat(enum.StrEnum):
     """What `drake-bridge export` writes (motion.urscript)."""
 

@@ -23,7 +23,7 @@ def test_summary_counts_success_spans_and_failure_seeds(tmp_path):
 
 
 def first_run(args):
-    _, design, seed, _, method, calibration, loop, _ = args
+    _, design, seed, _, method, calibration, loop, _, _ = args
     assert (method, calibration, loop) == ("robust", "full", "closed")
     return trial(design, seed, 240.0 + seed, "fell" if seed == 1 else "")
 
@@ -65,8 +65,9 @@ def test_a_campaign_keeps_every_finished_trial_and_resumes(tmp_path, monkeypatch
 
 
 def matrix_run(args):
-    label, design, seed, _, method, calibration, loop, disturbances = args
+    label, design, seed, _, method, calibration, loop, disturbances, replan = args
     assert label == f"{design} {method}+{calibration} {loop}" + (
+        "" if replan == "on" else f" replan {replan}") + (
         "" if disturbances == "none" else f" {disturbances}")
     fell = method == "lab" and loop == "open" and seed == 1
     return dict(trial(design, seed, 240.0 + seed, "fell" if fell else ""), cell=label,
@@ -108,6 +109,22 @@ def test_a_matrix_campaign_runs_every_cell_for_the_same_seeds(tmp_path, monkeypa
                               resume=True)
 
 
+def test_a_matrix_runs_the_closed_loop_with_the_replan_on_and_off(tmp_path):
+    """replans: [on, off] doubles the closed loop's cells (the open loop never re-plans);
+    each cell's trials carry their replan to the build."""
+    from drake_bridge.task.campaign import Job, load_matrix
+
+    path = tmp_path / "replan.yaml"
+    path.write_text("trials: 1\ndesigns: [optimal]\npipelines: [robust+full]\n"
+                    "loops: [open, closed]\nreplans: [on, off]\n")
+    cells = load_matrix(path).cells()
+    assert [c.label(True) for c in cells] == ["optimal robust+full open",
+                                              "optimal robust+full closed",
+                                              "optimal robust+full closed replan off"]
+    assert [c.replan for c in cells] == ["on", "on", "off"]
+    assert Job("c", "lab", 0, None, "robust", "full", "closed", "none").replan == "on"
+
+
 def test_a_matrix_file_with_a_bad_field_is_one_line_naming_it(tmp_path):
     import re
 
@@ -118,6 +135,7 @@ def test_a_matrix_file_with_a_bad_field_is_one_line_naming_it(tmp_path):
 
     for text, needle in (("pipelines: [lab+best]\n", "pipelines must be PERCEPTION+CALIBRATION"),
                          ("loops: [half]\n", "loops must be one of closed, open"),
+                         ("replans: [maybe]\n", "replans must be one of on, off"),
                          ("trials: 0\n", "trials must be an integer >= 1"),
                          ("seeds: 3\n", "unknown field 'seeds'"),
                          ("designs: []\n", "designs must be a non-empty list"),

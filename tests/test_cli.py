@@ -162,7 +162,10 @@ def test_build_bad_options_get_one_line_errors(tmp_path):
                           (["--loop", "half"], "--loop must be one of closed, open"),
                           (["--regrasp", "always"], "--regrasp must be one of auto, on, off"),
                           (["--regrasp", "on", "--loop", "open"],
-                           "(--regrasp) 'on' needs the closed loop")):
+                           "(--regrasp) 'on' needs the closed loop"),
+                          (["--replan", "sometimes"], "--replan must be one of on, off"),
+                          (["--replan", "off", "--loop", "open"],
+                           "(--replan) 'off' is the closed loop's")):
         result = run_cli("build", *args)
         assert result.returncode == 2, result.stderr
         assert message in result.stderr and "Traceback" not in result.stderr

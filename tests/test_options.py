@@ -13,6 +13,7 @@ from drake_bridge.options import (
     Loop,
     PerceptionMethod,
     Regrasp,
+    Replan,
     one_of,
     split_pipeline,
     values,
@@ -46,7 +47,8 @@ def _choices(command: str) -> dict:
 def test_the_command_lines_choices_are_the_enums():
     assert _choices("build") == {"--perception": values(PerceptionMethod),
                                  "--calibration": values(CalibrationKind),
-                                 "--loop": values(Loop), "--regrasp": values(Regrasp)}
+                                 "--loop": values(Loop), "--regrasp": values(Regrasp),
+                                 "--replan": values(Replan)}
     assert _choices("campaign")["--backend"] == values(Backend)
     assert _choices("export") == {"--format": values(ExportFormat)}
 

@@ -881,3 +881,39 @@ def test_regrasping_the_margin_asked_is_the_regrasps_not_the_cameras():
     # A pipeline already better than the regrasp keeps its own (at least 1 mm).
     good = PlannerConfig(position_error=0.0008, regrasp=True)
     assert good.placement_error() == pytest.approx(0.0008) and good.required_margin_mm() == 1.0
+
+
+def test_with_the_replan_off_every_target_stays_the_designs(default_scenario):
+    """The level-2 sticks built 18 mm out: re-planning, the level-3 sticks move to keep the
+    margin; with the re-plan off (--replan off) they stay at the design's offsets, and the
+    margin they leave is reported, not answered."""
+    from drake_bridge.station.arm_controller import hold_trajectory
+    from drake_bridge.task.state import PlannerConfig, TaskState
+
+    design = get_design("lab")
+    built = tuple(as_built(design, [0.0, 0.0, 18.0, -18.0]))
+    completions = {}
+    for replan in (True, False):
+        planner, q_home = home_planner(default_scenario, design, PlannerConfig(replan=replan))
+        state = TaskState(Phase.OBSERVE, hold_trajectory(q_home), next_placement=4,
+                          built=built)
+        completions[replan] = planner.context.completion(state, 4)
+    designed = [p.y_mm for p in design.placements[4:]]
+    assert [p.y_mm for p in completions[False].placements] == designed
+    assert [p.y_mm for p in completions[True].placements] != designed
+    assert completions[False].margin_mm < completions[True].margin_mm
+
+
+def test_the_replan_off_is_the_closed_loops():
+    from drake_bridge.errors import UsageError
+    with pytest.raises(UsageError, match=r"\(--replan\) 'off' is the closed loop's"):
+        BuildOptions(replan="off", loop="open")
+    with pytest.raises(UsageError, match="BuildOptions.replan must be one of on, off"):
+        BuildOptions(replan="sometimes")
+
+
+def test_a_build_with_the_replan_off_says_so_in_its_report(default_scenario, full_calibration):
+    report = build(default_scenario, one_placement(), options=BuildOptions(replan="off"))
+    assert report.replan == "off" and report.sticks_placed == 1
+    assert '"replan": "off"' in report.to_json()
+    assert build(default_scenario, one_placement()).replan == "on"

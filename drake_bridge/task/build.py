@@ -34,7 +34,14 @@ from drake_bridge.jsonio import dumps
 from drake_bridge.layout import stick_poses
 from drake_bridge.motion.reachability import stick_reach, unreachable_placements
 from drake_bridge.motion.trajectory_io import save_moves
-from drake_bridge.options import CalibrationKind, Loop, PerceptionMethod, Regrasp, one_of
+from drake_bridge.options import (
+    CalibrationKind,
+    Loop,
+    PerceptionMethod,
+    Regrasp,
+    Replan,
+    one_of,
+)
 from drake_bridge.outputs import prepare_out_dir, staged_outputs, write_text
 from drake_bridge.perception.calibration import (
     Calibration,
@@ -90,16 +97,22 @@ class BuildOptions:
     # Every stick put down at one spot first and picked from there (PlannerConfig.regrasp):
     # on | off | auto (on where regrasp_needed, closed loop only).
     regrasp: Regrasp = Regrasp.AUTO
+    # The closed loop's re-plan of the remaining targets on what it measured (--replan):
+    # off, it still looks and answers faults, but every target stays the design's.
+    replan: Replan = Replan.ON
     # The placement error (mm, uniform +-) the `optimal` design is made robust to at 95 %;
     # None: the pipeline's expected error (design_error_mm), at least the +-2 mm default.
     design_error_mm: float | None = None
 
     def __post_init__(self):
         for name, kind in (("method", PerceptionMethod), ("calibration", CalibrationKind),
-                           ("loop", Loop), ("regrasp", Regrasp)):
+                           ("loop", Loop), ("regrasp", Regrasp), ("replan", Replan)):
             # Kept as the enum's member (it equals its value: files and messages read the same)
             object.__setattr__(self, name, one_of(kind, getattr(self, name),
                                                   f"BuildOptions.{name}"))
+        if self.replan == Replan.OFF and self.loop == Loop.OPEN:
+            raise UsageError("BuildOptions.replan (--replan) 'off' is the closed loop's (the "
+                             "open loop never re-plans); got --loop open")
         if self.regrasp == Regrasp.ON and self.loop == Loop.OPEN:
             raise UsageError("BuildOptions.regrasp (--regrasp) 'on' needs the closed loop (the "
                              "stick is seen again at the regrasp spot); got --loop open")
@@ -217,7 +230,7 @@ def build_diagram(scenario: Scenario, design: BridgeDesign, options: BuildOption
     planner_config = dataclasses.replace(
         options.planner, position_error=error, loop=options.loop,
         yaw_trusted_deg=YAW_TRUSTED_DEG[options.method],
-        regrasp=regrasps(options, error))
+        regrasp=regrasps(options, error), replan=options.replan == Replan.ON)
     planner = builder.AddNamedSystem("bridge_planner", BridgePlanner(
         scenario, design, centre, planner_config, progress))
     detections = perception.GetOutputPort("detections")
@@ -276,6 +289,7 @@ class BuildReport:
     placed_stand: bool = False   # what was placed stands (`stands`: the whole bridge does)
     loop: str = "closed"         # closed (every placement measured) | open (the lab's)
     regrasp: bool = False        # every stick put down at the regrasp spot first
+    replan: str = "on"           # on | off: the closed loop re-planned what remained
     # Every trajectory sent to the arm (PlannedMove, the way home included), in order;
     # written to moves.json beside report.json, not into it.
     moves: list = field(default_factory=list, repr=False, compare=False)
@@ -449,7 +463,8 @@ def run_build(scenario: Scenario, design: BridgeDesign | str = "lab", seed: int 
         achieved_margin_mm=outcome.achieved_margin_mm, max_move_mm=outcome.max_move_mm,
         calibration=dataclasses.asdict(h.calibration.report), perception=options.method,
         placed_stand=outcome.placed_stand, loop=options.loop,
-        regrasp=h.planner.context.cfg.regrasp, moves=[m.move for m in status.sent])
+        regrasp=h.planner.context.cfg.regrasp, replan=str(options.replan),
+        moves=[m.move for m in status.sent])
     if out_dir is not None:
         out = Path(out_dir)
         # Written as one run's whole: staged, then moved in, report.json last.

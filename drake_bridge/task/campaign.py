@@ -40,6 +40,7 @@ from drake_bridge.options import (
     CalibrationKind,
     Loop,
     PerceptionMethod,
+    Replan,
     one_of,
     split_pipeline,
 )
@@ -65,11 +66,14 @@ class Cell:
     calibration: str = "full"
     loop: str = "closed"
     disturbances: str = "none"   # a preset of the scenario's disturbances section
+    replan: str = "on"           # the closed loop's re-plan (options.Replan)
 
     def label(self, matrix: bool) -> str:
         if not matrix:
             return self.design
         label = f"{self.design} {self.perception}+{self.calibration} {self.loop}"
+        if self.replan != "on":
+            label += f" replan {self.replan}"
         return label if self.disturbances == "none" else f"{label} {self.disturbances}"
 
 
@@ -83,6 +87,8 @@ class Matrix:
     pipelines: list = field(default_factory=lambda: ["robust+full"])   # perception+calibration
     loops: list = field(default_factory=lambda: ["closed"])
     disturbances: list = field(default_factory=lambda: ["none"])   # preset names
+    # The closed loop's re-plan on and/or off (options.Replan); the open loop never re-plans.
+    replans: list = field(default_factory=lambda: ["on"])
     # Cells beyond the product, each a mapping of design, pipeline, loop, disturbances
     # (e.g. only the closed loop under a disturbance preset).
     extra: list = field(default_factory=list)
@@ -92,12 +98,13 @@ class Matrix:
         for design in self.designs:
             for pipeline in self.pipelines:
                 perception, calibration = split_pipeline(pipeline)
-                out += [Cell(design, perception, calibration, loop, d)
-                        for loop in self.loops for d in self.disturbances]
+                out += [Cell(design, perception, calibration, loop, d, replan)
+                        for loop in self.loops for d in self.disturbances
+                        for replan in (self.replans if loop == "closed" else ["on"])]
         for e in self.extra:
             perception, calibration = split_pipeline(e.get("pipeline", "robust+full"))
             out.append(Cell(e["design"], perception, calibration, e.get("loop", "closed"),
-                            e.get("disturbances", "none")))
+                            e.get("disturbances", "none"), e.get("replan", "on")))
         return list(dict.fromkeys(out))
 
 
@@ -114,6 +121,7 @@ class Job(NamedTuple):
     calibration: str
     loop: str
     disturbances: str
+    replan: str = "on"
 
 
 MAX_MATRIX_BYTES = 20_000
@@ -133,13 +141,24 @@ def load_matrix(path) -> Matrix:
     if unknown:
         raise UsageError(f"--matrix {path}: unknown field {unknown[0]!r}; the fields are "
                          f"{', '.join(sorted(known))}")
+    # YAML 1.1 reads on / off as true / false: a replan written so means what it says.
+    extra = data.get("extra")
+    for holder in [data] + [e for e in (extra if isinstance(extra, list) else [])
+                            if isinstance(e, dict)]:
+        key = "replans" if holder is data else "replan"
+        value = holder.get(key)
+        if isinstance(value, list):
+            holder[key] = [{True: "on", False: "off"}.get(v, v) if isinstance(v, bool) else v
+                           for v in value]
+        elif isinstance(value, bool):
+            holder[key] = "on" if value else "off"
     m = Matrix(**data)
     for name in ("trials", "first_seed"):
         value = getattr(m, name)
         if not isinstance(value, int) or isinstance(value, bool) or value < (name == "trials"):
             raise UsageError(f"--matrix {path}: {name} must be an integer >= "
                              f"{int(name == 'trials')}, got {value!r}")
-    for name in ("designs", "pipelines", "loops", "disturbances"):
+    for name in ("designs", "pipelines", "loops", "disturbances", "replans"):
         value = getattr(m, name)
         if not isinstance(value, list) or not value or \
                 not all(isinstance(v, str) for v in value):
@@ -150,7 +169,7 @@ def load_matrix(path) -> Matrix:
     if not isinstance(m.extra, list) or not all(isinstance(e, dict) for e in m.extra):
         raise UsageError(f"--matrix {path}: extra must be a list of mappings of design, "
                          f"pipeline, loop, disturbances")
-    extra_keys = {"design", "pipeline", "loop", "disturbances"}
+    extra_keys = {"design", "pipeline", "loop", "disturbances", "replan"}
     for i, e in enumerate(m.extra):
         bad = sorted(set(e) - extra_keys)
         if bad or not isinstance(e.get("design"), str):
@@ -160,6 +179,8 @@ def load_matrix(path) -> Matrix:
         split_pipeline(e.get("pipeline", "robust+full"), f"--matrix {path}: extra[{i}].pipeline")
     for loop in m.loops + [e.get("loop", "closed") for e in m.extra]:
         one_of(Loop, loop, f"--matrix {path}: loops")
+    for replan in m.replans + [e.get("replan", "on") for e in m.extra]:
+        one_of(Replan, replan, f"--matrix {path}: replans")
     for d in m.disturbances + [e.get("disturbances", "none") for e in m.extra]:
         if d not in PRESETS:
             raise UsageError(f"--matrix {path}: disturbances must be among "
@@ -176,7 +197,7 @@ def _where() -> dict:
 
 
 def _trial(args: Job) -> dict:
-    label, design, seed, scenario_path, method, calibration, loop, disturbances = args
+    label, design, seed, scenario_path, method, calibration, loop, disturbances, replan = args
 
     from drake_bridge.task.build import BuildOptions, build
 
@@ -188,7 +209,8 @@ def _trial(args: Job) -> dict:
                                            disturbances=Disturbances(preset=disturbances))
         r = build(scenario, design, seed,
                   options=BuildOptions(method=PerceptionMethod(method),
-                                       calibration=CalibrationKind(calibration), loop=Loop(loop)))
+                                       calibration=CalibrationKind(calibration), loop=Loop(loop),
+                                       replan=Replan(replan)))
     except Exception as e:  # a crash is a result too; the campaign goes on
         return dict(_crashed(args, f"{type(e).__name__}: {e}"),
                     wall_time_s=time.perf_counter() - t0, **_where())
@@ -198,6 +220,7 @@ def _trial(args: Job) -> dict:
                   if math.isfinite(p.get("yaw_error_deg", math.nan))]
     return {"cell": label, "design": design, "seed": seed, "perception": method,
             "calibration": calibration, "loop": loop, "disturbances": disturbances,
+            "replan": replan,
             # the worker's peak memory so far (this trial or one before it in the worker)
             "worker_max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
             **_where(), "yaw_error_deg": yaw_errors, "stands": r.stands, "levels": r.levels,
@@ -326,14 +349,14 @@ def design_hashes(designs) -> dict:
 
 
 def _scenario_identity(scenario_path, method: str = "robust", calibration: str = "full",
-                       loop: str = "closed", designs=()) -> dict:
+                       loop: str = "closed", designs=(), replan: str = "on") -> dict:
     """What a campaign's trials depend on besides design and seed: the scenario (its
     file's bytes; the default scenario by name), the design files' bytes, the perception
     pipeline and the loop."""
     path = Path(scenario_path) if scenario_path else Path(default_scenario_file())
     return {"scenario": str(scenario_path) if scenario_path else "default",
             "scenario_sha256": _sha(path), "design_sha256": design_hashes(designs),
-            "perception": method, "calibration": calibration, "loop": loop}
+            "perception": method, "calibration": calibration, "loop": loop, "replan": replan}
 
 
 # The fields of a stored trial that a resumed campaign reads, with their types.
@@ -404,14 +427,17 @@ def _previous(out_dir: Path, resume: bool, force: bool, wanted, identity) -> tup
                              f"(sha {sha}); it has changed since (sha {now}): give another "
                              "--out, or the file as it was")
     # Campaigns written before the pipeline options ran the only pipeline there was.
+    # (and before --replan, with the re-plan on).
     pipeline = (data.get("perception", "robust"), data.get("calibration", "full"),
-                data.get("loop", "closed"))
-    if pipeline != (identity["perception"], identity["calibration"], identity["loop"]):
+                data.get("loop", "closed"), data.get("replan", "on"))
+    if pipeline != (identity["perception"], identity["calibration"], identity["loop"],
+                    identity["replan"]):
         raise UsageError(f"--resume: {path} was run with --perception {pipeline[0]} "
-                         f"--calibration {pipeline[1]} --loop {pipeline[2]}, not "
-                         f"--perception {identity['perception']} --calibration "
-                         f"{identity['calibration']} --loop {identity['loop']}; give the "
-                         "same options or another --out")
+                         f"--calibration {pipeline[1]} --loop {pipeline[2]} --replan "
+                         f"{pipeline[3]}, not --perception {identity['perception']} "
+                         f"--calibration {identity['calibration']} --loop {identity['loop']} "
+                         f"--replan {identity['replan']}; give the same options or another "
+                         "--out")
     extra = sorted(keys - wanted)
     if extra:
         raise UsageError(f"--resume: {path} holds {len(extra)} trials this campaign would not "
@@ -441,10 +467,10 @@ def source_commit() -> str | None:
 
 def _crashed(job: Job, why: str) -> dict:
     """The result of a trial that never finished: it raised, or its worker kept dying."""
-    label, design, seed, _, method, calibration, loop, disturbances = job
+    label, design, seed, _, method, calibration, loop, disturbances, replan = job
     return {"cell": label, "design": design, "seed": seed, "perception": method,
             "calibration": calibration, "loop": loop, "disturbances": disturbances,
-            "stands": False, "levels": 0, "span_mm": 0.0, "sticks_placed": 0,
+            "replan": replan, "stands": False, "levels": 0, "span_mm": 0.0, "sticks_placed": 0,
             "failure": f"crash: {why}", "sim_time_s": math.nan, "wall_time_s": math.nan}
 
 
@@ -475,18 +501,18 @@ def run_campaign(trials: int, designs: list[str], *, workers: int | None = None,
                  force: bool = False, method: str = "robust",
                  calibration: str = "full", loop: str = "closed",
                  cells: list[Cell] | None = None, backend: str = "pool",
-                 address: str | None = None) -> dict:
+                 address: str | None = None, replan: str = "on") -> dict:
     """Run the trials; with `resume`, the trials already in out_dir/campaign.json (an
     interrupted run with the same designs and seeds) are kept and not run again. Ctrl-C or
     SIGTERM stops every worker within seconds and keeps the finished trials. `cells` (a
-    matrix: `Matrix.cells()`) replaces designs x (method, calibration, loop). `backend`:
+    matrix: `Matrix.cells()`) replaces designs x (method, calibration, loop, replan). `backend`:
     "pool" (local processes) or "ray" (a Ray cluster at `address`, or a local one)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     with campaign_lock(out_dir):
         return _run_campaign(trials, designs, workers, out_dir, scenario_path, first_seed,
                              stream, resume, force, method, calibration, loop, cells,
-                             backend, address)
+                             backend, address, replan)
 
 
 class campaign_lock:
@@ -526,7 +552,8 @@ class campaign_lock:
 
 
 def _run_campaign(trials, designs, workers, out_dir, scenario_path, first_seed, stream,
-                  resume, force, method, calibration, loop, cells, backend, address) -> dict:
+                  resume, force, method, calibration, loop, cells, backend, address,
+                  replan="on") -> dict:
     """run_campaign's work, with the folder's lock held."""
     from drake_bridge.task.build import BuildOptions
     one_of(Backend, backend, "--backend")
@@ -534,18 +561,20 @@ def _run_campaign(trials, designs, workers, out_dir, scenario_path, first_seed, 
         raise UsageError(RAY_MISSING)
     matrix = cells is not None
     cells = list(dict.fromkeys(cells)) if matrix else \
-        [Cell(d, method, calibration, loop) for d in designs]
-    for c in cells:
-        BuildOptions(method=c.perception, calibration=c.calibration, loop=c.loop)  # bad: now
+        [Cell(d, method, calibration, loop, replan=replan) for d in designs]
+    for c in cells:   # a bad option: now, not in every worker
+        BuildOptions(method=c.perception, calibration=c.calibration, loop=c.loop,
+                     replan=c.replan)
     designs = list(dict.fromkeys(c.design for c in cells))
     # Seed by seed across the cells: a matrix stopped part way has every cell's first seeds.
     jobs = [Job(c.label(matrix), c.design, first_seed + k, scenario_path, c.perception,
-                c.calibration, c.loop, c.disturbances) for k in range(trials) for c in cells]
+                c.calibration, c.loop, c.disturbances, c.replan)
+            for k in range(trials) for c in cells]
     wanted = {(job.cell, job.seed) for job in jobs}
-    identity = _scenario_identity(scenario_path, method, calibration, loop, designs)
+    identity = _scenario_identity(scenario_path, method, calibration, loop, designs, replan)
     if matrix:   # the pipeline is per cell: the cell names carry it
         identity.update(perception="matrix", calibration="matrix", loop="matrix",
-                        cells=[c.label(True) for c in cells])
+                        replan="matrix", cells=[c.label(True) for c in cells])
     results, runs = _previous(out_dir, resume, force, wanted, identity)
     have = {(_cell(r), r["seed"]) for r in results}
     todo = [job for job in jobs if (job.cell, job.seed) not in have]

@@ -91,7 +91,7 @@ class PlanningContext:
         if key not in self._completions:
             self._completions[key] = reoptimize(
                 self.design, list(s.built), index, self.cfg.friction,
-                self.cfg.required_margin_mm(), search=self.cfg.loop == Loop.CLOSED,
+                self.cfg.required_margin_mm(), search=self.cfg.loop == Loop.CLOSED and self.cfg.replan,
                 deadband_mm=self.cfg.replan_deadband_mm())
             while len(self._completions) > COMPLETIONS_KEPT:
                 self._completions.popitem(last=False)

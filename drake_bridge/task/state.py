@@ -225,6 +225,8 @@ class PlannerConfig:
     # build turns it on where the pipeline's error could tip a stick off the one below
     # (task.build.regrasp_needed); closed loop only (the stick is seen again there).
     regrasp: bool = False
+    # The closed loop's re-plan (options.Replan): off, every target stays the design's.
+    replan: bool = True
 
     def placement_error(self) -> float:
         """How far (m) this pipeline may place a stick from its target relative to the rest
