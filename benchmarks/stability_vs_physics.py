@@ -5,9 +5,10 @@ stage by stage in the station's physics; the verdicts compared, per margin bin.
                                               [--seconds S] [--scale K]
 
 Each structure is a built-in design (harmonic, lab, optimal) with every stick moved by
-seeded uniform errors along the axis, across it and in yaw of up to K times the lab
-preset's (K = 3: +-15 mm along and across, +-10.5 deg; the preset's own placements land
-within ~5 mm and 3.5 deg), or a random leaning tower (3-6 sticks, each offset along and
+seeded uniform errors along the axis, across it and in yaw, of a size drawn per structure up
+to K times the lab preset's (K = 3: +-15 mm along and across, +-10.5 deg; the preset's own
+placements land within ~5 mm and 3.5 deg), so that the margins spread both sides of zero;
+or a random leaning tower (3-6 sticks, each offset along and
 across from the one below). The analysis (design/stability3d.py, the simulation's friction
 0.5 and the corner spheres' 0.5 mm inset, as benchmarks/design.py judges the 2-D one)
 predicts whether every stage stands; the physics (sessions/physical_check.simulate_placed,
@@ -51,7 +52,8 @@ def structure(k: int, scale: float) -> BridgeDesign:
             y += rng.uniform(-25, 25)
         return BridgeDesign(f"tower {k}", placements)
     base = get_design(("harmonic", "lab", "optimal")[k % 4])
-    a, c, w = (scale * v for v in (LAB_ALONG_MM, LAB_ACROSS_MM, LAB_YAW_DEG))
+    size = rng.uniform(0.0, scale)
+    a, c, w = (size * v for v in (LAB_ALONG_MM, LAB_ACROSS_MM, LAB_YAW_DEG))
     return BridgeDesign(f"{base.name} {k}", [
         Placement(p.level, p.y_mm + rng.uniform(-a, a), p.yaw_deg + rng.uniform(-w, w),
                   rng.uniform(-c, c)) for p in base.placements])
