@@ -80,8 +80,8 @@ def test_resume_refuses_another_scenario_and_trials_it_would_drop(tmp_path):
     assert "holds 1 trials this campaign would not keep (e.g. lab seed 2)" in line
     line = one_error_line(run_cli("campaign", "--trials", "3", "--resume", "--perception",
                                   "lab", "--out", str(tmp_path / "c")))
-    assert ("was run with --perception robust --calibration full --loop closed, not "
-            "--perception lab --calibration full --loop closed") in line
+    assert ("was run with --perception robust --calibration full --loop closed --replan on, "
+            "not --perception lab --calibration full --loop closed --replan on") in line
 
 
 @pytest.mark.parametrize("command", [["build"], ["perceive"], ["snapshot"]])

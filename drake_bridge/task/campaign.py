@@ -197,6 +197,7 @@ def _where() -> dict:
 
 
 def _trial(args: Job) -> dict:
+    args = Job(*args)   # a plain tuple too (its replan then the default)
     label, design, seed, scenario_path, method, calibration, loop, disturbances, replan = args
 
     from drake_bridge.task.build import BuildOptions, build
@@ -467,7 +468,7 @@ def source_commit() -> str | None:
 
 def _crashed(job: Job, why: str) -> dict:
     """The result of a trial that never finished: it raised, or its worker kept dying."""
-    label, design, seed, _, method, calibration, loop, disturbances, replan = job
+    label, design, seed, _, method, calibration, loop, disturbances, replan = Job(*job)
     return {"cell": label, "design": design, "seed": seed, "perception": method,
             "calibration": calibration, "loop": loop, "disturbances": disturbances,
             "replan": replan, "stands": False, "levels": 0, "span_mm": 0.0, "sticks_placed": 0,
