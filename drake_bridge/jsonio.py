@@ -5,11 +5,14 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+from typing import Any
 
 import numpy as np
 
 
-def json_ready(value):
+def json_ready(value: Any) -> Any:
+    """`value` as plain JSON data: dicts (text keys), lists, Python numbers (NaN and
+    infinities None), text, booleans; numpy arrays, numbers and dataclasses converted."""
     if isinstance(value, dict):
         return {str(k): json_ready(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):

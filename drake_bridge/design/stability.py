@@ -16,6 +16,7 @@ Units: millimetres and stick weights (a stick weighs 1), so the program is well 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -234,24 +235,30 @@ def stage_feasible(stage_sticks, stage_contacts, delta, mu) -> bool:
     return _solve(blocks)[0]
 
 
-def _margin(sticks, contacts, mu, tol, hi=_HALF) -> float:
-    """Largest delta <= hi (bisection to `tol` mm) at which the sticks balance; the lower end
-    of the final bracket, so a reported margin is always one that balances."""
-    if stage_feasible([sticks], [contacts], 0.0, mu):
+def bisect_margin(balances: Callable[[float], bool], tol: float, hi: float = _HALF) -> float:
+    """Largest delta <= hi (bisection to `tol` mm) with balances(delta); the lower end of the
+    final bracket, so a reported margin is always one that balances; -inf if not even
+    delta = -half a stick's length balances. (The 2-D and the 3-D analysis both use it.)"""
+    if balances(0.0):
         lo = 0.0
     else:
         lo, hi = -_HALF, min(hi, 0.0)
-        if not stage_feasible([sticks], [contacts], lo, mu):
+        if not balances(lo):
             return -math.inf
-    if stage_feasible([sticks], [contacts], hi, mu):
+    if balances(hi):
         return hi
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
-        if stage_feasible([sticks], [contacts], mid, mu):
+        if balances(mid):
             lo = mid
         else:
             hi = mid
     return lo
+
+
+def _margin(sticks, contacts, mu, tol, hi=_HALF) -> float:
+    """Largest delta <= hi (bisection to `tol` mm) at which the sticks balance."""
+    return bisect_margin(lambda delta: stage_feasible([sticks], [contacts], delta, mu), tol, hi)
 
 
 def _binding_contacts(sticks, contacts, margin, mu, tol) -> list[Contact]:

@@ -29,6 +29,7 @@ from pydrake.solvers import ClpSolver, MathematicalProgram
 
 from drake_bridge import lab
 from drake_bridge.design.bridge import LEVEL_MM, STICK_MM, BridgeDesign, Placement
+from drake_bridge.design.stability import bisect_margin
 from drake_bridge.errors import DesignError, OverlapError
 
 WIDTH_MM = round(lab.STICK_WIDTH * 1000, 9)   # 25 mm
@@ -322,21 +323,7 @@ def stage_margin(blocks: Sequence[Block], friction: float = 0.0, tol: float = 1e
     top's polygon (x, y in mm, counter-clockwise; default unbounded)."""
     _check(blocks, friction)
     contacts = find_contacts(blocks, table)
-    if balanced(blocks, contacts, 0.0, friction):
-        lo = 0.0
-    else:
-        lo, hi = -STICK_MM / 2, 0.0
-        if not balanced(blocks, contacts, lo, friction):
-            return -math.inf
-    if balanced(blocks, contacts, hi, friction):
-        return hi
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        if balanced(blocks, contacts, mid, friction):
-            lo = mid
-        else:
-            hi = mid
-    return lo
+    return bisect_margin(lambda delta: balanced(blocks, contacts, delta, friction), tol, hi)
 
 
 def analyze3d(blocks: Sequence[Block], friction: float = 0.0, tol: float = 1e-5,

@@ -27,10 +27,8 @@ import numpy as np
 
 from drake_bridge.errors import InputError
 from drake_bridge.motion.primitives import MotionLimits
-from drake_bridge.options import ExportFormat, values
 
 CONTROLLER_RATE_HZ = 125.0   # the UR3 CB3's control loop (an e-Series runs 500)
-FORMATS = values(ExportFormat)   # options.ExportFormat: the one source
 START_SPEED = 0.3            # rad/s of the movej to the first sample
 START_ACCELERATION = 0.5     # rad/s^2
 # The UR3's position range on every joint (LAB_FACTS: +-360 deg).

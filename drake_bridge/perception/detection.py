@@ -24,7 +24,7 @@ import numpy as np
 
 from drake_bridge import lab
 from drake_bridge.errors import InputError
-from drake_bridge.options import PerceptionMethod, one_of, values
+from drake_bridge.options import PerceptionMethod, one_of
 
 # OpenCV HSV (H in 0-180). The real lab saw purple at 125-145 and yellow at 22-45.
 HSV_RANGES = {
@@ -388,7 +388,6 @@ def assemble_robust(blocks: list[Block], top_z: float = lab.STICK_HEIGHT,
     return sticks
 
 
-METHODS = values(PerceptionMethod)   # options.Perception: the one source
 # How far (deg) from the world x axis a method's yaw is within 1 deg of the truth. The
 # report's arcsin(dy / dx) reads arcsin(tan(yaw)) for a stick at `yaw` from the x axis:
 # 1 deg off at 18 deg (15.5 at 15, 18.96 at 18, 21.3 at 20; 57 at 40). The robust fit

@@ -21,9 +21,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
 from drake_bridge.errors import UsageError
-from drake_bridge.options import Backend, values
 
-BACKENDS = values(Backend)   # options.Backend: the one source
 MAX_RETRIES = 2
 THREAD_ENV = {"DRAKE_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
 RAY_MISSING = ("--backend ray needs Ray, an optional extra: pip install 'drake_bridge[ray]' "

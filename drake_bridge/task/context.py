@@ -12,6 +12,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_bridge import lab
 from drake_bridge.design.bridge import BridgeDesign, Placement
+from drake_bridge.jsonio import json_ready
 from drake_bridge.motion.placement import PlacementPlanner
 from drake_bridge.motion.primitives import PlannedMove, Waypoint
 from drake_bridge.motion.rotation import RotationSplit
@@ -36,19 +37,6 @@ from drake_bridge.task.state import (
 )
 
 COMPLETIONS_KEPT = 32
-
-
-def _plain(value: object) -> object:
-    """An event's fields as JSON writes them: numbers as floats, tuples as lists."""
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    if isinstance(value, (tuple, list)):
-        return [_plain(v) for v in value]
-    if isinstance(value, (bool, str)) or value is None:
-        return value
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    return float(value)  # type: ignore[arg-type]  # a number (numpy's or Python's)
 
 
 class PlanningContext:
@@ -108,7 +96,7 @@ class PlanningContext:
         events.Event) for programs."""
         self.say(f"t = {t:6.1f} s  {kind}: {detail}")
         return dataclasses.replace(s, events=s.events + (
-            Event(t, kind, detail, placement, {k: _plain(v) for k, v in data.items()}),))
+            Event(t, kind, detail, placement, json_ready(data)),))
 
     def send(self, s: TaskState, t: float, kind: CycleKind, placement: int, move: PlannedMove,
              trajectory: PiecewisePolynomial, home_end: float) -> TaskState:
